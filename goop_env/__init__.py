@@ -1,0 +1,40 @@
+"""goop: games of ordered preference on the road, as a PettingZoo parallel environment.
+
+>>> from goop_env import parallel_env
+>>> env = parallel_env("highway")
+>>> observations, infos = env.reset(seed=0)
+
+Registered IDs (``pettingzoo.make("parallel", ID)``): ``goop/Highway-v0``, ``goop/City-v0``,
+``goop/Overtake-v0``, ``goop/OvertakeK2-v0``.
+"""
+
+from goop_env.env import GoopEnv, env, joint_state, parallel_env, raw_env
+from goop_env.scenarios import SCENARIOS, Scenario, get_scenario, load_scenario
+
+__all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state", "Scenario", "SCENARIOS",
+           "get_scenario", "load_scenario", "REGISTERED_IDS"]
+
+REGISTERED_IDS = {
+    "goop/Highway-v0": "highway",
+    "goop/City-v0": "city",
+    "goop/Overtake-v0": "overtake",
+    "goop/OvertakeK2-v0": "overtake-k2",
+}
+
+
+def _register() -> None:
+    try:
+        import pettingzoo
+    except ImportError:  # pragma: no cover
+        return
+    if not hasattr(pettingzoo, "register"):  # older pettingzoo without a registry
+        return
+    registry = getattr(pettingzoo, "parallel_registry", {})
+    for env_id, scenario in REGISTERED_IDS.items():
+        if env_id in registry:
+            continue
+        pettingzoo.register("parallel", env_id, entry_point="goop_env.env:parallel_env", kwargs={"scenario": scenario})
+        pettingzoo.register("aec", env_id, entry_point="goop_env.env:env", kwargs={"scenario": scenario})
+
+
+_register()

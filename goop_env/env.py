@@ -1,0 +1,323 @@
+"""The PettingZoo parallel environment of a game of ordered preference on the road.
+
+``GoopEnv(scenario)`` plays one :class:`~goop_env.scenarios.Scenario`: every agent (the
+scenario's players, e.g. ``ambulance``, ``car_0``, ``car_1``) drives one vehicle with the
+scenario's dynamics model.
+
+Spaces (identical for every agent, so parameter sharing needs no padding):
+
+- **action**: the model's control, ``Box(control_low, control_high, (m,), float64)``. For the
+  double integrator ``(ax, ay)`` [m/s^2] each in ``[-accel_max, accel_max]``; for the kinematic
+  bicycle ``(accel [m/s^2], steer [rad])``. Finite actions outside the box are clipped to it.
+- **observation**: ``Box(-inf, inf, (N * (n + 1) + 3,), float64)``: for every vehicle, ego first
+  and then the others in ``possible_agents`` order, its state (``n`` values, see the model) and a
+  role flag (1.0 for the ambulance, 0.0 for a car); then the ego goal ``(gx, gy)`` [m] and the
+  time [s]. The game is one of complete information: the observation holds the full joint
+  state. :func:`joint_state` decodes it.
+
+Step: controls are clipped, all vehicles advance one step ``dt`` with the model, and each agent
+gets, in ``infos[agent]``:
+
+- ``violations``: the per-level violation of the step (``numpy`` array of length K, level 1
+  first), the squared hinge of the objective's residuals at the new state and applied control
+  (see :mod:`goop_env.preferences`);
+- ``collision``: whether it is within ``collision_radius`` of another vehicle;
+- ``goal_distance`` [m], ``lane`` (nearest lane), ``on_road``.
+
+Reward: ``Preference.reward(violations)``, i.e. ``-sum_k 2^(K-k) v_k / (v_k + c_k)`` (in
+``(-2^K, 0]``); an agent in a collision additionally gets ``-2^K * (T_g - t + 1)``, more than any
+sequence of steps could cost, so crashing never pays. A collision terminates every agent; the
+game length ``T_g`` truncates every agent. Everything in ``infos`` is deterministic.
+
+Bad input (a wrong action shape, NaN or infinite values, an action for an unknown or finished
+agent, a missing action) raises ``ValueError`` naming the agent and the value, before anything
+changes: the environment stays usable.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+from pettingzoo.utils import parallel_to_aec
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+
+from goop_env.scenarios import Scenario, get_scenario
+
+__all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state"]
+
+
+class GoopEnv(ParallelEnv):
+    """A game of ordered preference as a PettingZoo ``ParallelEnv`` (see the module docstring).
+
+    Args:
+        scenario: a built-in scenario name or a :class:`Scenario`.
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
+        perturb: sample a Monte Carlo variation of the initial states at every ``reset`` from the
+            seeded generator (also ``reset(options={"perturb": True})``).
+        max_cycles: overrides the scenario's game length ``T_g`` [steps].
+    """
+
+    metadata = {"name": "goop_v0", "render_modes": ["human", "rgb_array"], "render_fps": 10, "is_parallelizable": True}
+
+    def __init__(
+        self,
+        scenario: str | Scenario = "highway",
+        render_mode: str | None = None,
+        perturb: bool = False,
+        max_cycles: int | None = None,
+    ):
+        self.base_scenario = get_scenario(scenario) if isinstance(scenario, str) else scenario
+        if not isinstance(self.base_scenario, Scenario):
+            raise ValueError(f"scenario must be a name or a Scenario, got {scenario!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        if max_cycles is not None and (isinstance(max_cycles, bool) or not isinstance(max_cycles, int) or max_cycles < 1):
+            raise ValueError(f"max_cycles must be a positive integer, got {max_cycles!r}")
+        self.render_mode = render_mode
+        self.perturb = bool(perturb)
+        self.T_g = max_cycles or self.base_scenario.T_g
+        self.metadata = {**GoopEnv.metadata, "render_fps": max(1, round(1.0 / self.base_scenario.dt))}
+        self.model = self.base_scenario.make_model()
+        self.road = self.base_scenario.make_road()
+        self.possible_agents = self.base_scenario.agents
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        n, m, N = self.model.state_dim, self.model.control_dim, len(self.possible_agents)
+        self._n, self._m, self._N = n, m, N
+        obs_dim = N * (n + 1) + 3
+        self._observation_space = spaces.Box(-np.inf, np.inf, (obs_dim,), np.float64)
+        self._action_space = spaces.Box(self.model.control_low, self.model.control_high, (m,), np.float64)
+        self.observation_spaces = {a: self._observation_space for a in self.possible_agents}
+        self.action_spaces = {a: self._action_space for a in self.possible_agents}
+        self.state_space = spaces.Box(-np.inf, np.inf, (N * n + 1,), np.float64)
+        self._order = [np.array([i] + [j for j in range(N) if j != i]) for i in range(N)]
+        self._roles = np.array([1.0 if p.role == "ambulance" else 0.0 for p in self.base_scenario.players])
+        self._low, self._high = self.model.control_low, self.model.control_high
+        self._rng = np.random.default_rng()
+        self._renderer = None
+        self.overlays: dict[str, dict[str, np.ndarray]] = {}
+        self._set_scenario(self.base_scenario)
+        self.x = self.scenario.initial_states(self.model)
+        self.t = 0
+
+    # -- PettingZoo API ----------------------------------------------------------------------
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        self._check_known(agent)
+        return self._observation_space
+
+    def action_space(self, agent: str) -> spaces.Box:
+        self._check_known(agent)
+        return self._action_space
+
+    def reset(self, seed: int | None = None, options: Mapping[str, Any] | None = None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        options = dict(options or {})
+        unknown = set(options) - {"perturb"}
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; expected ['perturb']")
+        perturb = bool(options.get("perturb", self.perturb))
+        self._set_scenario(self.base_scenario.sample(self._rng) if perturb else self.base_scenario)
+        self.x = self.scenario.initial_states(self.model)
+        self.t = 0
+        self.agents = list(self.possible_agents)
+        self.overlays = {}
+        self.last_actions = np.zeros((self._N, self._m))
+        self.last_violations = {a: np.zeros(self._K[a]) for a in self.agents}
+        xs = self.x.tolist()
+        infos = {a: self._info(a, xs[self._index[a]], np.zeros(self._K[a]), False) for a in self.agents}
+        return self._observations(), infos
+
+    def step(self, actions: Mapping[str, Any]):
+        u = self._validated_actions(actions)
+        model = self.model
+        x_next = model.step(self.x.T, u.T).T
+        if model.speed_bounds is not None:
+            x_next[:, 3] = np.clip(x_next[:, 3], *model.speed_bounds)
+        self.x = x_next
+        self.last_actions = u
+        self.t += 1
+        xs, us = x_next.tolist(), u.tolist()  # python floats: the objectives run faster on them
+        collided = self._collisions(xs)
+        any_collision = any(collided)
+        truncate = self.t >= self.T_g
+        rewards, infos, violations = {}, {}, {}
+        for a in self.agents:
+            i = self._index[a]
+            pref = self._prefs[a]
+            v = pref.stage_violations(self._contexts[a], xs[i], us[i])
+            reward = pref.reward(v)
+            if collided[i]:
+                reward -= float(1 << pref.K) * (self.T_g - self.t + 1)
+            rewards[a] = reward
+            violations[a] = np.array(v)
+            infos[a] = self._info(a, xs[i], violations[a], collided[i])
+        self.last_violations = violations
+        observations = self._observations()
+        terminations = {a: any_collision for a in self.agents}
+        truncations = {a: truncate for a in self.agents}
+        if any_collision or truncate:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def state(self) -> np.ndarray:
+        """Global state: every vehicle's state in ``possible_agents`` order, then the time [s];
+        shape ``(N * n + 1,)``."""
+        return np.concatenate((self.x.ravel(), [self.t * self.scenario.dt]))
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            from goop_env.rendering import Renderer
+
+            self._renderer = Renderer(self)
+        return self._renderer.render(self.render_mode)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -- extras -----------------------------------------------------------------------------
+
+    @property
+    def dt(self) -> float:
+        return self.scenario.dt
+
+    def joint_state(self) -> np.ndarray:
+        """A copy of the joint state, shape ``(N, n)`` in ``possible_agents`` order."""
+        return self.x.copy()
+
+    def set_overlays(
+        self,
+        plans: Mapping[str, np.ndarray] | None = None,
+        predictions: Mapping[str, np.ndarray] | None = None,
+    ) -> None:
+        """Trajectories to draw on the next frames: ``plans[agent]`` (solid) and
+        ``predictions[agent]`` (dashed), each an array of positions of shape ``(T, 2)`` [m]."""
+        self.overlays = {
+            "plans": {a: np.asarray(p, dtype=float) for a, p in (plans or {}).items()},
+            "predictions": {a: np.asarray(p, dtype=float) for a, p in (predictions or {}).items()},
+        }
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    def _set_scenario(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self._contexts = scenario.contexts(self.model, self.road)
+        self._prefs = {p.name: p.preference for p in scenario.players}
+        self._K = {a: pref.K for a, pref in self._prefs.items()}
+        self._goal_list = [p.goal for p in scenario.players]
+        N, n1 = len(scenario.players), self._n + 1
+        # one flat buffer [vehicles (N * (n + 1)), goals (N * 2), time] and, per agent, the
+        # indices that lay it out as that agent's observation (ego first)
+        self._obs_buffer = np.zeros(N * n1 + 2 * N + 1)
+        self._obs_buffer[: N * n1].reshape(N, n1)[:, -1] = self._roles
+        self._obs_buffer[N * n1 : N * n1 + 2 * N] = np.ravel(self._goal_list)
+        self._obs_index = [
+            np.concatenate([np.arange(j * n1, (j + 1) * n1) for j in self._order[i]]
+                           + [N * n1 + 2 * i + np.arange(2), [N * n1 + 2 * N]])
+            for i in range(N)
+        ]
+        self._goal_tol = {
+            p.name: next((o.params["tolerance"] for o in p.preference.objectives if o.name == "reach_goal"), 1.0)
+            for p in scenario.players
+        }
+
+    def _check_known(self, agent: Any) -> None:
+        if agent not in self._index:
+            raise ValueError(f"unknown agent {agent!r}; expected one of {self.possible_agents}")
+
+    def _validated_actions(self, actions: Mapping[str, Any]) -> np.ndarray:
+        if not isinstance(actions, Mapping):
+            raise ValueError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
+        for agent in actions:
+            self._check_known(agent)
+            if agent not in self.agents:
+                raise ValueError(f"agent {agent!r} is done (episode over); call reset() before stepping it")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"missing action(s) for live agent(s) {missing}")
+        u = np.zeros((self._N, self._m))
+        for agent, action in actions.items():
+            try:
+                a = np.asarray(action, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"action for agent {agent!r} must be numeric, got {action!r}") from None
+            if a.shape != (self._m,):
+                raise ValueError(f"action for agent {agent!r} must have shape ({self._m},), got shape {a.shape}: {action!r}")
+            u[self._index[agent]] = a
+        if not np.isfinite(u).all():
+            for agent in actions:
+                if not np.isfinite(u[self._index[agent]]).all():
+                    raise ValueError(f"action for agent {agent!r} must be finite, got {u[self._index[agent]].tolist()!r}")
+        return np.minimum(np.maximum(u, self._low), self._high)
+
+    def _collisions(self, xs: list[list[float]]) -> list[bool]:
+        """Whether each vehicle is closer than the collision radius to another (xs: N state rows)."""
+        r2 = self.scenario.collision_radius**2
+        out = [False] * len(xs)
+        for i in range(len(xs)):
+            for j in range(i + 1, len(xs)):
+                dx, dy = xs[i][0] - xs[j][0], xs[i][1] - xs[j][1]
+                if dx * dx + dy * dy < r2:
+                    out[i] = out[j] = True
+        return out
+
+    def _observations(self) -> dict[str, np.ndarray]:
+        flat = self._obs_buffer
+        n1 = self._n + 1
+        flat[: self._N * n1].reshape(self._N, n1)[:, : self._n] = self.x
+        flat[-1] = self.t * self.scenario.dt
+        return {a: flat[self._obs_index[self._index[a]]] for a in self.agents}
+
+    def _info(self, agent: str, x: list[float], violations: np.ndarray, collision: bool) -> dict[str, Any]:
+        i = self._index[agent]
+        px, py = x[0], x[1]
+        gx, gy = self._goal_list[i]
+        distance = ((px - gx) ** 2 + (py - gy) ** 2) ** 0.5
+        return {
+            "violations": violations,
+            "collision": collision,
+            "goal_distance": distance,
+            "goal_reached": distance <= self._goal_tol[agent],
+            "lane": self.road.lane_at(px, py),
+            "on_road": self.road.y_min <= py <= self.road.y_max,
+        }
+
+
+def joint_state(obs: np.ndarray, agent: str, agents: list[str], state_dim: int) -> np.ndarray:
+    """Decode an observation of ``agent`` into the joint state, shape ``(N, state_dim)`` in
+    ``agents`` order (the environment's ``possible_agents``)."""
+    N = len(agents)
+    obs = np.asarray(obs, dtype=float)
+    if obs.shape != (N * (state_dim + 1) + 3,):
+        raise ValueError(f"observation of agent {agent!r} has shape {obs.shape}, expected ({N * (state_dim + 1) + 3},)")
+    vehicles = obs[: N * (state_dim + 1)].reshape(N, state_dim + 1)[:, :state_dim]
+    i = agents.index(agent)
+    order = [i] + [j for j in range(N) if j != i]
+    out = np.empty_like(vehicles)
+    out[order] = vehicles
+    return out
+
+
+def parallel_env(scenario: str | Scenario = "highway", **kwargs: Any) -> GoopEnv:
+    """The parallel environment (same as ``GoopEnv``)."""
+    return GoopEnv(scenario, **kwargs)
+
+
+def raw_env(scenario: str | Scenario = "highway", **kwargs: Any):
+    """The AEC view of the parallel environment, without wrappers."""
+    return parallel_to_aec_wrapper(GoopEnv(scenario, **kwargs))
+
+
+def env(scenario: str | Scenario = "highway", **kwargs: Any):
+    """The AEC environment (PettingZoo's conversion, with its order-enforcing wrapper)."""
+    return parallel_to_aec(GoopEnv(scenario, **kwargs))

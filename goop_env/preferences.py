@@ -1,0 +1,249 @@
+"""Named objectives (violation functions) and ordered preferences.
+
+Every objective is written once as a list of *residuals* ``r(x, u)`` of one stage (the state
+``x`` reached after applying control ``u``), each satisfied when ``r <= 0``. Its violation on a
+stage is the squared hinge ``sum_r max(0, r)^2`` and on a trajectory the sum over stages, so it
+is zero exactly when the objective is satisfied and positive otherwise. The environment evaluates
+residuals numerically; the planner evaluates the same functions on CasADi symbols and writes the
+hinge in a smooth form with one slack per residual (``min s^2  s.t.  s >= r``).
+
+Objectives (parameters in brackets, SI units):
+
+==============  ===========================================================================
+reach_goal      distance to the goal beyond ``tolerance`` [m] (default 1.0)
+stay_on_road    the vehicle centre within ``margin`` [m] (default 1.0) of the road edges
+stay_in_lane    the vehicle centre within ``margin`` [m] (1.0) of the edges of ``lane``
+                (default: the player's own lane)
+not_brake       deceleration along the lane direction beyond ``tolerance`` [m/s^2] (0.0)
+speed_limit     speed beyond ``v_max`` [m/s] (default 10.0)
+comfort         each control component beyond ``threshold`` (default 0.0: all effort)
+==============  ===========================================================================
+
+``collision`` is not a preference level but the hard shared constraint
+``|p_i - p_j| >= radius`` between every pair of players.
+
+A :class:`Preference` is an ordered tuple of objectives, highest priority first.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from goop_env.dynamics import Model
+from goop_env.road import Road
+
+__all__ = [
+    "Context",
+    "Objective",
+    "Preference",
+    "OBJECTIVES",
+    "collision_residual",
+    "stage_violation",
+    "trajectory_violation",
+]
+
+_EPS = 1e-6  # smoothing inside square roots, [m^2] or [m^2/s^2]
+
+
+@dataclass(frozen=True)
+class Context:
+    """What an objective needs to know about its player: the dynamics ``model``, the ``road``,
+    the player's own ``lane`` index, and its ``goal`` position ``(gx, gy)`` [m]."""
+
+    model: Model
+    road: Road
+    lane: int
+    goal: tuple[float, float]
+
+    @property
+    def direction(self) -> float:
+        """+1 if the player's lane drives +x, -1 if it drives -x."""
+        return float(self.road.directions[self.lane])
+
+
+def _sqrt(v: Any) -> Any:
+    return v**0.5
+
+
+def _reach_goal(ctx: Context, x: Any, u: Any, tolerance: float) -> list[Any]:
+    px, py = ctx.model.position(x)
+    dx, dy = px - ctx.goal[0], py - ctx.goal[1]
+    return [_sqrt(dx * dx + dy * dy + _EPS) - tolerance]
+
+
+def _stay_on_road(ctx: Context, x: Any, u: Any, margin: float) -> list[Any]:
+    _, py = ctx.model.position(x)
+    low, high = ctx.road.edge_distances(py)
+    return [margin - low, margin - high]
+
+
+def _stay_in_lane(ctx: Context, x: Any, u: Any, margin: float, lane: int | None) -> list[Any]:
+    lane = ctx.lane if lane is None else lane
+    px, py = ctx.model.position(x)
+    offset = ctx.road.lateral_offset(px, py, lane)
+    half = float(ctx.road.widths[lane]) / 2 - margin
+    return [offset - half, -offset - half]
+
+
+def _not_brake(ctx: Context, x: Any, u: Any, tolerance: float) -> list[Any]:
+    return [-ctx.model.longitudinal_acceleration(x, u, ctx.direction) - tolerance]
+
+
+def _speed_limit(ctx: Context, x: Any, u: Any, v_max: float) -> list[Any]:
+    vx, vy = ctx.model.velocity(x)
+    return [_sqrt(vx * vx + vy * vy + _EPS) - v_max]
+
+
+def _comfort(ctx: Context, x: Any, u: Any, threshold: float) -> list[Any]:
+    out = []
+    for j in range(ctx.model.control_dim):
+        out += [u[j] - threshold, -u[j] - threshold]
+    return out
+
+
+@dataclass(frozen=True)
+class _Kind:
+    residuals: Callable[..., list[Any]]
+    defaults: Mapping[str, Any]
+    scale: float  # violation at which the reward's normalisation reaches one half
+    description: str
+
+
+OBJECTIVES: Mapping[str, _Kind] = MappingProxyType(
+    {
+        "reach_goal": _Kind(_reach_goal, {"tolerance": 1.0}, 100.0, "distance to the goal [m]"),
+        "stay_on_road": _Kind(_stay_on_road, {"margin": 1.0}, 1.0, "distance outside the road [m]"),
+        "stay_in_lane": _Kind(_stay_in_lane, {"margin": 1.0, "lane": None}, 1.0, "distance outside the lane [m]"),
+        "not_brake": _Kind(_not_brake, {"tolerance": 0.0}, 1.0, "deceleration [m/s^2]"),
+        "speed_limit": _Kind(_speed_limit, {"v_max": 10.0}, 1.0, "speed above the limit [m/s]"),
+        "comfort": _Kind(_comfort, {"threshold": 0.0}, 10.0, "control effort"),
+    }
+)
+
+
+@dataclass(frozen=True)
+class Objective:
+    """One named objective with its parameters, e.g. ``Objective("speed_limit", {"v_max": 12})``."""
+
+    name: str
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.name not in OBJECTIVES:
+            raise ValueError(f"unknown objective {self.name!r}; expected one of {sorted(OBJECTIVES)}")
+        kind = OBJECTIVES[self.name]
+        unknown = set(self.params) - set(kind.defaults)
+        if unknown:
+            raise ValueError(
+                f"unknown parameter(s) {sorted(unknown)} for objective {self.name!r}; expected {sorted(kind.defaults)}"
+            )
+        merged = {**kind.defaults, **self.params}
+        for key, value in merged.items():
+            if key == "lane":
+                if value is not None and not (isinstance(value, int) and value >= 0):
+                    raise ValueError(f"objective {self.name!r} parameter 'lane' must be a lane index, got {value!r}")
+            elif not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ValueError(
+                    f"objective {self.name!r} parameter {key!r} must be a non-negative number, got {value!r}"
+                )
+        object.__setattr__(self, "params", MappingProxyType(merged))
+
+    @property
+    def scale(self) -> float:
+        return OBJECTIVES[self.name].scale
+
+    def residuals(self, ctx: Context, x: Any, u: Any) -> list[Any]:
+        """Stage residuals (satisfied when ``<= 0``) of state ``x`` and control ``u``; numeric or
+        CasADi. With numpy arrays of shape ``(n, T)`` each residual has shape ``(T,)``."""
+        return OBJECTIVES[self.name].residuals(ctx, x, u, **self.params)
+
+    def to_dict(self) -> dict[str, Any]:
+        params = {k: v for k, v in self.params.items() if v is not None}
+        return {"name": self.name, **params}
+
+
+@dataclass(frozen=True)
+class Preference:
+    """An ordered tuple of objectives, highest priority first (level 1 = ``objectives[0]``)."""
+
+    objectives: tuple[Objective, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.objectives) == 0:
+            raise ValueError("a preference needs at least one objective")
+        names = [o.name for o in self.objectives]
+        if len(set(names)) != len(names):
+            raise ValueError(f"a preference lists an objective twice: {names}")
+
+    @classmethod
+    def of(cls, *items: str | Objective | Mapping[str, Any]) -> "Preference":
+        """Build from names, ``Objective`` values or ``{"name": ..., **params}`` mappings."""
+        objectives = []
+        for item in items:
+            if isinstance(item, Objective):
+                objectives.append(item)
+            elif isinstance(item, str):
+                objectives.append(Objective(item))
+            elif isinstance(item, Mapping):
+                params = dict(item)
+                if "name" not in params:
+                    raise ValueError(f"an objective entry needs a 'name', got {dict(item)!r}")
+                objectives.append(Objective(params.pop("name"), params))
+            else:
+                raise ValueError(f"cannot read an objective from {item!r}")
+        return cls(tuple(objectives))
+
+    @property
+    def K(self) -> int:
+        return len(self.objectives)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(o.name for o in self.objectives)
+
+    def stage_violations(self, ctx: Context, x: Any, u: Any) -> list[float]:
+        """Per-level violation of one stage, numeric (a list of K floats)."""
+        return [stage_violation(o.residuals(ctx, x, u)) for o in self.objectives]
+
+    def reward(self, violations: list[float]) -> float:
+        """Lexicographic weighting of per-level violations ``v_k`` (k = 1..K)::
+
+            reward = - sum_k 2^(K-k) * v_k / (v_k + c_k)
+
+        with ``c_k`` the objective's scale. Each normalised term lies in [0, 1), so a fully
+        violated level costs more than all lower levels fully violated together."""
+        K = len(self.objectives)
+        total = 0.0
+        for k, (obj, v) in enumerate(zip(self.objectives, violations)):
+            if v > 0.0:
+                total += (1 << (K - 1 - k)) * v / (v + obj.scale)
+        return -total
+
+    def to_list(self) -> list[dict[str, Any]]:
+        return [o.to_dict() for o in self.objectives]
+
+
+def stage_violation(residuals: list[Any]) -> float:
+    """Squared hinge ``sum max(0, r)^2`` of scalar residuals."""
+    total = 0.0
+    for r in residuals:
+        if r > 0.0:
+            total += float(r) * float(r)
+    return total
+
+
+def trajectory_violation(objective: Objective, ctx: Context, xs: np.ndarray, us: np.ndarray) -> float:
+    """Violation of a trajectory: ``xs`` states reached, shape ``(n, T)``, ``us`` controls, shape
+    ``(m, T)``; the sum over the T stages of the squared hinge."""
+    return float(sum(np.sum(np.maximum(np.asarray(r, dtype=float), 0.0) ** 2) for r in objective.residuals(ctx, xs, us)))
+
+
+def collision_residual(p_i: tuple[Any, Any], p_j: tuple[Any, Any], radius: float) -> Any:
+    """``radius^2 - |p_i - p_j|^2``: the shared collision constraint holds when ``<= 0``."""
+    dx, dy = p_i[0] - p_j[0], p_i[1] - p_j[1]
+    return radius * radius - (dx * dx + dy * dy)
