@@ -1,8 +1,9 @@
 """Vehicle models, each written once and evaluated on numpy arrays or CasADi symbols.
 
 States and controls are *component-first*: a state is indexed ``x[0], x[1], ...``, so the same
-code runs on a CasADi column vector (one vehicle), a numpy vector of shape ``(n,)`` (one vehicle)
-or a numpy array of shape ``(n, N)`` (N vehicles at once, as the environment steps them).
+code runs on a CasADi column vector (one vehicle), a numpy vector of shape ``(n,)``, a numpy
+array of shape ``(n, N)`` (N vehicles, or N time steps, at once) or a plain list of floats (one
+vehicle; the result is then a list, which is what the environment uses for speed).
 
 Units are SI: metres, seconds, m/s, m/s^2, radians.
 
@@ -22,14 +23,20 @@ import numpy as np
 __all__ = ["DoubleIntegrator", "KinematicBicycle", "Model", "make_model", "MODELS"]
 
 
-def _is_symbolic(*values: Any) -> bool:
-    return any(isinstance(v, (ca.SX, ca.MX, ca.DM)) for v in values)
+_SYMBOLIC = (ca.SX, ca.MX, ca.DM)
 
 
-def _stack(items: list[Any], symbolic: bool) -> Any:
-    """Stack components into a state: a CasADi column, or a numpy array (components first)."""
+def _is_symbolic(x: Any, u: Any = None) -> bool:
+    return isinstance(x, _SYMBOLIC) or isinstance(u, _SYMBOLIC)
+
+
+def _stack(items: list[Any], symbolic: bool, like: Any = None) -> Any:
+    """Stack components into a state: a CasADi column, a plain list when the input state was a
+    list of floats (the environment's fast path), else a numpy array (components first)."""
     if symbolic:
         return ca.vertcat(*items)
+    if isinstance(like, list):
+        return items
     return np.array(items)
 
 
@@ -83,7 +90,7 @@ class DoubleIntegrator:
             x[2] + dt * u[0],
             x[3] + dt * u[1],
         ]
-        return _stack(items, _is_symbolic(x, u))
+        return _stack(items, _is_symbolic(x, u), x)
 
     def position(self, x: Any) -> tuple[Any, Any]:
         return x[0], x[1]
@@ -159,7 +166,7 @@ class KinematicBicycle:
             x[2] + dt * x[3] / self.lr * _sin(beta),
             x[3] + dt * u[0],
         ]
-        return _stack(items, symbolic)
+        return _stack(items, symbolic, x)
 
     def position(self, x: Any) -> tuple[Any, Any]:
         return x[0], x[1]

@@ -36,6 +36,7 @@ changes: the environment stays usable.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping
 
 import numpy as np
@@ -95,7 +96,7 @@ class GoopEnv(ParallelEnv):
         self.state_space = spaces.Box(-np.inf, np.inf, (N * n + 1,), np.float64)
         self._order = [np.array([i] + [j for j in range(N) if j != i]) for i in range(N)]
         self._roles = np.array([1.0 if p.role == "ambulance" else 0.0 for p in self.base_scenario.players])
-        self._low, self._high = self.model.control_low, self.model.control_high
+        self._low_list, self._high_list = self.model.control_low.tolist(), self.model.control_high.tolist()
         self._rng = np.random.default_rng()
         self._renderer = None
         self.overlays: dict[str, dict[str, np.ndarray]] = {}
@@ -116,10 +117,7 @@ class GoopEnv(ParallelEnv):
     def reset(self, seed: int | None = None, options: Mapping[str, Any] | None = None):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        options = dict(options or {})
-        unknown = set(options) - {"perturb"}
-        if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; expected ['perturb']")
+        options = dict(options or {})  # other keys are ignored, as PettingZoo's API test expects
         perturb = bool(options.get("perturb", self.perturb))
         self._set_scenario(self.base_scenario.sample(self._rng) if perturb else self.base_scenario)
         self.x = self.scenario.initial_states(self.model)
@@ -133,15 +131,16 @@ class GoopEnv(ParallelEnv):
         return self._observations(), infos
 
     def step(self, actions: Mapping[str, Any]):
-        u = self._validated_actions(actions)
-        model = self.model
-        x_next = model.step(self.x.T, u.T).T
+        us = self._validated_actions(actions)
+        model, rows = self.model, self.x.tolist()
+        xs = [model.step(rows[i], us[i]) for i in range(self._N)]  # python floats: fast for N small
         if model.speed_bounds is not None:
-            x_next[:, 3] = np.clip(x_next[:, 3], *model.speed_bounds)
-        self.x = x_next
-        self.last_actions = u
+            lo, hi = model.speed_bounds
+            for x in xs:
+                x[3] = min(max(x[3], lo), hi)
+        self.x = np.array(xs)
+        self.last_actions = np.array(us)
         self.t += 1
-        xs, us = x_next.tolist(), u.tolist()  # python floats: the objectives run faster on them
         collided = self._collisions(xs)
         any_collision = any(collided)
         truncate = self.t >= self.T_g
@@ -245,20 +244,26 @@ class GoopEnv(ParallelEnv):
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"missing action(s) for live agent(s) {missing}")
-        u = np.zeros((self._N, self._m))
+        us = [[0.0] * self._m for _ in range(self._N)]
         for agent, action in actions.items():
-            try:
-                a = np.asarray(action, dtype=float)
-            except (TypeError, ValueError):
-                raise ValueError(f"action for agent {agent!r} must be numeric, got {action!r}") from None
-            if a.shape != (self._m,):
-                raise ValueError(f"action for agent {agent!r} must have shape ({self._m},), got shape {a.shape}: {action!r}")
-            u[self._index[agent]] = a
-        if not np.isfinite(u).all():
-            for agent in actions:
-                if not np.isfinite(u[self._index[agent]]).all():
-                    raise ValueError(f"action for agent {agent!r} must be finite, got {u[self._index[agent]].tolist()!r}")
-        return np.minimum(np.maximum(u, self._low), self._high)
+            if type(action) is np.ndarray and action.shape == (self._m,) and action.dtype.kind == "f":
+                a = action.tolist()
+            else:
+                try:
+                    arr = np.asarray(action, dtype=float)
+                except (TypeError, ValueError):
+                    raise ValueError(f"action for agent {agent!r} must be numeric, got {action!r}") from None
+                if arr.shape != (self._m,):
+                    raise ValueError(
+                        f"action for agent {agent!r} must have shape ({self._m},), got shape {arr.shape}: {action!r}"
+                    )
+                a = arr.tolist()
+            for v in a:
+                if not math.isfinite(v):
+                    raise ValueError(f"action for agent {agent!r} must be finite, got {a!r}")
+            us[self._index[agent]] = a
+        low, high = self._low_list, self._high_list
+        return [[hi if v > hi else lo if v < lo else v for v, lo, hi in zip(u, low, high)] for u in us]
 
     def _collisions(self, xs: list[list[float]]) -> list[bool]:
         """Whether each vehicle is closer than the collision radius to another (xs: N state rows)."""

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import partial
 from types import MappingProxyType
 from typing import Any, Callable, Mapping
 
@@ -152,6 +153,7 @@ class Objective:
                     f"objective {self.name!r} parameter {key!r} must be a non-negative number, got {value!r}"
                 )
         object.__setattr__(self, "params", MappingProxyType(merged))
+        object.__setattr__(self, "_residuals", partial(kind.residuals, **merged))
 
     @property
     def scale(self) -> float:
@@ -160,7 +162,7 @@ class Objective:
     def residuals(self, ctx: Context, x: Any, u: Any) -> list[Any]:
         """Stage residuals (satisfied when ``<= 0``) of state ``x`` and control ``u``; numeric or
         CasADi. With numpy arrays of shape ``(n, T)`` each residual has shape ``(T,)``."""
-        return OBJECTIVES[self.name].residuals(ctx, x, u, **self.params)
+        return self._residuals(ctx, x, u)
 
     def to_dict(self) -> dict[str, Any]:
         params = {k: v for k, v in self.params.items() if v is not None}

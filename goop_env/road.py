@@ -18,6 +18,7 @@ Units: metres.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from typing import Any
 
 import numpy as np
@@ -106,8 +107,12 @@ class Road:
 
     def lane_at(self, px: float, py: float) -> int:
         """Index of the lane whose centre is nearest to ``(px, py)`` (numeric)."""
-        centres = self._centres
-        return min(range(len(centres)), key=lambda i: abs(py - centres[i]))
+        best, best_d = 0, math.inf
+        for i, c in enumerate(self._centres):
+            d = abs(py - c)
+            if d < best_d:
+                best, best_d = i, d
+        return best
 
     def on_road(self, py: Any) -> Any:
         """Whether lateral position ``py`` [m] lies between the road edges (numeric)."""
