@@ -1,0 +1,151 @@
+"""Scripted drivers: constant velocity, lane keeping at a target speed, and a yielding driver.
+
+Policy names (kind ``scripted``): ``scripted:constant``, ``scripted:lane`` (the default for a bare
+``scripted``) and ``scripted:yield``. They work with either dynamics model: the desired
+longitudinal acceleration and lateral correction are turned into the model's controls.
+
+- ``constant``: zero control (the double integrator keeps its velocity; the bicycle its speed
+  and heading).
+- ``lane``: keeps the centre of its own lane (PD on the lateral offset) at ``target_speed``
+  [m/s] (default: its initial speed), and slows down behind a vehicle ahead in its lane to keep
+  a gap of ``min_gap + headway * speed`` [m]; accelerations are clipped to the model's bounds.
+- ``yield``: drives like ``lane`` until the ambulance is behind it within ``yield_distance``
+  [m] in the same lane (or coming at it head-on in its lane), then pulls over to the outer edge
+  of its lane (``edge_offset`` [m] from the centre, towards the road edge) and slows down to
+  ``yield_speed`` [m/s] until the ambulance has passed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from goop_env.env import joint_state
+
+__all__ = ["ScriptedDriver", "DriverConfig", "make_scripted", "BEHAVIOURS"]
+
+BEHAVIOURS = ("constant", "lane", "yield")
+
+
+@dataclass(frozen=True)
+class DriverConfig:
+    """Gains and thresholds of the scripted drivers (SI units)."""
+
+    target_speed: float | None = None  # [m/s]; None: the initial speed
+    speed_gain: float = 1.0  # [1/s]
+    lateral_gain: float = 1.0  # [1/s^2]
+    lateral_damping: float = 2.0  # [1/s]
+    yield_distance: float = 30.0  # [m]
+    yield_speed: float = 4.0  # [m/s]
+    edge_offset: float = 2.6  # [m] from the lane centre towards the road edge (onto the shoulder)
+    min_gap: float = 6.0  # [m] kept to the vehicle ahead in the lane, plus ``headway`` * speed
+    headway: float = 1.0  # [s]
+
+
+class ScriptedDriver:
+    """One scripted agent of ``env`` with behaviour ``constant``, ``lane`` or ``yield``."""
+
+    def __init__(self, env: Any, agent: str, behaviour: str = "lane", config: DriverConfig = DriverConfig()):
+        if behaviour not in BEHAVIOURS:
+            raise ValueError(f"unknown scripted behaviour {behaviour!r} for agent {agent!r}; expected one of {BEHAVIOURS}")
+        if agent not in env.possible_agents:
+            raise ValueError(f"unknown agent {agent!r}; expected one of {env.possible_agents}")
+        self.env, self.agent, self.behaviour, self.config = env, agent, behaviour, config
+        self.agents = list(env.possible_agents)
+        self.index = self.agents.index(agent)
+        self.model = env.model
+        self.road = env.road
+        self.ambulance = next((p.name for p in env.base_scenario.players if p.role == "ambulance"), None)
+        self._target_speed: float | None = None
+        self.yielding_steps = 0
+
+    def reset(self, seed: int | None = None) -> None:
+        self._target_speed = None
+        self.yielding_steps = 0
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        if self.behaviour == "constant":
+            return np.zeros(self.model.control_dim)
+        x = joint_state(observation, self.agent, self.agents, self.model.state_dim)
+        me = x[self.index]
+        lane = self.env.scenario.player(self.agent).lane
+        direction = float(self.road.directions[lane])
+        vx, vy = (float(v) for v in self.model.velocity(me))
+        speed = direction * vx  # along the lane
+        if self._target_speed is None:
+            self._target_speed = self.config.target_speed if self.config.target_speed is not None else max(speed, 0.0)
+        target_speed, target_offset = self._target_speed, 0.0
+        if self.behaviour == "yield" and self._ambulance_close(x, me, lane, direction):
+            self.yielding_steps += 1
+            target_speed = min(target_speed, self.config.yield_speed)
+            target_offset = self._edge_offset(lane)
+        offset = float(self.road.lateral_offset(me[0], me[1], lane))
+        lat = self.road.lanes[lane].direction_lateral
+        lateral_speed = vx * float(lat[0]) + vy * float(lat[1])
+        c = self.config
+        a_long = c.speed_gain * (target_speed - speed)
+        gap, lead_speed = self._leader(x, me, lane, direction)
+        if gap is not None:
+            desired = c.min_gap + c.headway * max(speed, 0.0)
+            a_long = min(a_long, c.speed_gain * (gap - desired) + (lead_speed - speed))
+        a_lat = c.lateral_gain * (target_offset - offset) - c.lateral_damping * lateral_speed
+        return self._controls(me, direction, a_long, a_lat)
+
+    def stats(self) -> dict[str, Any]:
+        return {"behaviour": self.behaviour, "yielding_steps": self.yielding_steps}
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    def _ambulance_close(self, x: np.ndarray, me: np.ndarray, lane: int, direction: float) -> bool:
+        if self.ambulance is None or self.ambulance == self.agent:
+            return False
+        amb = x[self.agents.index(self.ambulance)]
+        ahead = direction * (float(me[0]) - float(amb[0]))  # > 0: the ambulance is behind me
+        same_lane = self.road.lane_at(float(amb[0]), float(amb[1])) == lane
+        amb_direction = float(self.road.directions[self.env.scenario.player(self.ambulance).lane])
+        if amb_direction == direction:
+            return same_lane and 0.0 < ahead < self.config.yield_distance
+        return same_lane and -self.config.yield_distance < ahead < 0.0  # head-on in my lane
+
+    def _leader(self, x: np.ndarray, me: np.ndarray, lane: int, direction: float) -> tuple[float | None, float]:
+        """Gap [m] to the nearest vehicle ahead whose centre is in ``lane`` and its speed along
+        the lane [m/s]; ``(None, 0.0)`` when there is none."""
+        gap, lead_speed = None, 0.0
+        for j, other in enumerate(x):
+            if j == self.index or self.road.lane_at(float(other[0]), float(other[1])) != lane:
+                continue
+            ahead = direction * (float(other[0]) - float(me[0]))
+            if ahead > 0 and (gap is None or ahead < gap):
+                gap, lead_speed = ahead, direction * float(self.model.velocity(other)[0])
+        return gap, lead_speed
+
+    def _edge_offset(self, lane: int) -> float:
+        """Target lateral offset (in ``lane``'s lateral coordinate) of ``edge_offset`` metres
+        from the lane centre towards the nearest road edge."""
+        centre = self.road.lane_centre(lane)
+        towards_y = -1.0 if centre - self.road.y_min <= self.road.y_max - centre else 1.0
+        return towards_y * self.config.edge_offset * float(self.road.lanes[lane].direction_lateral[1])
+
+    def _controls(self, me: np.ndarray, direction: float, a_long: float, a_lat: float) -> np.ndarray:
+        """Turn a desired acceleration along the lane and across it (positive to the lane's left,
+        in the lane's lateral coordinate) into the model's control, clipped to its bounds."""
+        if self.model.name == "double_integrator":
+            lat_y = float(self.road.lanes[self.env.scenario.player(self.agent).lane].direction_lateral[1])
+            u = np.array([direction * a_long, lat_y * a_lat])
+        else:  # kinematic bicycle: steer towards the lateral correction
+            speed = max(float(me[3]), 1.0)
+            steer = math.atan2(a_lat * (self.model.lf + self.model.lr), speed * speed)
+            u = np.array([a_long, steer])
+        return np.clip(u, self.model.control_low, self.model.control_high)
+
+
+def make_scripted(env: Any, agents: list[str], option: str | None = None, **options: Any) -> dict[str, ScriptedDriver]:
+    """Policy kind ``scripted``: ``option`` is the behaviour (default ``lane``); keyword options
+    that are :class:`DriverConfig` fields set them, others are ignored."""
+    behaviour = option or "lane"
+    fields = {k: v for k, v in options.items() if k in DriverConfig.__dataclass_fields__ and v is not None}
+    config = DriverConfig(**fields)
+    return {a: ScriptedDriver(env, a, behaviour, config) for a in agents}
