@@ -1,0 +1,347 @@
+"""Parametric NLPs of one player's lexicographic levels, built once and re-solved.
+
+A player's trajectory over the horizon ``T`` is the states ``x_0 .. x_T`` (``x_0`` pinned to the
+measured state) and the controls ``u_0 .. u_{T-1}``; stage ``t`` is scored on the state it
+reaches, ``x_{t+1} = f(x_t, u_t)``, and the control ``u_t`` it applies, exactly as the
+environment scores a step (:mod:`goop_env.preferences`).
+
+Two layers:
+
+- :func:`player_pieces` returns the *symbolic pieces* of one player (trajectory variables,
+  dynamics defects, collision residuals against the other players' positions, and every level's
+  stage residuals), written with the scenario's own model, road and objectives. It is what a
+  coupled solver (the baseline) reuses: it can pass its own symbols for the others' positions.
+- :class:`LevelProblem` turns the pieces into the NLP of level ``k`` (0-based)::
+
+      min   sum_t |s_{k,t}|^2
+      s.t.  x_0 = x0,  x_{t+1} = f(x_t, u_t),  u_low <= u_t <= u_high   (speed bounds if any)
+            |p(x_{t+1}) - q^j_{t+1}|^2 >= radius^2          for every other player j
+            s_{j,t} >= r_j(x_{t+1}, u_t)                  for every level j <= k
+            c_{j,0} = 0,  c_{j,t+1} = c_{j,t} + |s_{j,t}|^2,  c_{j,T} <= y_j* + tol_j   (j < k)
+
+  The slack form ``min s^2 s.t. s >= r`` is the smooth form of the squared hinge
+  ``max(0, r)^2`` (its optimum is the hinge), so the level's objective is twice differentiable
+  and its optimum is the environment's violation. The earlier levels' bounds are written with
+  running sums ``c_j`` carried as extra states, so that every constraint couples only neighbouring
+  stages: the problem has the stage structure of an optimal control problem, which fatrop
+  exploits and which keeps IPOPT's KKT matrix banded.
+
+  The parameters ``p = [x0 (n), others (2 * n_others * T)]`` are the measured state and the other
+  players' positions at steps ``1 .. T`` [m]; the bounds ``y_j* + tol_j`` enter as the
+  constraint bounds ``ubg``, so a level problem is built once and solved with any of them.
+
+Variable layout (stage-major, as fatrop expects): for ``t = 0 .. T-1`` the block
+``[x_t (n), c_t (k), u_t (m), s_t (ns)]``, then ``[x_T (n), c_T (k)]``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+
+from goop_env.dynamics import Model
+from goop_env.preferences import Context, Objective, Preference, collision_residual
+
+__all__ = [
+    "PlayerPieces",
+    "player_pieces",
+    "LevelProblem",
+    "LevelResult",
+    "SOLVERS",
+    "default_solver_options",
+]
+
+SOLVERS = ("ipopt", "fatrop", "sqp")
+
+
+# -- symbolic pieces -------------------------------------------------------------------------
+
+
+@dataclass
+class PlayerPieces:
+    """The symbolic trajectory problem of one player over ``T`` steps (CasADi SX).
+
+    Attributes:
+        x: ``T + 1`` state columns ``(n, 1)``; ``x[0]`` is the initial state.
+        u: ``T`` control columns ``(m, 1)``.
+        x0: parameter ``(n, 1)``: the measured initial state.
+        others: ``(2 * n_others, T)``: column ``t`` holds the others' positions at step ``t + 1``
+            as ``[px_1, py_1, px_2, py_2, ...]`` [m] (a parameter unless given).
+        next_states: ``T`` columns ``f(x_t, u_t)`` (the state reached by stage ``t``).
+        defects: ``T`` columns ``x_{t+1} - f(x_t, u_t)`` (zero on a dynamically feasible trajectory).
+        collision: ``T`` columns ``(n_others, 1)``: ``radius^2 - |p(f(x_t,u_t)) - q_{t+1}|^2``
+            (``<= 0`` is safe).
+        residuals: ``residuals[k][t]``: column ``(R_k, 1)`` of level ``k``'s residuals at stage
+            ``t``, evaluated at ``(f(x_t, u_t), u_t)`` (``<= 0`` is satisfied).
+    """
+
+    model: Model
+    ctx: Context
+    preference: Preference
+    T: int
+    n_others: int
+    radius: float
+    x: list[Any]
+    u: list[Any]
+    x0: Any
+    others: Any
+    next_states: list[Any]
+    defects: list[Any]
+    collision: list[Any]
+    residuals: list[list[Any]]
+
+    @property
+    def K(self) -> int:
+        return self.preference.K
+
+    def n_residuals(self, k: int) -> int:
+        """Number of residuals of level ``k`` per stage."""
+        return int(self.residuals[k][0].shape[0])
+
+
+def player_pieces(
+    model: Model,
+    ctx: Context,
+    preference: Preference,
+    T: int,
+    n_others: int,
+    radius: float,
+    *,
+    others: Any | None = None,
+    name: str = "",
+) -> PlayerPieces:
+    """Symbolic pieces of one player's problem (see :class:`PlayerPieces`).
+
+    ``radius`` [m] is the collision radius the player keeps from every other player; ``others``
+    (``(2 * n_others, T)`` SX) replaces the others' position parameter, e.g. by another
+    player's own position expressions in a coupled formulation."""
+    if T < 1:
+        raise ValueError(f"horizon T must be >= 1, got {T!r}")
+    n, m = model.state_dim, model.control_dim
+    x = [ca.SX.sym(f"{name}x{t}", n) for t in range(T + 1)]
+    u = [ca.SX.sym(f"{name}u{t}", m) for t in range(T)]
+    x0 = ca.SX.sym(f"{name}x0p", n)
+    if others is None:
+        others = ca.SX.sym(f"{name}others", 2 * n_others, T)
+    next_states, defects, collision = [], [], []
+    residuals: list[list[Any]] = [[] for _ in preference.objectives]
+    for t in range(T):
+        xn = model.step(x[t], u[t])
+        next_states.append(xn)
+        defects.append(x[t + 1] - xn)
+        p = model.position(xn)
+        col = [collision_residual(p, (others[2 * j, t], others[2 * j + 1, t]), radius) for j in range(n_others)]
+        collision.append(ca.vertcat(*col) if col else ca.SX(0, 1))
+        for k, objective in enumerate(preference.objectives):
+            residuals[k].append(ca.vertcat(*objective.residuals(ctx, xn, u[t])))
+    return PlayerPieces(model, ctx, preference, T, n_others, float(radius), x, u, x0, others,
+                        next_states, defects, collision, residuals)
+
+
+# -- one level's NLP ---------------------------------------------------------------------------
+
+
+def default_solver_options(solver: str) -> dict[str, Any]:
+    """Options tuned for these small, warm-started problems (see the module notes)."""
+    if solver == "ipopt":
+        return {
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.max_iter": 200,
+            "ipopt.tol": 1e-6,
+            "ipopt.acceptable_tol": 1e-4,
+            "ipopt.acceptable_iter": 5,
+            "ipopt.mu_strategy": "adaptive",
+        }
+    if solver == "fatrop":
+        return {
+            "print_time": False,
+            "fatrop": {"print_level": 0, "max_iter": 200, "tol": 1e-6},
+        }
+    if solver == "sqp":
+        return {
+            "print_time": False,
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+            "qpsol": "qrqp",
+            "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
+            "max_iter": 50,
+            "convexify_strategy": "regularize",
+        }
+    raise ValueError(f"unknown solver {solver!r}; expected one of {SOLVERS}")
+
+
+@dataclass
+class LevelResult:
+    """The outcome of one level solve.
+
+    ``X`` ``(T + 1, n)`` states, ``U`` ``(T, m)`` controls, ``value`` the level's violation on
+    ``(X, U)`` (the squared hinge, recomputed numerically), ``success`` whether the solver
+    reported success and the trajectory is feasible, ``status`` the solver's return status,
+    ``iterations``, ``time`` the wall time of the solver call [s]."""
+
+    X: np.ndarray
+    U: np.ndarray
+    value: float
+    success: bool
+    status: str
+    iterations: int
+    time: float
+    w: np.ndarray | None = None
+    lam_g: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+    skipped: bool = False
+
+
+class LevelProblem:
+    """The NLP of level ``k`` of one player, built once (see the module docstring).
+
+    ``solve(x0, others, bounds, guess)`` solves it for the measured state ``x0`` ``(n,)``, the
+    others' positions ``others`` ``(n_others, T, 2)`` [m] at steps ``1 .. T``, the earlier levels'
+    bounds ``bounds`` ``(k,)`` (``y_j* + tol_j``) and an initial guess."""
+
+    def __init__(self, pieces: PlayerPieces, k: int, solver: str = "ipopt", options: Mapping[str, Any] | None = None):
+        if not 0 <= k < pieces.K:
+            raise ValueError(f"level k must be in [0, {pieces.K - 1}], got {k!r}")
+        t0 = time.perf_counter()
+        self.pieces, self.k, self.solver_name = pieces, k, solver
+        model, T = pieces.model, pieces.T
+        n, m, nc = model.state_dim, model.control_dim, k
+        self.n, self.m, self.nc, self.T = n, m, nc, T
+        self.ns_levels = [pieces.n_residuals(j) for j in range(k + 1)]
+        ns = sum(self.ns_levels)
+        self.ns = ns
+        c = [ca.SX.sym(f"c{t}", nc) for t in range(T + 1)]
+        s = [ca.SX.sym(f"s{t}", ns) for t in range(T)]
+        w, g, lbg, ubg, lbw, ubw = [], [], [], [], [], []
+        u_lo, u_hi = model.control_low.tolist(), model.control_high.tolist()
+        x_lo, x_hi = [-np.inf] * n, [np.inf] * n
+        if model.speed_bounds is not None:  # the bicycle's speed state
+            x_lo[3], x_hi[3] = model.speed_bounds
+        f = 0
+        self._ng_stage: list[int] = []
+        for t in range(T):
+            w += [pieces.x[t], c[t], pieces.u[t], s[t]]
+            lbw += (x_lo if t > 0 else [-np.inf] * n) + [-np.inf] * nc + u_lo + [-np.inf] * ns
+            ubw += (x_hi if t > 0 else [np.inf] * n) + [np.inf] * nc + u_hi + [np.inf] * ns
+            # gap-closing constraints first (fatrop's stage layout)
+            sq = [ca.sumsqr(s[t][self._slice(j)]) for j in range(nc)]
+            g += [pieces.defects[t], c[t + 1] - c[t] - ca.vertcat(*sq) if nc else ca.SX(0, 1)]
+            lbg += [0.0] * (n + nc)
+            ubg += [0.0] * (n + nc)
+            if t == 0:
+                g += [pieces.x[0] - pieces.x0, c[0]]
+                lbg += [0.0] * (n + nc)
+                ubg += [0.0] * (n + nc)
+            res = ca.vertcat(*[pieces.residuals[j][t] for j in range(k + 1)])
+            g += [s[t] - res, -pieces.collision[t]]
+            lbg += [0.0] * (ns + pieces.n_others)
+            ubg += [np.inf] * (ns + pieces.n_others)
+            f += ca.sumsqr(s[t][self._slice(k)])
+        w += [pieces.x[T], c[T]]
+        lbw += x_lo + [-np.inf] * nc
+        ubw += x_hi + [np.inf] * nc
+        g += [c[T]]
+        lbg += [-np.inf] * nc
+        ubg += [np.inf] * nc  # replaced by the bounds at solve time
+        self._w = ca.vertcat(*w)
+        self._g = ca.vertcat(*g)
+        self.nw, self.ng = int(self._w.shape[0]), int(self._g.shape[0])
+        self._lbw, self._ubw = np.array(lbw, float), np.array(ubw, float)
+        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
+        self._p = ca.vertcat(pieces.x0, ca.vec(pieces.others))
+        nlp = {"x": self._w, "p": self._p, "f": f, "g": self._g}
+        opts = default_solver_options(solver)
+        for key, value in (options or {}).items():
+            if isinstance(value, Mapping) and isinstance(opts.get(key), Mapping):
+                opts[key] = {**opts[key], **value}
+            else:
+                opts[key] = value
+        plugin = "sqpmethod" if solver == "sqp" else solver
+        if solver == "fatrop":
+            opts.setdefault("structure_detection", "manual")
+            opts.setdefault("N", T)
+            opts.setdefault("nx", [n + nc] * (T + 1))
+            opts.setdefault("nu", [m + ns] * T + [0])
+            opts.setdefault("ng", [n + nc + ns + pieces.n_others] + [ns + pieces.n_others] * (T - 1) + [nc])
+        self.solver = ca.nlpsol(f"level{k}", plugin, nlp, opts)
+        # index maps into w: per stage offsets
+        stride = n + nc + m + ns
+        self._stride = stride
+        idx = np.arange(T * stride).reshape(T, stride)
+        self.ix = np.vstack([idx[:, :n], T * stride + np.arange(n)[None, :]])  # (T+1, n)
+        self.ic = np.vstack([idx[:, n:n + nc], T * stride + n + np.arange(nc)[None, :]])  # (T+1, nc)
+        self.iu = idx[:, n + nc:n + nc + m]  # (T, m)
+        self.is_ = idx[:, n + nc + m:]  # (T, ns)
+        self.ub_rows = np.arange(self.ng - nc, self.ng)  # rows of c_T <= bounds
+        self._residual_fn = ca.Function("res", [self._w, self._p], [ca.horzcat(*[ca.vertcat(
+            *[pieces.residuals[j][t] for j in range(k + 1)]) for t in range(T)])])
+        self.build_time = time.perf_counter() - t0
+
+    def _slice(self, j: int) -> slice:
+        start = sum(self.ns_levels[:j])
+        return slice(start, start + self.ns_levels[j])
+
+    # -- numeric helpers -----------------------------------------------------------------
+
+    def params(self, x0: np.ndarray, others: np.ndarray) -> np.ndarray:
+        """Pack ``x0`` ``(n,)`` and ``others`` ``(n_others, T, 2)`` into ``p``."""
+        o = np.asarray(others, float).reshape(self.pieces.n_others, self.T, 2)
+        return np.concatenate([np.asarray(x0, float), o.transpose(1, 0, 2).reshape(-1)])
+
+    def pack(self, X: np.ndarray, U: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """A full primal guess from states ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``:
+        slacks at their optimum ``max(0, r)`` and running sums accordingly."""
+        w = np.zeros(self.nw)
+        w[self.ix] = X
+        w[self.iu] = U
+        r = np.asarray(self._residual_fn(w, p)).T  # (T, ns)
+        s = np.maximum(r, 0.0)
+        w[self.is_] = s
+        if self.nc:
+            per = np.stack([np.sum(s[:, self._slice(j)] ** 2, axis=1) for j in range(self.nc)], axis=1)
+            w[self.ic] = np.vstack([np.zeros((1, self.nc)), np.cumsum(per, axis=0)])
+        return w
+
+    def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return w[self.ix], w[self.iu]
+
+    def solve(
+        self,
+        x0: np.ndarray,
+        others: np.ndarray,
+        bounds: Sequence[float],
+        X: np.ndarray,
+        U: np.ndarray,
+        lam_g: np.ndarray | None = None,
+        lam_x: np.ndarray | None = None,
+    ) -> LevelResult:
+        """Solve from the guess ``(X, U)`` (and dual guesses, if given)."""
+        p = self.params(x0, others)
+        w0 = self.pack(X, U, p)
+        ubg = self._ubg.copy()
+        ubg[self.ub_rows] = np.asarray(bounds, float)
+        args = dict(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=ubg)
+        if lam_g is not None:
+            args["lam_g0"] = lam_g
+        if lam_x is not None:
+            args["lam_x0"] = lam_x
+        t0 = time.perf_counter()
+        try:
+            sol = self.solver(**args)
+            stats = self.solver.stats()
+        except RuntimeError as err:  # a solver crash is a failure, never an exception
+            return LevelResult(X, U, np.inf, False, f"error: {err}", 0, time.perf_counter() - t0)
+        elapsed = time.perf_counter() - t0
+        w = np.asarray(sol["x"]).ravel()
+        Xs, Us = self.unpack(w)
+        return LevelResult(
+            Xs, Us, float(sol["f"]), bool(stats.get("success", False)), str(stats.get("return_status", "")),
+            int(stats.get("iter_count", 0)), elapsed, w, np.asarray(sol["lam_g"]).ravel(),
+            np.asarray(sol["lam_x"]).ravel())

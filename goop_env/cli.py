@@ -1,0 +1,73 @@
+"""The ``goop`` command: ``goop scenarios``, ``goop rollout``, ``goop replay``, ``goop benchmark``,
+``goop train``, ``goop evaluate``.
+
+Every subcommand lives in a module that provides ``add_parser(subparsers) -> ArgumentParser``;
+the parser it returns sets ``run=`` (a function ``run(args) -> int``) with ``set_defaults``. The
+modules are listed in :data:`COMMANDS` and imported when the command line is parsed, so they
+must be light at import time (import CasADi, torch, ... inside ``run``).
+
+Bad input (an unknown scenario, policy, agent or flag value, an unwritable path) is reported as
+one line ``goop: error: ...`` on stderr with exit status 2: a command raises :class:`UsageError`
+or ``ValueError`` and :func:`main` turns it into that line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+__all__ = ["COMMANDS", "UsageError", "main", "build_parser"]
+
+# command name -> module providing add_parser(subparsers)
+COMMANDS: dict[str, str] = {
+    "scenarios": "goop_env.commands.scenarios",
+    "rollout": "goop_env.commands.rollout",
+    "replay": "goop_env.commands.replay",
+    "benchmark": "agents.benchmark",
+    "train": "agents.training",
+    "evaluate": "agents.evaluation",
+}
+
+
+class UsageError(ValueError):
+    """A bad command-line value; printed as one line, exit status 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="goop",
+        description="goop: games of ordered preference on the road (ambulance and cars).",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, module in COMMANDS.items():
+        try:
+            mod = importlib.import_module(module)
+        except ModuleNotFoundError as err:  # a command whose module is not there yet
+            if err.name and module.startswith(err.name):
+                continue
+            raise
+        mod.add_parser(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "run", None) is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args.run(args) or 0)
+    except (UsageError, ValueError, OSError) as err:
+        print(f"goop: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("goop: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
