@@ -68,7 +68,7 @@ class Road:
         c, s, n = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
         if spec.layout == "two_way":
             self._add("a", "b", StraightLane([0.0, 0.0], [length, 0.0], width=width, line_types=(c, s)))
-            self._add("b", "a", StraightLane([length, width], [0.0, width], width=width, line_types=(n, c)))
+            self._add("b", "a", StraightLane([length, width], [0.0, width], width=width, line_types=(c, n)))
         else:
             for i in range(spec.n_lanes):
                 types = (c if i == 0 else s, c if i == spec.n_lanes - 1 else n)
