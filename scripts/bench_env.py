@@ -1,0 +1,71 @@
+"""Environment speed: parallel-API steps per second of ``goop/Highway-v0`` with random actions,
+next to highway-env's own ``two-way-v0`` (policy and simulation frequency 10 Hz), in one run.
+
+    python scripts/bench_env.py            # 20,000 goop steps, 2,000 highway-env steps, 3 repeats
+    python scripts/bench_env.py --quick    # a few seconds
+
+A "step" is one call of ``step`` (all three agents advance by dt = 0.1 s in goop; the ego
+vehicle and the traffic advance by 0.1 s in highway-env). Random actions are drawn before the
+timed loop; resets are inside it (an episode ends every T_g = 80 steps). The best of the repeats
+is reported for each env, and their ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+
+def goop_rate(steps: int) -> float:
+    from goop_env import parallel_env
+
+    env = parallel_env("highway")
+    rng = np.random.default_rng(0)
+    low, high = env.model.control_low, env.model.control_high
+    actions = [{a: rng.uniform(low, high) for a in env.possible_agents} for _ in range(steps)]
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for act in actions:
+        if not env.agents:
+            env.reset()
+        env.step(act)
+    return steps / (time.perf_counter() - t0)
+
+
+def highway_env_rate(steps: int) -> float:
+    import gymnasium as gym
+    import highway_env  # noqa: F401  (registers the envs)
+
+    env = gym.make("two-way-v0", config={"policy_frequency": 10, "simulation_frequency": 10})
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    t0 = time.perf_counter()
+    for act in actions:
+        _, _, terminated, truncated, _ = env.step(act)
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="fewer steps (a few seconds)")
+    parser.add_argument("--repeats", type=int, default=None)
+    args = parser.parse_args(argv)
+    goop_steps, he_steps = (5000, 500) if args.quick else (20000, 2000)
+    repeats = args.repeats or (2 if args.quick else 3)
+    goop = max(goop_rate(goop_steps) for _ in range(repeats))
+    he = max(highway_env_rate(he_steps) for _ in range(repeats))
+    print(f"goop/Highway-v0 (3 agents, parallel API): {goop:10,.0f} steps/s")
+    print(f"highway-env two-way-v0 (10 Hz):          {he:10,.0f} steps/s")
+    print(f"ratio goop / highway-env:                {goop / he:10.1f}x")
+    print(f"targets: >= 20,000 steps/s ({'met' if goop >= 20000 else 'NOT met'}), "
+          f">= 30x highway-env ({'met' if goop / he >= 30 else 'NOT met'})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

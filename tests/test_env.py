@@ -1,0 +1,176 @@
+"""The parallel environment: PettingZoo API conformance, spaces, rewards, termination, bad input."""
+
+import numpy as np
+import pettingzoo
+import pytest
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
+
+import goop_env
+from goop_env import GoopEnv
+from goop_env.env import joint_state
+from goop_env.scenarios import SCENARIOS
+
+NAMES = sorted(SCENARIOS)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_parallel_api(name):
+    parallel_api_test(goop_env.parallel_env(name), num_cycles=60)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_parallel_seed(name):
+    parallel_seed_test(lambda: goop_env.parallel_env(name, perturb=True))
+
+
+def test_aec_api():
+    api_test(goop_env.env("highway"), num_cycles=40)
+
+
+@pytest.mark.parametrize("env_id", ["goop/Highway-v0", "goop/City-v0", "goop/Overtake-v0", "goop/OvertakeK2-v0"])
+def test_registered_ids(env_id):
+    if not hasattr(pettingzoo, "make"):
+        pytest.skip("this pettingzoo version has no registry")
+    env = pettingzoo.make("parallel", env_id)
+    obs, _ = env.reset(seed=0)
+    assert set(obs) == set(env.possible_agents)
+
+
+def test_spaces_identical_and_cached():
+    env = GoopEnv("highway")
+    obs_spaces = [env.observation_space(a) for a in env.possible_agents]
+    act_spaces = [env.action_space(a) for a in env.possible_agents]
+    assert all(s is obs_spaces[0] for s in obs_spaces) and all(s is act_spaces[0] for s in act_spaces)
+    assert env.observation_space("car_0") is env.observation_space("car_0")
+    assert env.action_space("ambulance").shape == (2,)
+
+
+def test_observation_carries_joint_state_ego_first_and_role():
+    env = GoopEnv("highway")
+    obs, _ = env.reset(seed=0)
+    n = env.model.state_dim
+    for agent in env.possible_agents:
+        o = obs[agent]
+        assert env.observation_space(agent).contains(o)
+        np.testing.assert_allclose(o[:n], env.joint_state()[env.possible_agents.index(agent)])
+        np.testing.assert_allclose(joint_state(o, agent, env.possible_agents, n), env.joint_state())
+        assert o[n] == (1.0 if agent == "ambulance" else 0.0)
+        np.testing.assert_allclose(o[-3:-1], env.scenario.player(agent).goal)
+        assert o[-1] == 0.0
+
+
+def test_violations_and_rewards_are_per_level_and_deterministic():
+    def run():
+        env = GoopEnv("city")
+        env.reset(seed=3)
+        rng = np.random.default_rng(3)
+        out = []
+        while env.agents:
+            _, rew, _, _, infos = env.step({a: rng.uniform(-4, 4, 2) for a in env.agents})
+            out.append((rew, {a: infos[a]["violations"].copy() for a in infos}))
+        return out
+
+    first, second = run(), run()
+    assert len(first) == len(second)
+    for (r1, v1), (r2, v2) in zip(first, second):
+        assert r1 == r2
+        for a in v1:
+            np.testing.assert_array_equal(v1[a], v2[a])
+    env = GoopEnv("city")
+    assert all(len(first[0][1][a]) == env.scenario.player(a).preference.K for a in env.possible_agents)
+
+
+def test_truncates_at_game_length():
+    env = GoopEnv("overtake", max_cycles=7)
+    env.reset(seed=0)
+    steps = 0
+    while env.agents:
+        _, _, term, trunc, _ = env.step({a: np.zeros(2) for a in env.agents})
+        steps += 1
+    assert steps == 7 and all(trunc.values()) and not any(term.values())
+
+
+def test_collision_terminates_and_is_penalised():
+    env = GoopEnv("highway")
+    env.reset(seed=0)
+    # ambulance (12 m/s) drives into car_0 (8 m/s, 18 m ahead) if the car brakes and nobody steers
+    for _ in range(200):
+        obs, rew, term, trunc, infos = env.step({a: np.array([-4.0 if a == "car_0" else 0.0, 0.0]) for a in env.agents})
+        if not env.agents:
+            break
+    assert all(term.values()) and infos["ambulance"]["collision"] and infos["car_0"]["collision"]
+    assert rew["ambulance"] < -(2 ** 2)
+    assert not infos["car_1"]["collision"]
+
+
+def test_state_is_global():
+    env = GoopEnv("highway")
+    env.reset(seed=0)
+    env.step({a: np.ones(2) for a in env.agents})
+    s = env.state()
+    assert s.shape == env.state_space.shape
+    np.testing.assert_allclose(s[:-1], env.joint_state().ravel())
+    assert s[-1] == pytest.approx(env.dt)
+
+
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        ({"ambulance": np.zeros(3)}, "ambulance"),
+        ({"ambulance": np.array([np.nan, 0.0])}, "finite"),
+        ({"ambulance": np.array([np.inf, 0.0])}, "finite"),
+        ({"ambulance": "fast"}, "ambulance"),
+        ({"truck": np.zeros(2)}, "truck"),
+    ],
+)
+def test_bad_actions_raise_and_env_stays_usable(bad, match):
+    env = GoopEnv("highway")
+    env.reset(seed=0)
+    before = env.joint_state()
+    actions = {a: np.zeros(2) for a in env.agents}
+    actions.update(bad)
+    with pytest.raises(ValueError, match=match):
+        env.step(actions)
+    np.testing.assert_array_equal(env.joint_state(), before)
+    env.step({a: np.zeros(2) for a in env.agents})  # still usable
+    assert env.t == 1
+
+
+def test_missing_and_finished_agents_raise():
+    env = GoopEnv("highway", max_cycles=1)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="missing"):
+        env.step({"ambulance": np.zeros(2)})
+    env.step({a: np.zeros(2) for a in env.agents})
+    with pytest.raises(ValueError, match="done"):
+        env.step({"ambulance": np.zeros(2)})
+    env.reset(seed=0)
+    assert env.agents == env.possible_agents
+
+
+def test_out_of_bounds_actions_are_clipped():
+    env = GoopEnv("highway")
+    env.reset(seed=0)
+    env.step({a: np.array([100.0, -100.0]) for a in env.agents})
+    np.testing.assert_allclose(env.last_actions, np.tile(env.model.control_high * [1, -1], (3, 1)))
+
+
+def test_bad_constructor_arguments():
+    with pytest.raises(ValueError, match="unicorn"):
+        GoopEnv("unicorn")
+    with pytest.raises(ValueError, match="render_mode"):
+        GoopEnv("highway", render_mode="svg")
+    with pytest.raises(ValueError, match="max_cycles"):
+        GoopEnv("highway", max_cycles=0)
+
+
+def test_perturbation_varies_with_seed_and_repeats_under_it():
+    env = GoopEnv("overtake", perturb=True)
+    env.reset(seed=1)
+    a = env.joint_state()
+    env.reset(seed=1)
+    b = env.joint_state()
+    env.reset(seed=2)
+    c = env.joint_state()
+    np.testing.assert_array_equal(a, b)
+    assert not np.allclose(a, c)

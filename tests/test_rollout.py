@@ -1,0 +1,59 @@
+"""Scripted drivers and the shared rollout loop: every scenario runs to the end, reproducibly."""
+
+import json
+
+import numpy as np
+import pytest
+
+from agents import make_policies, parse_assignments
+from goop_env import GoopEnv
+from goop_env.rollout import RolloutRecord, rollout
+from goop_env.scenarios import SCENARIOS
+
+TEAM = "ambulance=scripted:lane,all=scripted:yield"
+
+
+def run(name, seed, perturb=False):
+    env = GoopEnv(name, perturb=perturb)
+    policies = make_policies(env, parse_assignments(TEAM, env.possible_agents))
+    return rollout(env, policies, seed=seed), env
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_scripted_rollout_runs_to_the_end_and_repeats(name):
+    first, env = run(name, seed=4, perturb=True)
+    second, _ = run(name, seed=4, perturb=True)
+    assert first.steps == env.T_g and not first.terminated
+    assert not any(first.collision.values())
+    np.testing.assert_array_equal(first.states_array, second.states_array)
+    assert first.violations == second.violations
+    assert first.states_array.shape == (env.T_g + 1, 3, env.model.state_dim)
+    assert first.actions_array.shape == (env.T_g, 3, env.model.control_dim)
+
+
+def test_yielding_car_pulls_over_for_the_ambulance():
+    record, env = run("highway", seed=0)
+    y = record.states_array[:, 1, 1]  # car_0 lateral position
+    assert y.min() < -1.5  # pulled toward the road edge (lane 0 centre is y = 0)
+
+
+def test_record_round_trips_through_json(tmp_path):
+    record, _ = run("city", seed=1)
+    path = tmp_path / "r.json"
+    record.save(path)
+    json.loads(path.read_text())
+    again = RolloutRecord.load(path)
+    assert again.steps == record.steps and again.states == record.states and again.policies == record.policies
+
+
+def test_assignments():
+    agents = ["ambulance", "car_0", "car_1"]
+    assert parse_assignments("all=scripted:lane,car_0=scripted:yield", agents)["car_0"] == "scripted:yield"
+    with pytest.raises(ValueError, match="truck"):
+        parse_assignments("truck=scripted", agents)
+    with pytest.raises(ValueError, match="car_1"):
+        parse_assignments("ambulance=scripted,car_0=scripted", agents)
+    with pytest.raises(ValueError, match="unicorn"):
+        make_policies(GoopEnv("highway"), parse_assignments("all=unicorn", agents))
+    with pytest.raises(ValueError, match="hover"):
+        make_policies(GoopEnv("highway"), parse_assignments("all=scripted:hover", agents))
