@@ -43,6 +43,7 @@ PolicyKind = Callable[..., dict[str, Policy]]
 # loaded when a policy needs them)
 POLICY_KINDS: dict[str, str | PolicyKind] = {
     "scripted": "agents.scripted:make_scripted",
+    "sb3": "agents.learned:make_sb3",
 }
 
 

@@ -1,0 +1,162 @@
+"""Stable-Baselines3 models behind the ``Policy`` protocol (policy kind ``sb3:PATH``).
+
+``goop rollout --policy ambulance=sb3:models/ambulance_ppo.zip,car_0=scripted:yield,...`` loads
+the model at ``PATH`` (written by ``goop train``) and acts with its deterministic action.
+
+A model file ``X.zip`` comes with ``X.json`` (its training config, see :mod:`agents.training`):
+the algorithm, the observation normalisation statistics of training (``VecNormalize``; the
+policy applies ``clip((obs - mean) / sqrt(var + eps), -clip, clip)``) and the control bounds
+the unit actions were rescaled to. Without the JSON file the algorithm is read from the zip and
+observations are used unnormalised.
+
+Actions: a model whose action space is the unit box ``[-1, 1]^m`` (the
+:class:`~goop_env.wrappers.SingleAgentEnv` route) is rescaled to the scenario's control bounds
+with :func:`~goop_env.wrappers.from_unit_action`; a model whose action space is the scenario's
+control box itself (the SuperSuit parameter-sharing route) acts in control units directly.
+
+A model whose observation or action space does not fit the scenario is refused with a
+``ValueError`` naming the file and both shapes; a missing file with a ``ValueError`` naming it.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from goop_env.wrappers import from_unit_action
+
+__all__ = ["ALGOS", "SB3Policy", "load_model", "make_sb3", "config_path"]
+
+# algorithm name -> SB3 class name
+ALGOS = {"ppo": "PPO", "sac": "SAC"}
+
+
+def config_path(model_path: str | Path) -> Path:
+    """The training config JSON beside a model: ``models/ambulance_ppo.zip`` -> ``models/ambulance_ppo.json``."""
+    path = Path(model_path)
+    return path.with_suffix(".json") if path.suffix == ".zip" else path.with_name(path.name + ".json")
+
+
+def load_model(path: str | Path) -> tuple[Any, dict[str, Any]]:
+    """Load the SB3 model at ``path`` (``.zip`` may be left out) and its config (``{}`` if none)."""
+    path = Path(path)
+    if not path.is_file() and path.suffix != ".zip" and path.with_name(path.name + ".zip").is_file():
+        path = path.with_name(path.name + ".zip")
+    if not path.is_file():
+        raise ValueError(f"sb3 model file {str(path)!r} not found (train one with `goop train`)")
+    config: dict[str, Any] = {}
+    cfg_file = config_path(path)
+    if cfg_file.is_file():
+        try:
+            config = json.loads(cfg_file.read_text())
+        except json.JSONDecodeError as err:
+            raise ValueError(f"sb3 model config {str(cfg_file)!r} is not valid JSON: {err}") from err
+    algo = config.get("algo") or _algo_from_zip(path)
+    if algo not in ALGOS:
+        raise ValueError(f"sb3 model {str(path)!r}: unknown algorithm {algo!r}; expected one of {sorted(ALGOS)}")
+    import stable_baselines3
+
+    cls = getattr(stable_baselines3, ALGOS[algo])
+    try:
+        model = cls.load(str(path), device="cpu")
+    except Exception as err:  # a corrupt or foreign zip: say which file
+        raise ValueError(f"cannot load sb3 model {str(path)!r} as {ALGOS[algo]}: {err}") from err
+    return model, config
+
+
+class SB3Policy:
+    """One agent driven by a loaded SB3 ``model`` (deterministic actions, in control units).
+
+    ``model`` and ``config`` are shared between the agents built from the same file."""
+
+    def __init__(self, env: Any, agent: str, path: str | Path, model: Any, config: dict[str, Any]):
+        if agent not in env.possible_agents:
+            raise ValueError(f"unknown agent {agent!r}; expected one of {env.possible_agents}")
+        self.agent, self.path, self.model, self.config = agent, str(path), model, config
+        self.low = np.asarray(env.model.control_low, dtype=float)
+        self.high = np.asarray(env.model.control_high, dtype=float)
+        self.unit_actions = _check_spaces(env, agent, self.path, model, config)
+        norm = config.get("obs_normalization")
+        self._mean = self._scale = None
+        if norm:
+            self._mean = np.asarray(norm["mean"], dtype=float)
+            self._scale = 1.0 / np.sqrt(np.asarray(norm["var"], dtype=float) + float(norm["epsilon"]))
+            self._clip = float(norm["clip"])
+        self.decisions = 0
+
+    def reset(self, seed: int | None = None) -> None:
+        self.decisions = 0  # deterministic actions: nothing to seed
+
+    def act(self, observation: np.ndarray) -> np.ndarray:
+        obs = np.asarray(observation, dtype=float)
+        if self._mean is not None:
+            obs = np.clip((obs - self._mean) * self._scale, -self._clip, self._clip)
+        action, _ = self.model.predict(obs.astype(np.float32), deterministic=True)
+        self.decisions += 1
+        action = np.asarray(action, dtype=float).reshape(-1)
+        if self.unit_actions:
+            return from_unit_action(action, self.low, self.high)
+        return np.clip(action, self.low, self.high)
+
+    def stats(self) -> dict[str, Any]:
+        return {"model": self.path, "algo": self.config.get("algo"), "decisions": self.decisions}
+
+
+def make_sb3(env: Any, agents: list[str], option: str | None = None, **ignored: Any) -> dict[str, SB3Policy]:
+    """Policy kind ``sb3``: ``option`` is the model path (``sb3:models/ambulance_ppo.zip``); the
+    agents assigned to it share one loaded model."""
+    if not option:
+        raise ValueError(f"policy 'sb3' for agent(s) {agents} needs a model path: sb3:PATH")
+    model, config = load_model(option)
+    return {a: SB3Policy(env, a, option, model, config) for a in agents}
+
+
+# -- helpers --------------------------------------------------------------------------------
+
+
+def _algo_from_zip(path: Path) -> str | None:
+    """Guess the algorithm from the policy class recorded in an SB3 zip."""
+    try:
+        with zipfile.ZipFile(path) as archive:
+            data = archive.read("data").decode("utf-8", "replace")
+    except (zipfile.BadZipFile, KeyError, OSError) as err:
+        raise ValueError(f"{str(path)!r} is not an SB3 model zip: {err}") from err
+    for algo in ALGOS:
+        if f"stable_baselines3.{algo}." in data:
+            return algo
+    return None
+
+
+def _check_spaces(env: Any, agent: str, path: str, model: Any, config: dict[str, Any]) -> bool:
+    """Refuse a model that does not fit ``env``; return whether its actions are unit actions."""
+    obs_shape = tuple(env.observation_space(agent).shape)
+    act_space = env.action_space(agent)
+    m_obs, m_act = model.observation_space, model.action_space
+    unit = m_act.shape == act_space.shape and np.allclose(m_act.low, -1.0) and np.allclose(m_act.high, 1.0)
+    native = m_act.shape == act_space.shape and np.allclose(m_act.low, act_space.low) and np.allclose(m_act.high, act_space.high)
+    if tuple(m_obs.shape) != obs_shape or not (unit or native):
+        raise ValueError(
+            f"sb3 model {path!r} does not fit scenario {env.base_scenario.name!r} (agent {agent!r}): model observation "
+            f"shape {tuple(m_obs.shape)}, action shape {tuple(m_act.shape)} in [{m_act.low.tolist()}, {m_act.high.tolist()}]; "
+            f"scenario observation shape {obs_shape}, action shape {tuple(act_space.shape)} "
+            f"(unit box or [{act_space.low.tolist()}, {act_space.high.tolist()}])"
+        )
+    trained = config.get("control_low"), config.get("control_high")
+    if unit and trained[0] is not None and not (
+        np.allclose(trained[0], act_space.low) and np.allclose(trained[1], act_space.high)
+    ):
+        raise ValueError(
+            f"sb3 model {path!r} was trained with control bounds [{trained[0]}, {trained[1]}], but scenario "
+            f"{env.base_scenario.name!r} has [{act_space.low.tolist()}, {act_space.high.tolist()}]"
+        )
+    norm = config.get("obs_normalization")
+    if norm and len(norm.get("mean", [])) != obs_shape[0]:
+        raise ValueError(
+            f"sb3 model config {str(config_path(path))!r}: observation normalisation has {len(norm['mean'])} values, "
+            f"scenario observation shape is {obs_shape}"
+        )
+    return bool(unit and not native)

@@ -1,0 +1,197 @@
+"""A single-agent Gymnasium view of the game, and SuperSuit parameter sharing over all agents.
+
+``SingleAgentEnv(scenario, agent="ambulance", others="scripted:yield")``: one agent (the
+*learner*) acts through ``step(action)``; every other agent follows a fixed policy (scripted, a
+planner, or a trained model) chosen when the wrapper is built.
+
+Spaces:
+
+- **action**: ``Box(-1, 1, (m,), float32)``, rescaled affinely to the model's control bounds:
+  ``u = low + (a + 1) / 2 * (high - low)``, so ``a = -1`` is ``control_low``, ``a = +1`` is
+  ``control_high`` and ``a = 0`` their midpoint (zero control for the symmetric bounds of both
+  built-in models: ``(ax, ay)`` in ``[-accel_max, accel_max]`` [m/s^2] for the double
+  integrator, ``(accel [m/s^2], steer [rad])`` for the bicycle). Actions outside ``[-1, 1]`` are
+  clipped; a wrong shape or a non-finite value raises ``ValueError`` naming the agent.
+- **observation**: the learner's observation exactly as :class:`~goop_env.env.GoopEnv` gives
+  it (its own vehicle first, then the others, role flags, its goal and the time; shape
+  ``(N * (n + 1) + 3,)``), as ``float32``. SB3 casts observations to ``float32`` tensors anyway
+  and recommends ``float32`` spaces; positions up to a few hundred metres keep ~1e-5 m precision.
+  No scaling happens here: training normalises observations with ``VecNormalize`` and ships its
+  statistics beside the model (see :mod:`agents.training`).
+
+Reward: the learner's environment reward unchanged: ``-sum_k 2^(K-k) v_k / (v_k + c_k)`` per step
+(its per-level violations ``v_k``, highest priority weighted most), plus the environment's
+collision penalty ``-2^K * (T_g - t + 1)``. Termination and truncation are the game's: a
+collision terminates, the game length ``T_g`` truncates. ``info`` is the learner's ``infos``
+entry (per-level ``violations``, ``collision``, ``goal_distance``, ...).
+
+Seeding: ``reset(seed=s)`` seeds the environment with ``s`` and every other policy with a seed
+drawn from the wrapper's own generator (seeded by ``s``), so a seeded reset replays exactly.
+
+:func:`shared_vec_env` is the parameter-sharing route: SuperSuit turns the parallel env into a
+vector env with one entry per agent (all agents share one policy; the role flag in the
+observation tells the ambulance from the cars, and the identical spaces need no padding).
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Mapping
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from goop_env.env import GoopEnv
+from goop_env.scenarios import Scenario
+
+__all__ = ["SingleAgentEnv", "Others", "shared_vec_env", "to_unit_action", "from_unit_action"]
+
+# the other agents' policies: an assignment string ("scripted:yield", applied to all of them,
+# or "car_0=scripted:yield,car_1=lexibr"), a mapping agent -> policy name or Policy, or a
+# callable building {agent: Policy} from the GoopEnv
+Others = str | Mapping[str, Any] | Callable[[GoopEnv], Mapping[str, Any]]
+
+
+def from_unit_action(a: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Map an action in ``[-1, 1]^m`` (clipped) to control units in ``[low, high]``."""
+    a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
+    return low + 0.5 * (a + 1.0) * (high - low)
+
+
+def to_unit_action(u: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`from_unit_action`: control units to ``[-1, 1]^m``."""
+    return 2.0 * (np.asarray(u, dtype=float) - low) / (high - low) - 1.0
+
+
+class SingleAgentEnv(gym.Env):
+    """One agent of a :class:`GoopEnv` learns, the others follow fixed policies (module docstring).
+
+    Args:
+        scenario: a built-in scenario name or a :class:`Scenario`.
+        agent: the learner's agent id.
+        others: the other agents' policies (see :data:`Others`); policy names are resolved with
+            :func:`agents.base.make_policies` (imported at run time) with ``policy_options``.
+        perturb: sample a Monte Carlo variation of the initial states at every reset.
+        max_cycles: overrides the game length ``T_g`` [steps].
+        render_mode: ``None`` or ``"rgb_array"``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        scenario: str | Scenario = "highway",
+        agent: str = "ambulance",
+        others: Others = "scripted:lane",
+        *,
+        perturb: bool = False,
+        max_cycles: int | None = None,
+        render_mode: str | None = None,
+        policy_options: Mapping[str, Any] | None = None,
+    ):
+        self.game = GoopEnv(scenario, render_mode=render_mode, perturb=perturb, max_cycles=max_cycles)
+        if agent not in self.game.possible_agents:
+            raise ValueError(f"unknown learner agent {agent!r}; expected one of {self.game.possible_agents}")
+        self.agent = agent
+        self.render_mode = render_mode
+        self.metadata = {**SingleAgentEnv.metadata, "render_fps": self.game.metadata["render_fps"]}
+        self.other_agents = [a for a in self.game.possible_agents if a != agent]
+        self.others = self._build_others(others, dict(policy_options or {}))
+        self.low = np.asarray(self.game.model.control_low, dtype=float)
+        self.high = np.asarray(self.game.model.control_high, dtype=float)
+        m = self.game.model.control_dim
+        self.action_space = spaces.Box(-1.0, 1.0, (m,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, self.game.observation_space(agent).shape, np.float32)
+        self._last_obs: dict[str, np.ndarray] = {}
+
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario of the current episode (a Monte Carlo variation when perturbing)."""
+        return self.game.scenario
+
+    def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
+        super().reset(seed=seed)
+        observations, infos = self.game.reset(seed=seed, options=options)  # seed None: its generator goes on
+        for policy in self.others.values():
+            policy.reset(int(self.np_random.integers(2**31)))
+        self._last_obs = observations
+        return self._obs(observations[self.agent]), infos[self.agent]
+
+    def step(self, action: Any):
+        if not self.game.agents:
+            raise ValueError(f"episode of agent {self.agent!r} is over; call reset() before step()")
+        a = np.asarray(action, dtype=float)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action for agent {self.agent!r} must have shape {self.action_space.shape}, got {a.shape}: {action!r}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action for agent {self.agent!r} must be finite, got {a.tolist()!r}")
+        actions = {self.agent: from_unit_action(a, self.low, self.high)}
+        for other, policy in self.others.items():
+            actions[other] = policy.act(self._last_obs[other])
+        observations, rewards, terminations, truncations, infos = self.game.step(actions)
+        self._last_obs = observations
+        return (
+            self._obs(observations[self.agent]),
+            float(rewards[self.agent]),
+            bool(terminations[self.agent]),
+            bool(truncations[self.agent]),
+            infos[self.agent],
+        )
+
+    def render(self):
+        return self.game.render()
+
+    def close(self) -> None:
+        self.game.close()
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    def _obs(self, observation: np.ndarray) -> np.ndarray:
+        return np.asarray(observation, dtype=np.float32)
+
+    def _build_others(self, others: Others, options: dict[str, Any]) -> dict[str, Any]:
+        from agents.base import make_policies, parse_assignments  # goop_env must not import agents at import time
+
+        if callable(others) and not isinstance(others, (str, Mapping)):
+            built = dict(others(self.game))
+        elif isinstance(others, str):
+            text = others if "=" in others else f"all={others}"
+            built = make_policies(self.game, parse_assignments(text, self.other_agents), **options)
+        elif isinstance(others, Mapping):
+            names = {a: p for a, p in others.items() if isinstance(p, str)}
+            built = {a: p for a, p in others.items() if not isinstance(p, str)}
+            built.update(make_policies(self.game, names, **options) if names else {})
+        else:
+            raise ValueError(f"others must be a policy string, a mapping or a callable, got {others!r}")
+        unknown = sorted(set(built) - set(self.other_agents))
+        if unknown:
+            raise ValueError(f"policies given for agent(s) {unknown}, which are not other agents of learner {self.agent!r}")
+        missing = [a for a in self.other_agents if a not in built]
+        if missing:
+            raise ValueError(f"no policy for other agent(s) {missing} of learner {self.agent!r}")
+        for a, p in built.items():
+            if not (hasattr(p, "act") and hasattr(p, "reset")):
+                raise ValueError(f"policy for agent {a!r} must have act() and reset(), got {p!r}")
+        return {a: built[a] for a in self.other_agents}
+
+
+def shared_vec_env(
+    scenario: str | Scenario = "highway",
+    n_envs: int = 1,
+    *,
+    perturb: bool = False,
+    max_cycles: int | None = None,
+    num_cpus: int = 0,
+    base_class: str = "stable_baselines3",
+):
+    """Parameter sharing through SuperSuit: ``n_envs`` copies of the parallel env, each agent an
+    entry of one vector env (``n_envs * N`` entries) acting with one shared policy.
+
+    Observations and actions are the parallel env's own (float64, actions in control units).
+    ``base_class="stable_baselines3"`` returns an SB3 ``VecEnv``."""
+    if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
+        raise ValueError(f"n_envs must be a positive integer, got {n_envs!r}")
+    import supersuit as ss
+
+    vec = ss.pettingzoo_env_to_vec_env_v1(GoopEnv(scenario, perturb=perturb, max_cycles=max_cycles))
+    return ss.concat_vec_envs_v1(vec, n_envs, num_cpus=num_cpus, base_class=base_class)
