@@ -1,0 +1,167 @@
+"""Figures of a goop episode, after the paper's scenario figures (matplotlib, Agg backend).
+
+:func:`trajectory_figure` draws a :class:`~goop_env.rollout.RolloutRecord`:
+
+- top: the road (lanes, markings, road edges) with each vehicle's executed path (solid, a dot
+  every second, a square at its final position), the predictions the policies made along the
+  way (dashed, from ``record.overlays``, one per decision stage), the goals (x), collisions
+  (star), and each vehicle's preference order in the legend (highest priority first). The
+  lateral axis is stretched and points down, as in the videos;
+- bottom: speed [m/s], lateral offset from the own lane's centre [m] and the pairwise distances
+  [m] with the collision radius, over time [s].
+
+:func:`save_trajectory_figure` writes it atomically (PNG, or PDF / SVG by the suffix).
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["FIGURE_SUFFIXES", "check_figure_suffix", "trajectory_figure", "save_trajectory_figure"]
+
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+MAX_PREDICTION_STAGES = 20  # predictions drawn per agent (evenly spread over the episode)
+
+
+def check_figure_suffix(path: str | os.PathLike) -> str:
+    """The lower-case suffix of ``path`` if it is a supported figure format, else ``ValueError``."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in FIGURE_SUFFIXES:
+        raise ValueError(
+            f"unsupported figure format {suffix or '(no suffix)'!r} in {str(path)!r}; expected one of {list(FIGURE_SUFFIXES)}"
+        )
+    return suffix
+
+
+def trajectory_figure(record: Any):
+    """The figure of ``record`` (a ``RolloutRecord``), a ``matplotlib.figure.Figure``."""
+    from matplotlib.figure import Figure
+    from matplotlib.ticker import FuncFormatter
+
+    from goop_env.rendering import agent_colors
+    from goop_env.scenarios import scenario_from_dict
+
+    scenario = scenario_from_dict(record.scenario)
+    road, model = scenario.make_road(), scenario.make_model()
+    agents = list(record.agents)
+    colors = {a: tuple(c / 255 for c in rgb) for a, rgb in agent_colors(scenario).items()}
+    states = record.states_array  # (steps + 1, N, n)
+    times = np.arange(len(states)) * float(record.dt)
+
+    fig = Figure(figsize=(13, 7.5), layout="constrained")
+    grid = fig.add_gridspec(2, 3, height_ratios=[1.15, 1.0])
+    ax_road = fig.add_subplot(grid[0, :])
+    ax_speed, ax_lat, ax_dist = (fig.add_subplot(grid[1, j]) for j in range(3))
+
+    _draw_road(ax_road, road)
+    _draw_predictions(ax_road, record, colors)
+    every_second = max(1, round(1.0 / float(record.dt)))
+    for i, agent in enumerate(agents):
+        xy = states[:, i, :2]
+        order = " > ".join(record.preferences.get(agent, []))
+        label = f"{agent} ({record.policies.get(agent, '?')}):\n  {order}"
+        ax_road.plot(xy[:, 0], xy[:, 1], "-", color=colors[agent], lw=2.2, label=label)
+        ax_road.plot(xy[::every_second, 0], xy[::every_second, 1], "o", color=colors[agent], ms=3)
+        ax_road.plot(*xy[-1], "s", color=colors[agent], ms=8, mec="k")
+        ax_road.plot(*scenario.player(agent).goal, "x", color=colors[agent], ms=10, mew=2.5)
+    _mark_collisions(ax_road, states, scenario.collision_radius)
+    xs = states[:, :, 0]
+    x_lo, x_hi = float(xs.min()) - 10.0, float(xs.max()) + 10.0
+    ax_road.set_xlim(max(x_lo, -5.0), min(x_hi, road.length + 5.0))
+    ax_road.set_ylim(road.y_max + 1.5, road.y_min - 1.5)  # y down, as in the videos
+    ax_road.set_xlabel("x [m]")
+    ax_road.set_ylabel("y [m]")
+    outcome = "collision" if any(record.collision.values()) else "no collision"
+    ax_road.set_title(
+        f"{scenario.name}: seed {record.seed}, {record.steps} steps ({record.steps * float(record.dt):.1f} s), {outcome}"
+        " -- executed paths solid (dot every 1 s), predictions dashed"
+    )
+    ax_road.plot([], [], "--", color="0.3", lw=1.0, label="predictions (per decision stage)")
+    ax_road.plot([], [], "x", color="0.3", ms=8, mew=2, label="goal")
+    ax_road.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, borderaxespad=0.0,
+                   title="agent (policy):\npreferences, highest first", title_fontsize=8)
+
+    for i, agent in enumerate(agents):
+        speed = [float(np.hypot(*model.velocity(x))) for x in states[:, i]]
+        lane = scenario.player(agent).lane
+        lateral = [float(road.lateral_offset(x[0], x[1], lane)) for x in states[:, i]]
+        ax_speed.plot(times, speed, color=colors[agent], label=agent)
+        ax_lat.plot(times, lateral, color=colors[agent], label=agent)
+    d_min = np.inf
+    for i, j in itertools.combinations(range(len(agents)), 2):
+        d = np.linalg.norm(states[:, i, :2] - states[:, j, :2], axis=1)
+        d_min = min(d_min, float(d.min()))
+        ax_dist.plot(times, d, color=colors[agents[i]], ls=(0, (6, 2)), label=f"{agents[i]} - {agents[j]}")
+        ax_dist.plot(times, d, color=colors[agents[j]], ls=(6, (6, 2)))
+    ax_dist.axhline(scenario.collision_radius, color="r", ls=":", lw=1.5, label=f"collision radius {scenario.collision_radius:g} m")
+    ax_dist.set_yscale("log")
+    ax_dist.set_ylim(bottom=max(min(0.5 * scenario.collision_radius, 0.8 * d_min), 1e-2))
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    ax_dist.yaxis.set_major_formatter(plain)
+    ax_dist.yaxis.set_minor_formatter(plain)
+    for ax, ylabel in ((ax_speed, "speed [m/s]"), (ax_lat, "lateral offset from own lane centre [m]"),
+                       (ax_dist, "pairwise distance [m]")):
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    return fig
+
+
+def save_trajectory_figure(record: Any, path: str | os.PathLike, dpi: int = 110) -> Path:
+    """Draw ``record`` and save it to ``path`` atomically (format by suffix: PNG, PDF, SVG)."""
+    from goop_env.video import atomic_output
+
+    suffix = check_figure_suffix(path)
+    fig = trajectory_figure(record)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, format=suffix[1:], dpi=dpi)
+    return Path(path)
+
+
+def _draw_road(ax: Any, road: Any) -> None:
+    from matplotlib.patches import Rectangle
+
+    ax.set_facecolor((0.80, 0.87, 0.78))  # off road
+    for k, lane in enumerate(road.lanes):
+        centre, width = float(road.centres_y[k]), float(road.widths[k])
+        ax.add_patch(Rectangle((0.0, centre - width / 2), road.length, width, color="0.72", zorder=0))
+        arrow = "\u2192" if road.directions[k] > 0 else "\u2190"
+        ax.text(2.0, centre, f"lane {k} {arrow}", fontsize=7, va="center", color="0.3", zorder=1)
+    for y in (road.y_min, road.y_max):
+        ax.plot([0.0, road.length], [y, y], "-", color="0.25", lw=1.5, zorder=1)
+    for y in sorted(set(np.round(road.centres_y[:-1] + road.widths[:-1] / 2, 6)) - {round(road.y_max, 6)}):
+        ax.plot([0.0, road.length], [y, y], "--", color="white", lw=1.5, zorder=1)
+
+
+def _draw_predictions(ax: Any, record: Any, colors: dict[str, tuple[float, ...]]) -> None:
+    """Dashed predictions, one per decision stage (a stage = the overlays changed)."""
+    for agent in record.agents:
+        stages, last = [], None
+        for overlay in record.overlays:
+            path = (overlay or {}).get("predictions", {}).get(agent)
+            if path and path != last:
+                stages.append(np.asarray(path, dtype=float).reshape(-1, 2))
+            last = path
+        if len(stages) > MAX_PREDICTION_STAGES:
+            keep = np.linspace(0, len(stages) - 1, MAX_PREDICTION_STAGES).round().astype(int)
+            stages = [stages[k] for k in keep]
+        for path in stages:
+            ax.plot(path[:, 0], path[:, 1], "--", color=colors[agent], lw=1.0, alpha=0.6)
+
+
+def _mark_collisions(ax: Any, states: np.ndarray, radius: float) -> None:
+    positions = states[:, :, :2]
+    N = positions.shape[1]
+    for i, j in itertools.combinations(range(N), 2):
+        d = np.linalg.norm(positions[:, i] - positions[:, j], axis=1)
+        hits = np.flatnonzero(d < radius)
+        if len(hits):
+            k = hits[0]
+            mid = 0.5 * (positions[k, i] + positions[k, j])
+            ax.plot(*mid, "*", color="red", ms=16, mec="k", label="collision", zorder=5)
