@@ -25,6 +25,13 @@ collision penalty ``-2^K * (T_g - t + 1)``. Termination and truncation are the g
 collision terminates, the game length ``T_g`` truncates. ``info`` is the learner's ``infos``
 entry (per-level ``violations``, ``collision``, ``goal_distance``, ...).
 
+Optional progress shaping (``progress_shaping=c > 0``, off by default): the reward above is
+nearly flat far from the goal (``reach_goal``'s normalised violation is ~1 at 100 m and more),
+so for training one may add the potential-based term ``gamma * Phi(s') - Phi(s)`` with
+``Phi(s) = -c * goal_distance(s)`` [c per metre] (Ng, Harada & Russell 1999: it leaves the
+optimal policies of the discounted problem unchanged). ``info["env_reward"]`` is then the
+unshaped reward; evaluations always use the environment's own metrics.
+
 Seeding: ``reset(seed=s)`` seeds the environment with ``s`` and every other policy with a seed
 drawn from the wrapper's own generator (seeded by ``s``), so a seeded reset replays exactly.
 
@@ -88,7 +95,14 @@ class SingleAgentEnv(gym.Env):
         max_cycles: int | None = None,
         render_mode: str | None = None,
         policy_options: Mapping[str, Any] | None = None,
+        progress_shaping: float = 0.0,
+        gamma: float = 0.99,
     ):
+        if not (np.isfinite(progress_shaping) and progress_shaping >= 0.0):
+            raise ValueError(f"progress_shaping must be a finite number >= 0, got {progress_shaping!r}")
+        if not (0.0 < gamma <= 1.0):
+            raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
+        self.progress_shaping, self.gamma = float(progress_shaping), float(gamma)
         self.game = GoopEnv(scenario, render_mode=render_mode, perturb=perturb, max_cycles=max_cycles)
         if agent not in self.game.possible_agents:
             raise ValueError(f"unknown learner agent {agent!r}; expected one of {self.game.possible_agents}")
@@ -115,6 +129,7 @@ class SingleAgentEnv(gym.Env):
         for policy in self.others.values():
             policy.reset(int(self.np_random.integers(2**31)))
         self._last_obs = observations
+        self._distance = float(infos[self.agent]["goal_distance"])
         return self._obs(observations[self.agent]), infos[self.agent]
 
     def step(self, action: Any):
@@ -130,12 +145,19 @@ class SingleAgentEnv(gym.Env):
             actions[other] = policy.act(self._last_obs[other])
         observations, rewards, terminations, truncations, infos = self.game.step(actions)
         self._last_obs = observations
+        info = infos[self.agent]
+        reward = float(rewards[self.agent])
+        if self.progress_shaping > 0.0:
+            distance = float(info["goal_distance"])
+            info = {**info, "env_reward": reward}
+            reward += self.progress_shaping * (self._distance - self.gamma * distance)
+            self._distance = distance
         return (
             self._obs(observations[self.agent]),
-            float(rewards[self.agent]),
+            reward,
             bool(terminations[self.agent]),
             bool(truncations[self.agent]),
-            infos[self.agent],
+            info,
         )
 
     def render(self):

@@ -1,0 +1,433 @@
+"""``goop evaluate``: teams of policies on the same seeded episodes, compared in one table.
+
+    goop evaluate --scenario highway --episodes 20 --perturb --output-folder out/eval \\
+        --policies "planner=all=lexibr;learned=ambulance=sb3:models/ambulance_ppo.zip,car_0=scripted:yield,car_1=scripted:lane"
+
+A *team* is ``NAME=ASSIGNMENTS`` (the assignments as ``goop rollout --policy`` takes them); teams
+are separated by ``;``. Episode ``i`` of every team uses seed ``--seed + i`` (the same Monte Carlo
+variation with ``--perturb``), played by :func:`goop_env.rollout.rollout`.
+
+Written into ``--output-folder``:
+
+- ``episodes.csv``: one row per (team, episode), appended as each episode finishes, so an
+  interrupted evaluation keeps them; a rerun with the same folder skips the episodes already
+  there (same team name, assignments, scenario, perturb and seed) unless ``--overwrite``;
+- ``summary.csv`` and ``summary.md``: per team, over its episodes: collision rate, ambulance
+  goal reached rate, ambulance time to goal [s] (mean over the episodes that reached it), its
+  closest distance to the goal [m], every agent's mean per-level violation (summed over an
+  episode, level 1 first), the decision time [ms] (wall time of the team's ``act`` calls in one
+  step, all its agents together: mean and max over steps) and the planner fallbacks; then a
+  lexicographic scorecard: per agent, teams ranked on (collision rate, level 1, level 2, ...),
+  each compared at the first of these where they differ by more than 1 % (relative, or 1e-6).
+
+The Markdown table is also printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import functools
+import json
+import math
+import os
+import re
+import shlex
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+__all__ = ["add_parser", "run", "parse_teams", "Team", "evaluate", "summarise", "scorecard"]
+
+RTOL, ATOL = 0.01, 1e-6  # tie tolerance of the lexicographic scorecard
+_TEAM_NAME = re.compile(r"^[A-Za-z0-9_.+-]+$")
+
+
+@dataclass(frozen=True)
+class Team:
+    """A named set of policy assignments (``{agent: "kind[:option]"}``)."""
+
+    name: str
+    assignments: dict[str, str]
+
+    @property
+    def spec(self) -> str:
+        return ",".join(f"{a}={p}" for a, p in self.assignments.items())
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "evaluate",
+        help="compare teams of policies on the same seeded episodes (Markdown and CSV table)",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--scenario", default="highway", help="built-in scenario name or TOML file (default: highway)")
+    p.add_argument("--policies", required=True, help='teams: "NAME=AGENT=POLICY,...;NAME=all=POLICY"')
+    p.add_argument("--episodes", type=int, default=20, help="episodes per team (default: 20)")
+    p.add_argument("--seed", type=int, default=0, help="seed of episode 0; episode i uses seed + i (default: 0)")
+    p.add_argument("--perturb", action="store_true", help="Monte Carlo variations of the initial states")
+    p.add_argument("--output-folder", default="out/eval", help="where episodes.csv and summary.{md,csv} go")
+    p.add_argument("--overwrite", action="store_true", help="start afresh instead of resuming episodes.csv")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--T", type=int, default=None, help="planner horizon [steps] (default: the scenario's)")
+    p.add_argument("--T_l", "--T-l", dest="T_l", type=int, default=None, help="planner turn length [steps]")
+    p.add_argument("--L", type=int, default=None, help="planner IBR iterations per stage")
+    p.add_argument("--epsilon", type=float, default=None, help="planner IBR convergence threshold")
+    p.add_argument("--padding", default=None, help="planner prediction padding: null or last")
+    p.set_defaults(run=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from agents.training import resolve_scenario
+
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be a positive integer, got {args.episodes!r}")
+    scenario = resolve_scenario(args.scenario)
+    teams = parse_teams(args.policies, scenario.agents)
+    options = {k: getattr(args, k) for k in ("T", "T_l", "L", "epsilon", "padding")}
+    if any(spec.startswith("sb3") for t in teams for spec in t.assignments.values()):
+        import torch
+
+        torch.set_num_threads(1)  # small policy networks; the machine is shared
+    rows = evaluate(scenario, teams, episodes=args.episodes, seed=args.seed, perturb=args.perturb,
+                    folder=Path(args.output_folder), overwrite=args.overwrite, progress=not args.quiet,
+                    policy_options=options, scenario_label=args.scenario)
+    command = "goop evaluate " + shlex.join(_argv_of(args))
+    markdown, table = summarise(rows, teams, scenario, command=command)
+    folder = Path(args.output_folder)
+    _atomic_write(folder / "summary.md", markdown)
+    _atomic_write(folder / "summary.csv", _csv_text(table))
+    print(markdown)
+    return 0
+
+
+def parse_teams(text: str, agents: Sequence[str]) -> list[Team]:
+    """``"A=all=lexibr;B=ambulance=sb3:m.zip,car_0=scripted:yield,car_1=scripted:lane"`` -> teams."""
+    from agents.base import parse_assignments
+
+    teams: list[Team] = []
+    for part in filter(None, (t.strip() for t in text.split(";"))):
+        name, sep, spec = part.partition("=")
+        name = name.strip()
+        if not sep or not spec.strip() or "=" not in spec:
+            raise ValueError(f"team {part!r} must look like NAME=AGENT=POLICY,... (e.g. planner=all=lexibr)")
+        if not _TEAM_NAME.match(name):
+            raise ValueError(f"team name {name!r} must be made of letters, digits and _.+-")
+        if any(t.name == name for t in teams):
+            raise ValueError(f"team name {name!r} given twice")
+        teams.append(Team(name, parse_assignments(spec, list(agents))))
+    if not teams:
+        raise ValueError(f"--policies {text!r} names no team; expected NAME=AGENT=POLICY,...;NAME=...")
+    return teams
+
+
+def evaluate(
+    scenario: Any,
+    teams: Sequence[Team],
+    *,
+    episodes: int,
+    seed: int = 0,
+    perturb: bool = False,
+    folder: Path,
+    overwrite: bool = False,
+    progress: bool = True,
+    policy_options: Mapping[str, Any] | None = None,
+    scenario_label: str | None = None,
+) -> list[dict[str, Any]]:
+    """Play every team on seeds ``seed .. seed + episodes - 1``, appending a row per episode to
+    ``folder/episodes.csv`` (skipping rows already there); return this evaluation's rows."""
+    from agents.base import make_policies
+    from goop_env.env import GoopEnv
+    from goop_env.rollout import rollout
+
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "episodes.csv"
+    label = scenario_label or scenario.name
+    fields = _fields(scenario)
+    done = {} if overwrite else _read_done(path, fields)
+    if overwrite and path.exists():
+        path.unlink()
+    seeds = [seed + i for i in range(episodes)]
+    todo = [(i, s, team) for i, s in enumerate(seeds) for team in teams
+            if _key(team.name, team.spec, label, perturb, s) not in done]
+    built: dict[str, tuple[Any, dict[str, Any], _Clock]] = {}
+    bar = None
+    if progress and todo:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), desc="evaluate", unit="episode")
+    new_file = not path.exists()
+    with open(path, "a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        if new_file:
+            writer.writeheader()
+            f.flush()
+        for i, s, team in todo:
+            if team.name not in built:
+                env = GoopEnv(scenario, perturb=perturb)
+                clock = _Clock()
+                policies = make_policies(env, team.assignments, **dict(policy_options or {}))
+                built[team.name] = (env, {a: _Timed(p, clock) for a, p in policies.items()}, clock)
+            env, policies, clock = built[team.name]
+            clock.reset()
+            start = time.perf_counter()
+            record = rollout(env, policies, seed=s, perturb=perturb, policy_names=team.assignments, on_step=clock.on_step)
+            wall = time.perf_counter() - start
+            row = _row(env, record, team, label, perturb, i, s, clock, wall)
+            writer.writerow(row)
+            f.flush()
+            done[_key(team.name, team.spec, label, perturb, s)] = row
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    return [done[_key(t.name, t.spec, label, perturb, s)] for s in seeds for t in teams]
+
+
+def summarise(rows: Sequence[Mapping[str, Any]], teams: Sequence[Team], scenario: Any,
+              command: str | None = None) -> tuple[str, list[dict[str, Any]]]:
+    """The comparison table (Markdown text, and rows for ``summary.csv``) and the scorecard."""
+    agents = scenario.agents
+    levels = {p.name: list(p.preference.names) for p in scenario.players}
+    ambulance = _ambulance(scenario)
+    table: list[dict[str, Any]] = []
+    for team in teams:
+        mine = [r for r in rows if r["team"] == team.name]
+        entry: dict[str, Any] = {"team": team.name, "policies": team.spec, "episodes": len(mine),
+                                 "collision_rate": _mean(_f(r["collision"]) for r in mine)}
+        if ambulance:
+            times = [_f(r["ambulance_time_to_goal"]) for r in mine if r["ambulance_time_to_goal"] not in ("", None)]
+            entry["ambulance_goal_rate"] = _mean(_f(r[f"{ambulance}_goal_reached"]) for r in mine)
+            entry["ambulance_time_to_goal"] = _mean(times) if times else float("nan")
+            entry["ambulance_min_goal_distance"] = _mean(_f(r["ambulance_min_goal_distance"]) for r in mine)
+        for a in agents:
+            for k, name in enumerate(levels[a], 1):
+                col = f"{a}_L{k}_{name}"
+                entry[col] = _mean(_f(r[col]) for r in mine)
+        entry["decide_ms_mean"] = _mean(_f(r["decide_ms_mean"]) for r in mine)
+        entry["decide_ms_max"] = max((_f(r["decide_ms_max"]) for r in mine), default=float("nan"))
+        entry["fallbacks"] = int(sum(_f(r["fallbacks"]) for r in mine))
+        table.append(entry)
+    lines = []
+    if command:
+        lines += [f"`{command}`", ""]
+    header = ["team", "episodes", "collision rate"]
+    if ambulance:
+        header += ["amb. goal rate", "amb. time to goal [s]", "amb. closest to goal [m]"]
+    header += [f"{a} violations ({' / '.join(levels[a])})" for a in agents]
+    header += ["decision [ms] mean / max", "fallbacks"]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for e in table:
+        cells = [e["team"], str(e["episodes"]), _fmt(e["collision_rate"], 2)]
+        if ambulance:
+            cells += [_fmt(e["ambulance_goal_rate"], 2), _fmt(e["ambulance_time_to_goal"], 2),
+                      _fmt(e["ambulance_min_goal_distance"], 1)]
+        cells += [" / ".join(_fmt_g(e[f"{a}_L{k}_{n}"]) for k, n in enumerate(levels[a], 1)) for a in agents]
+        cells += [f"{_fmt(e['decide_ms_mean'], 2)} / {_fmt(e['decide_ms_max'], 1)}", str(e["fallbacks"])]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Policies: " + "; ".join(f"**{t.name}** = `{t.spec}`" for t in teams), ""]
+    lines += ["Lexicographic scorecard (per agent, teams ranked on collision rate, then level 1, level 2, ...; "
+              f"ties within {RTOL:.0%}):", "", "| agent | ranking | decided at |", "|---|---|---|"]
+    for a, (ranking, decided) in scorecard(table, scenario).items():
+        lines.append(f"| {a} | {ranking} | {decided} |")
+    return "\n".join(lines) + "\n", table
+
+
+def scorecard(table: Sequence[Mapping[str, Any]], scenario: Any) -> dict[str, tuple[str, str]]:
+    """Per agent: the teams ranked lexicographically (``"A > B = C"``) and the criterion that
+    separated the first two (``"collision rate"``, ``"L1 reach_goal"``, ... or ``"tie"``)."""
+    out: dict[str, tuple[str, str]] = {}
+    for p in scenario.players:
+        criteria = [("collision rate", "collision_rate")] + [
+            (f"L{k} {n}", f"{p.name}_L{k}_{n}") for k, n in enumerate(p.preference.names, 1)]
+
+        def compare(x: Mapping[str, Any], y: Mapping[str, Any]) -> int:
+            for _, col in criteria:
+                c = _cmp(x[col], y[col])
+                if c:
+                    return c
+            return 0
+
+        ranked = sorted(table, key=functools.cmp_to_key(compare))
+        text = ranked[0]["team"]
+        for prev, cur in zip(ranked, ranked[1:]):
+            text += (" = " if compare(prev, cur) == 0 else " > ") + cur["team"]
+        decided = "tie"
+        if len(ranked) > 1:
+            decided = next((label for label, col in criteria if _cmp(ranked[0][col], ranked[1][col])), "tie")
+        out[p.name] = (text, decided)
+    return out
+
+
+# -- helpers --------------------------------------------------------------------------------
+
+
+class _Clock:
+    """Wall time of a team's ``act`` calls, summed per environment step [s]."""
+
+    def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        self.current, self.steps = 0.0, []
+
+    def on_step(self, env: Any, t: int) -> None:
+        if t > 0:
+            self.steps.append(self.current)
+        self.current = 0.0
+
+
+class _Timed:
+    """A policy whose ``act`` time goes to a :class:`_Clock`; everything else is the policy's."""
+
+    def __init__(self, policy: Any, clock: _Clock):
+        self._policy, self._clock = policy, clock
+
+    def reset(self, seed: int | None = None) -> None:
+        self._policy.reset(seed)
+
+    def act(self, observation: Any) -> Any:
+        start = time.perf_counter()
+        action = self._policy.act(observation)
+        self._clock.current += time.perf_counter() - start
+        return action
+
+    def __getattr__(self, name: str) -> Any:  # stats(), overlays(), ... when the policy has them
+        return getattr(self._policy, name)
+
+
+def _ambulance(scenario: Any) -> str | None:
+    return next((p.name for p in scenario.players if p.role == "ambulance"), None)
+
+
+def _fields(scenario: Any) -> list[str]:
+    fields = ["team", "policies", "scenario", "perturb", "episode", "seed", "steps", "collision", "terminated"]
+    fields += [f"{a}_goal_reached" for a in scenario.agents]
+    fields += ["ambulance_time_to_goal", "ambulance_min_goal_distance"]
+    fields += [f"{p.name}_L{k}_{n}" for p in scenario.players for k, n in enumerate(p.preference.names, 1)]
+    return fields + ["decide_ms_mean", "decide_ms_max", "fallbacks", "wall_time"]
+
+
+def _key(team: str, spec: str, scenario: str, perturb: bool, seed: int) -> tuple:
+    return (team, spec, scenario, str(bool(perturb)), str(seed))
+
+
+def _read_done(path: Path, fields: list[str]) -> dict[tuple, dict[str, Any]]:
+    if not path.exists():
+        return {}
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        if reader.fieldnames != fields:
+            raise ValueError(f"{str(path)!r} has other columns than this evaluation writes (another scenario?); "
+                             "use --overwrite or another --output-folder")
+        return {_key(r["team"], r["policies"], r["scenario"], r["perturb"] == "True", int(r["seed"])): r
+                for r in reader}
+
+
+def _row(env: Any, record: Any, team: Team, label: str, perturb: bool, episode: int, seed: int,
+         clock: _Clock, wall: float) -> dict[str, Any]:
+    import numpy as np
+
+    scenario = env.scenario
+    row: dict[str, Any] = {
+        "team": team.name, "policies": team.spec, "scenario": label, "perturb": str(bool(perturb)),
+        "episode": episode, "seed": seed, "steps": record.steps,
+        "collision": int(any(record.collision.values())), "terminated": int(record.terminated),
+    }
+    for a in record.agents:
+        row[f"{a}_goal_reached"] = int(record.goal_reached[a])
+    amb = _ambulance(scenario)
+    row["ambulance_time_to_goal"], row["ambulance_min_goal_distance"] = "", ""
+    if amb:
+        i = record.agents.index(amb)
+        player = scenario.player(amb)
+        tol = next((o.params["tolerance"] for o in player.preference.objectives if o.name == "reach_goal"), 1.0)
+        states = record.states_array[:, i, :]
+        positions = np.array([[float(c) for c in env.model.position(x)] for x in states])
+        distance = np.hypot(positions[:, 0] - player.goal[0], positions[:, 1] - player.goal[1])
+        reached = np.flatnonzero(distance <= tol)
+        row["ambulance_time_to_goal"] = f"{reached[0] * record.dt:.3f}" if reached.size else ""
+        row["ambulance_min_goal_distance"] = f"{float(distance.min()):.3f}"
+    for a, totals in record.total_violations().items():
+        for k, (name, v) in enumerate(zip(record.preferences[a], totals), 1):
+            row[f"{a}_L{k}_{name}"] = f"{v:.6g}"
+    steps = clock.steps or [0.0]
+    row["decide_ms_mean"] = f"{1e3 * sum(steps) / len(steps):.4f}"
+    row["decide_ms_max"] = f"{1e3 * max(steps):.4f}"
+    row["fallbacks"] = _fallbacks(record.policy_stats)
+    row["wall_time"] = f"{wall:.3f}"
+    return row
+
+
+def _fallbacks(policy_stats: Mapping[str, Any]) -> int:
+    """Planner fallbacks of the episode, counting a planner shared by several agents once."""
+    seen, total = set(), 0
+    for stats in policy_stats.values():
+        if not isinstance(stats, Mapping) or "stages" not in stats:
+            continue
+        text = json.dumps(stats, sort_keys=True, default=str)
+        if text in seen:
+            continue
+        seen.add(text)
+        total += sum(len(stage.get("fallbacks") or []) for stage in stats["stages"])
+    return total
+
+
+def _cmp(a: float, b: float) -> int:
+    a, b = float(a), float(b)
+    if math.isnan(a) or math.isnan(b):
+        return 0 if math.isnan(a) and math.isnan(b) else (1 if math.isnan(a) else -1)
+    if abs(a - b) <= ATOL + RTOL * max(abs(a), abs(b)):
+        return 0
+    return -1 if a < b else 1
+
+
+def _f(value: Any) -> float:
+    return float(value) if value not in ("", None) else float("nan")
+
+
+def _mean(values: Any) -> float:
+    values = list(values)
+    return sum(values) / len(values) if values else float("nan")
+
+
+def _fmt(value: float, digits: int) -> str:
+    return "–" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
+
+
+def _csv_text(table: Sequence[Mapping[str, Any]]) -> str:
+    import io
+
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(table[0]) if table else ["team"])
+    writer.writeheader()
+    writer.writerows(table)
+    return buffer.getvalue()
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _argv_of(args: argparse.Namespace) -> list[str]:
+    """The evaluate flags that reproduce ``args``."""
+    out = ["--scenario", args.scenario, "--policies", args.policies, "--episodes", str(args.episodes),
+           "--seed", str(args.seed), "--output-folder", args.output_folder]
+    if args.perturb:
+        out.append("--perturb")
+    for name in ("T", "T_l", "L", "epsilon", "padding"):
+        if getattr(args, name) is not None:
+            out += [f"--{name}", str(getattr(args, name))]
+    return out
+
+
+def _fmt_g(value: float) -> str:
+    return "–" if math.isnan(value) else f"{value:.4g}"

@@ -1,0 +1,288 @@
+"""``goop train``: train one agent with Stable-Baselines3 while the others follow fixed policies.
+
+    goop train --scenario highway --agent ambulance --algo ppo --others scripted:yield \\
+        --timesteps 200000 --output-folder models/ --seed 0 --perturb
+
+The learner plays :class:`~goop_env.wrappers.SingleAgentEnv` (unit actions, the environment's
+reward) in ``--n-envs`` copies; observations and rewards are normalised with ``VecNormalize``. An
+``EvalCallback`` runs ``--eval-episodes`` deterministic episodes every ``--eval-freq`` steps on a
+separate environment. Written into ``--output-folder``:
+
+- ``<agent>_<algo>.zip``: the final model (SB3 format);
+- ``<agent>_<algo>.json``: its config: scenario, agent, algo, others, timesteps, seed, perturb,
+  hyperparameters, observation and action spaces, the control bounds the unit actions map to,
+  the observation normalisation statistics (``mean``, ``var``, ``clip``, ``epsilon``, which
+  :mod:`agents.learned` applies when acting), the evaluation history, the training wall time,
+  the goop version and the command line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import tempfile
+import time
+from importlib import metadata
+from pathlib import Path
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["add_parser", "run", "resolve_scenario", "train", "TrainConfig", "command_line"]
+
+
+@dataclass
+class TrainConfig:
+    """What ``goop train`` trains (the CLI flags)."""
+
+    scenario: str = "highway"
+    agent: str = "ambulance"
+    algo: str = "ppo"
+    others: str = "scripted:yield"
+    timesteps: int = 100_000
+    output_folder: str = "models"
+    seed: int = 0
+    perturb: bool = False
+    n_envs: int | None = None  # None: 4 for PPO, 1 for SAC
+    eval_freq: int = 10_000  # [learner steps, summed over the envs]
+    eval_episodes: int = 5
+    progress_shaping: float = 0.0  # see goop_env.wrappers; 0: the environment's reward only
+    threads: int = 1  # torch threads
+    quiet: bool = False
+    hyperparameters: dict[str, Any] = field(default_factory=dict)
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "train",
+        help="train one agent with Stable-Baselines3 (PPO or SAC), the others on fixed policies",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--scenario", default="highway", help="built-in scenario name or TOML file (default: highway)")
+    p.add_argument("--agent", default="ambulance", help="the learning agent (default: ambulance)")
+    p.add_argument("--algo", default="ppo", help="ppo or sac (default: ppo)")
+    p.add_argument("--others", default="scripted:yield",
+                   help="policies of the other agents: one policy for all (scripted:yield) or AGENT=POLICY,... (default: scripted:yield)")
+    p.add_argument("--timesteps", type=int, default=100_000, help="learner steps in total (default: 100000)")
+    p.add_argument("--output-folder", default="models", help="where <agent>_<algo>.zip and .json go (default: models)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the model and the environments (default: 0)")
+    p.add_argument("--perturb", action="store_true", help="train on Monte Carlo variations of the initial states")
+    p.add_argument("--n-envs", type=int, default=None, help="parallel environments (default: 4 for ppo, 1 for sac)")
+    p.add_argument("--eval-freq", type=int, default=10_000, help="evaluate every N learner steps (default: 10000)")
+    p.add_argument("--eval-episodes", type=int, default=5, help="episodes per evaluation (default: 5)")
+    p.add_argument("--progress-shaping", type=float, default=0.0,
+                   help="potential-based progress shaping per metre towards the goal, training only (default: 0, off)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default: 1; the machine is shared)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or evaluation lines")
+    p.set_defaults(run=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    config = TrainConfig(
+        scenario=args.scenario, agent=args.agent, algo=args.algo, others=args.others, timesteps=args.timesteps,
+        output_folder=args.output_folder, seed=args.seed, perturb=args.perturb, n_envs=args.n_envs,
+        eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
+        progress_shaping=args.progress_shaping, threads=args.threads, quiet=args.quiet,
+    )
+    model_path, _ = train(config)
+    if not config.quiet:
+        print(f"saved {model_path} and {model_path.with_suffix('.json')}")
+    return 0
+
+
+def resolve_scenario(text: str):
+    """A built-in scenario by name, or a scenario TOML file by path."""
+    from goop_env.scenarios import SCENARIOS, get_scenario, load_scenario
+
+    if text in SCENARIOS:
+        return get_scenario(text)
+    if Path(text).suffix == ".toml" or Path(text).is_file():
+        return load_scenario(text)
+    raise ValueError(f"unknown scenario {text!r}; expected one of {sorted(SCENARIOS)} or a .toml file")
+
+
+def command_line(config: TrainConfig) -> str:
+    """The ``goop train`` command that reproduces ``config``."""
+    parts = ["goop", "train", "--scenario", config.scenario, "--agent", config.agent, "--algo", config.algo,
+             "--others", config.others, "--timesteps", str(config.timesteps), "--output-folder", config.output_folder,
+             "--seed", str(config.seed), "--eval-freq", str(config.eval_freq), "--eval-episodes", str(config.eval_episodes)]
+    if config.n_envs is not None:
+        parts += ["--n-envs", str(config.n_envs)]
+    if config.perturb:
+        parts.append("--perturb")
+    if config.progress_shaping:
+        parts += ["--progress-shaping", repr(config.progress_shaping)]
+    return shlex.join(parts)
+
+
+def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
+    """Train as ``config`` says; return the saved model's path and its config dict."""
+    from agents.learned import ALGOS, config_path
+
+    _validate(config, ALGOS)
+    scenario = resolve_scenario(config.scenario)
+    from goop_env.wrappers import SingleAgentEnv
+
+    probe = SingleAgentEnv(scenario, config.agent, config.others)  # bad agents or policies fail here, early
+    folder = Path(config.output_folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    model_path = folder / f"{config.agent}_{config.algo}.zip"
+
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    import stable_baselines3
+
+    torch.set_num_threads(config.threads)
+    n_envs = config.n_envs or (4 if config.algo == "ppo" else 1)
+
+    hyper = _hyper(config, n_envs)
+
+    def make(shaping: float):
+        def build():
+            return Monitor(SingleAgentEnv(scenario, config.agent, config.others, perturb=config.perturb,
+                                          progress_shaping=shaping, gamma=hyper.get("gamma", 0.99)))
+        return build
+
+    venv = DummyVecEnv([make(config.progress_shaping) for _ in range(n_envs)])
+    venv.seed(config.seed)
+    venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=hyper.get("gamma", 0.99))
+    eval_env = DummyVecEnv([make(0.0)])  # evaluated on the environment's reward
+    eval_env.seed(config.seed + 10_000)
+    eval_env = VecNormalize(eval_env, training=False, norm_obs=True, norm_reward=False, clip_obs=10.0)
+
+    history: list[dict[str, float]] = []
+    logdir = tempfile.TemporaryDirectory(prefix="goop-train-")
+
+    class RecordEval(BaseCallback):
+        def _on_step(self) -> bool:
+            parent = self.parent
+            entry = {"timesteps": int(self.num_timesteps), "mean_reward": float(parent.last_mean_reward),
+                     "mean_length": float(_mean(parent.evaluations_length[-1]) if parent.evaluations_length else 0.0)}
+            history.append(entry)
+            if not config.quiet:
+                _write(f"eval at {entry['timesteps']} steps: mean reward {entry['mean_reward']:.2f}")
+            return True
+
+    evaluation = EvalCallback(
+        eval_env,
+        n_eval_episodes=config.eval_episodes,
+        eval_freq=max(config.eval_freq // n_envs, 1),
+        deterministic=True,
+        callback_after_eval=RecordEval(),
+        log_path=str(Path(logdir.name)),  # evaluations.npz in a temporary folder (the history goes into the JSON)
+        verbose=0,
+    )
+    callbacks: list[Any] = [evaluation]
+    if not config.quiet:
+        callbacks.append(_progress_bar(config.timesteps))
+    cls = getattr(stable_baselines3, ALGOS[config.algo])
+    model = cls("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, **hyper)
+    start = time.perf_counter()
+    model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks))
+    wall = time.perf_counter() - start
+    model.save(str(model_path))
+
+    obs_rms = venv.obs_rms
+    data = {
+        "scenario": config.scenario,
+        "scenario_name": scenario.name,
+        "agent": config.agent,
+        "algo": config.algo,
+        "others": config.others,
+        "timesteps": config.timesteps,
+        "trained_timesteps": int(model.num_timesteps),
+        "seed": config.seed,
+        "perturb": config.perturb,
+        "progress_shaping": config.progress_shaping,
+        "n_envs": n_envs,
+        "hyperparameters": hyper,
+        "observation_space": {"shape": list(probe.observation_space.shape), "dtype": str(probe.observation_space.dtype)},
+        "action_space": {"shape": list(probe.action_space.shape), "low": -1.0, "high": 1.0,
+                         "dtype": str(probe.action_space.dtype)},
+        "control_low": probe.low.tolist(),
+        "control_high": probe.high.tolist(),
+        "obs_normalization": {"mean": obs_rms.mean.tolist(), "var": obs_rms.var.tolist(),
+                              "clip": float(venv.clip_obs), "epsilon": float(venv.epsilon)},
+        "evaluations": history,
+        "train_wall_time": wall,
+        "goop_version": _version(),
+        "command": command_line(config),
+        "argv": list(sys.argv),
+    }
+    config_path(model_path).write_text(json.dumps(data, indent=2) + "\n")
+    venv.close()
+    eval_env.close()
+    logdir.cleanup()
+    return model_path, data
+
+
+# -- helpers --------------------------------------------------------------------------------
+
+
+def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
+    if config.algo not in algos:
+        raise ValueError(f"--algo must be one of {sorted(algos)}, got {config.algo!r}")
+    for name in ("timesteps", "eval_freq", "eval_episodes", "threads"):
+        value = getattr(config, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be a positive integer, got {value!r}")
+    if not (config.progress_shaping >= 0.0 and config.progress_shaping < float("inf")):
+        raise ValueError(f"--progress-shaping must be a finite number >= 0, got {config.progress_shaping!r}")
+    if config.n_envs is not None and config.n_envs < 1:
+        raise ValueError(f"--n-envs must be a positive integer, got {config.n_envs!r}")
+
+
+def _hyper(config: TrainConfig, n_envs: int) -> dict[str, Any]:
+    """The algorithm's hyperparameters (SB3 defaults except where an episode of ~80 steps calls
+    for smaller rollouts), overridden by ``config.hyperparameters``."""
+    if config.algo == "ppo":
+        n_steps = max(64, min(512, config.timesteps // n_envs))
+        base = {"n_steps": n_steps, "batch_size": 64, "n_epochs": 10, "gamma": 0.99, "gae_lambda": 0.95,
+                "learning_rate": 3e-4, "ent_coef": 0.0, "clip_range": 0.2}
+    else:
+        base = {"learning_rate": 3e-4, "buffer_size": 200_000, "learning_starts": min(1000, config.timesteps // 2),
+                "batch_size": 256, "gamma": 0.99, "tau": 0.005}
+    return {**base, **config.hyperparameters}
+
+
+def _progress_bar(total: int) -> Any:
+    """A tqdm bar over the learner steps (SB3's own bar needs ``rich``, which is not installed)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+    from tqdm import tqdm
+
+    class ProgressBar(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.bar = tqdm(total=total, desc="train", unit="step", dynamic_ncols=True)
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.model.num_timesteps - self.bar.n)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return ProgressBar()
+
+
+def _write(line: str) -> None:
+    from tqdm import tqdm
+
+    tqdm.write(line)
+
+
+def _mean(values: Any) -> float:
+    import numpy as np
+
+    return float(np.mean(values))
+
+
+def _version() -> str:
+    try:
+        return metadata.version("goop")
+    except metadata.PackageNotFoundError:
+        return "unknown"
