@@ -44,6 +44,7 @@ PolicyKind = Callable[..., dict[str, Policy]]
 POLICY_KINDS: dict[str, str | PolicyKind] = {
     "scripted": "agents.scripted:make_scripted",
     "sb3": "agents.learned:make_sb3",
+    "lexibr": "agents.lexibr:make_lexibr",
 }
 
 

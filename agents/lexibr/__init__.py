@@ -1,0 +1,18 @@
+"""The lexicographic IBR-over-time planner (the paper's Algorithms 1 and 2) in CasADi.
+
+- :mod:`agents.lexibr.problem`: one parametric NLP per (player, level), built once;
+- :mod:`agents.lexibr.best_response`: a player's lexicographic best response;
+- :mod:`agents.lexibr.ibr`: IBR over time with shift-and-pad predictions;
+- :mod:`agents.lexibr.planner`: the receding-horizon planner and its policies (kind ``lexibr``).
+"""
+
+from agents.lexibr.best_response import BestResponse, LexicographicBestResponse, roll_out
+from agents.lexibr.ibr import PADDINGS, IBRResult, LexIBR, shift_and_pad
+from agents.lexibr.planner import LexIBRPlanner, LexIBRPolicy, PlannerConfig, make_lexibr
+from agents.lexibr.problem import SOLVERS, LevelProblem, player_pieces
+
+__all__ = [
+    "BestResponse", "IBRResult", "LevelProblem", "LexIBR", "LexIBRPlanner", "LexIBRPolicy",
+    "LexicographicBestResponse", "PADDINGS", "PlannerConfig", "SOLVERS", "make_lexibr", "player_pieces",
+    "roll_out", "shift_and_pad",
+]

@@ -13,11 +13,16 @@ Two layers:
   coupled solver (the baseline) reuses: it can pass its own symbols for the others' positions.
 - :class:`LevelProblem` turns the pieces into the NLP of level ``k`` (0-based)::
 
-      min   sum_t |s_{k,t}|^2
+      min   w_k sum_t |s_{k,t}|^2
       s.t.  x_0 = x0,  x_{t+1} = f(x_t, u_t),  u_low <= u_t <= u_high   (speed bounds if any)
             |p(x_{t+1}) - q^j_{t+1}|^2 >= radius^2          for every other player j
             s_{j,t} >= r_j(x_{t+1}, u_t)                  for every level j <= k
-            c_{j,0} = 0,  c_{j,t+1} = c_{j,t} + |s_{j,t}|^2,  c_{j,T} <= y_j* + tol_j   (j < k)
+            c_{j,0} = 0,  c_{j,t+1} = c_{j,t} + w_j |s_{j,t}|^2,  c_{j,T} <= w_j (y_j* + tol_j)   (j < k)
+
+  ``w_j > 0`` are scale parameters (``1 / max(1, typical value)``): a level such as
+  ``reach_goal`` has values ~1e5 [m^2] while ``stay_in_lane`` has ~1; scaling every level to O(1)
+  is what keeps IPOPT's convergence test and the bound constraints well conditioned. They change
+  no optimum: the level value reported is the unscaled violation.
 
   The slack form ``min s^2 s.t. s >= r`` is the smooth form of the squared hinge
   ``max(0, r)^2`` (its optimum is the hinge), so the level's objective is twice differentiable
@@ -26,8 +31,8 @@ Two layers:
   stages: the problem has the stage structure of an optimal control problem, which fatrop
   exploits and which keeps IPOPT's KKT matrix banded.
 
-  The parameters ``p = [x0 (n), others (2 * n_others * T)]`` are the measured state and the other
-  players' positions at steps ``1 .. T`` [m]; the bounds ``y_j* + tol_j`` enter as the
+  The parameters ``p = [x0 (n), others (2 * n_others * T), w (k + 1)]`` are the measured state,
+  the other players' positions at steps ``1 .. T`` [m] and the scales; the bounds ``y_j* + tol_j`` enter as the
   constraint bounds ``ubg``, so a level problem is built once and solved with any of them.
 
 Variable layout (stage-major, as fatrop expects): for ``t = 0 .. T-1`` the block
@@ -51,11 +56,13 @@ __all__ = [
     "player_pieces",
     "LevelProblem",
     "LevelResult",
+    "FEASIBILITY_TOL",
     "SOLVERS",
     "default_solver_options",
 ]
 
 SOLVERS = ("ipopt", "fatrop", "sqp")
+FEASIBILITY_TOL = 1e-4  # largest constraint violation accepted as feasible (scaled units)
 
 
 # -- symbolic pieces -------------------------------------------------------------------------
@@ -156,6 +163,7 @@ def default_solver_options(solver: str) -> dict[str, Any]:
             "ipopt.tol": 1e-6,
             "ipopt.acceptable_tol": 1e-4,
             "ipopt.acceptable_iter": 5,
+            "ipopt.acceptable_constr_viol_tol": 1e-6,
             "ipopt.mu_strategy": "adaptive",
         }
     if solver == "fatrop":
@@ -182,9 +190,11 @@ class LevelResult:
     """The outcome of one level solve.
 
     ``X`` ``(T + 1, n)`` states, ``U`` ``(T, m)`` controls, ``value`` the level's violation on
-    ``(X, U)`` (the squared hinge, recomputed numerically), ``success`` whether the solver
-    reported success and the trajectory is feasible, ``status`` the solver's return status,
-    ``iterations``, ``time`` the wall time of the solver call [s]."""
+    ``(X, U)`` (the squared hinge of :mod:`goop_env.preferences`, recomputed numerically, unscaled),
+    ``objective`` the solver's unscaled objective ``sum s^2`` (>= ``value``; equal at an optimum),
+    ``success`` whether the solver reported success *and* the solution satisfies every constraint
+    within ``FEASIBILITY_TOL``, ``status`` the solver's return status, ``iterations``, ``time``
+    the wall time of the solver call [s], ``infeasibility`` the largest constraint violation."""
 
     X: np.ndarray
     U: np.ndarray
@@ -197,18 +207,23 @@ class LevelResult:
     lam_g: np.ndarray | None = None
     lam_x: np.ndarray | None = None
     skipped: bool = False
+    objective: float = float("nan")
+    infeasibility: float = float("nan")
 
 
 class LevelProblem:
     """The NLP of level ``k`` of one player, built once (see the module docstring).
 
-    ``solve(x0, others, bounds, guess)`` solves it for the measured state ``x0`` ``(n,)``, the
-    others' positions ``others`` ``(n_others, T, 2)`` [m] at steps ``1 .. T``, the earlier levels'
-    bounds ``bounds`` ``(k,)`` (``y_j* + tol_j``) and an initial guess."""
+    ``solve(x0, others, bounds, X, U, scales)`` solves it for the measured state ``x0`` ``(n,)``,
+    the others' positions ``others`` ``(n_others, T, 2)`` [m] at steps ``1 .. T``, the earlier
+    levels' bounds ``bounds`` ``(k,)`` (``y_j* + tol_j``, unscaled), an initial guess of states
+    ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``, and the level scales ``scales`` ``(k + 1,)``."""
 
     def __init__(self, pieces: PlayerPieces, k: int, solver: str = "ipopt", options: Mapping[str, Any] | None = None):
         if not 0 <= k < pieces.K:
             raise ValueError(f"level k must be in [0, {pieces.K - 1}], got {k!r}")
+        if solver not in SOLVERS:
+            raise ValueError(f"unknown solver {solver!r}; expected one of {SOLVERS}")
         t0 = time.perf_counter()
         self.pieces, self.k, self.solver_name = pieces, k, solver
         model, T = pieces.model, pieces.T
@@ -217,6 +232,7 @@ class LevelProblem:
         self.ns_levels = [pieces.n_residuals(j) for j in range(k + 1)]
         ns = sum(self.ns_levels)
         self.ns = ns
+        scale = ca.SX.sym("w", k + 1)
         c = [ca.SX.sym(f"c{t}", nc) for t in range(T + 1)]
         s = [ca.SX.sym(f"s{t}", ns) for t in range(T)]
         w, g, lbg, ubg, lbw, ubw = [], [], [], [], [], []
@@ -225,13 +241,12 @@ class LevelProblem:
         if model.speed_bounds is not None:  # the bicycle's speed state
             x_lo[3], x_hi[3] = model.speed_bounds
         f = 0
-        self._ng_stage: list[int] = []
         for t in range(T):
             w += [pieces.x[t], c[t], pieces.u[t], s[t]]
             lbw += (x_lo if t > 0 else [-np.inf] * n) + [-np.inf] * nc + u_lo + [-np.inf] * ns
             ubw += (x_hi if t > 0 else [np.inf] * n) + [np.inf] * nc + u_hi + [np.inf] * ns
             # gap-closing constraints first (fatrop's stage layout)
-            sq = [ca.sumsqr(s[t][self._slice(j)]) for j in range(nc)]
+            sq = [scale[j] * ca.sumsqr(s[t][self._slice(j)]) for j in range(nc)]
             g += [pieces.defects[t], c[t + 1] - c[t] - ca.vertcat(*sq) if nc else ca.SX(0, 1)]
             lbg += [0.0] * (n + nc)
             ubg += [0.0] * (n + nc)
@@ -244,18 +259,19 @@ class LevelProblem:
             lbg += [0.0] * (ns + pieces.n_others)
             ubg += [np.inf] * (ns + pieces.n_others)
             f += ca.sumsqr(s[t][self._slice(k)])
+        f = scale[k] * f
         w += [pieces.x[T], c[T]]
         lbw += x_lo + [-np.inf] * nc
         ubw += x_hi + [np.inf] * nc
         g += [c[T]]
         lbg += [-np.inf] * nc
-        ubg += [np.inf] * nc  # replaced by the bounds at solve time
+        ubg += [np.inf] * nc  # replaced by the scaled bounds at solve time
         self._w = ca.vertcat(*w)
         self._g = ca.vertcat(*g)
         self.nw, self.ng = int(self._w.shape[0]), int(self._g.shape[0])
         self._lbw, self._ubw = np.array(lbw, float), np.array(ubw, float)
         self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
-        self._p = ca.vertcat(pieces.x0, ca.vec(pieces.others))
+        self._p = ca.vertcat(pieces.x0, ca.vec(pieces.others), scale)
         nlp = {"x": self._w, "p": self._p, "f": f, "g": self._g}
         opts = default_solver_options(solver)
         for key, value in (options or {}).items():
@@ -271,17 +287,16 @@ class LevelProblem:
             opts.setdefault("nu", [m + ns] * T + [0])
             opts.setdefault("ng", [n + nc + ns + pieces.n_others] + [ns + pieces.n_others] * (T - 1) + [nc])
         self.solver = ca.nlpsol(f"level{k}", plugin, nlp, opts)
-        # index maps into w: per stage offsets
         stride = n + nc + m + ns
-        self._stride = stride
         idx = np.arange(T * stride).reshape(T, stride)
         self.ix = np.vstack([idx[:, :n], T * stride + np.arange(n)[None, :]])  # (T+1, n)
         self.ic = np.vstack([idx[:, n:n + nc], T * stride + n + np.arange(nc)[None, :]])  # (T+1, nc)
         self.iu = idx[:, n + nc:n + nc + m]  # (T, m)
         self.is_ = idx[:, n + nc + m:]  # (T, ns)
         self.ub_rows = np.arange(self.ng - nc, self.ng)  # rows of c_T <= bounds
-        self._residual_fn = ca.Function("res", [self._w, self._p], [ca.horzcat(*[ca.vertcat(
-            *[pieces.residuals[j][t] for j in range(k + 1)]) for t in range(T)])])
+        residuals = ca.horzcat(*[ca.vertcat(*[pieces.residuals[j][t] for j in range(k + 1)]) for t in range(T)])
+        self._residual_fn = ca.Function("res", [self._w, self._p], [residuals])
+        self._g_fn = ca.Function("g", [self._w, self._p], [self._g])
         self.build_time = time.perf_counter() - t0
 
     def _slice(self, j: int) -> slice:
@@ -290,10 +305,13 @@ class LevelProblem:
 
     # -- numeric helpers -----------------------------------------------------------------
 
-    def params(self, x0: np.ndarray, others: np.ndarray) -> np.ndarray:
-        """Pack ``x0`` ``(n,)`` and ``others`` ``(n_others, T, 2)`` into ``p``."""
+    def params(self, x0: np.ndarray, others: np.ndarray, scales: Sequence[float]) -> np.ndarray:
+        """Pack ``x0`` ``(n,)``, ``others`` ``(n_others, T, 2)`` and ``scales`` ``(k + 1,)`` into ``p``."""
         o = np.asarray(others, float).reshape(self.pieces.n_others, self.T, 2)
-        return np.concatenate([np.asarray(x0, float), o.transpose(1, 0, 2).reshape(-1)])
+        scales = np.asarray(scales, float).reshape(-1)
+        if scales.shape != (self.k + 1,) or not np.all(scales > 0):
+            raise ValueError(f"level {self.k} needs {self.k + 1} positive scales, got {scales!r}")
+        return np.concatenate([np.asarray(x0, float), o.transpose(1, 0, 2).reshape(-1), scales])
 
     def pack(self, X: np.ndarray, U: np.ndarray, p: np.ndarray) -> np.ndarray:
         """A full primal guess from states ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``:
@@ -305,12 +323,26 @@ class LevelProblem:
         s = np.maximum(r, 0.0)
         w[self.is_] = s
         if self.nc:
-            per = np.stack([np.sum(s[:, self._slice(j)] ** 2, axis=1) for j in range(self.nc)], axis=1)
+            scales = p[-(self.k + 1):]
+            per = np.stack([scales[j] * np.sum(s[:, self._slice(j)] ** 2, axis=1) for j in range(self.nc)], axis=1)
             w[self.ic] = np.vstack([np.zeros((1, self.nc)), np.cumsum(per, axis=0)])
         return w
 
     def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return w[self.ix], w[self.iu]
+
+    def level_value(self, w: np.ndarray, p: np.ndarray, level: int | None = None) -> float:
+        """The unscaled violation (squared hinge) of ``level`` (default ``k``) at ``w``."""
+        level = self.k if level is None else level
+        r = np.asarray(self._residual_fn(w, p))[self._slice(level), :]
+        return float(np.sum(np.maximum(r, 0.0) ** 2))
+
+    def infeasibility(self, w: np.ndarray, p: np.ndarray, ubg: np.ndarray) -> float:
+        """Largest violation of the constraints and variable bounds at ``w``."""
+        g = np.asarray(self._g_fn(w, p)).ravel()
+        viol = max(float(np.max(self._lbg - g, initial=0.0)), float(np.max(g - ubg, initial=0.0)))
+        viol = max(viol, float(np.max(self._lbw - w, initial=0.0)), float(np.max(w - self._ubw, initial=0.0)))
+        return viol
 
     def solve(
         self,
@@ -319,14 +351,20 @@ class LevelProblem:
         bounds: Sequence[float],
         X: np.ndarray,
         U: np.ndarray,
+        scales: Sequence[float] | None = None,
         lam_g: np.ndarray | None = None,
         lam_x: np.ndarray | None = None,
     ) -> LevelResult:
-        """Solve from the guess ``(X, U)`` (and dual guesses, if given)."""
-        p = self.params(x0, others)
+        """Solve from the guess ``(X, U)`` (and dual guesses, if given). Never raises on a
+        solver failure: the result then has ``success=False`` and a status saying why."""
+        scales = np.ones(self.k + 1) if scales is None else np.asarray(scales, float)
+        p = self.params(x0, others, scales)
         w0 = self.pack(X, U, p)
         ubg = self._ubg.copy()
-        ubg[self.ub_rows] = np.asarray(bounds, float)
+        bounds = np.asarray(bounds, float).reshape(-1)
+        if bounds.shape != (self.nc,):
+            raise ValueError(f"level {self.k} needs {self.nc} earlier-level bounds, got {bounds!r}")
+        ubg[self.ub_rows] = scales[: self.nc] * bounds
         args = dict(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=ubg)
         if lam_g is not None:
             args["lam_g0"] = lam_g
@@ -341,7 +379,10 @@ class LevelProblem:
         elapsed = time.perf_counter() - t0
         w = np.asarray(sol["x"]).ravel()
         Xs, Us = self.unpack(w)
+        infeasibility = self.infeasibility(w, p, ubg) if np.all(np.isfinite(w)) else np.inf
+        status = str(stats.get("return_status", stats.get("unified_return_status", "")))
+        success = bool(stats.get("success", False)) and infeasibility <= FEASIBILITY_TOL
         return LevelResult(
-            Xs, Us, float(sol["f"]), bool(stats.get("success", False)), str(stats.get("return_status", "")),
-            int(stats.get("iter_count", 0)), elapsed, w, np.asarray(sol["lam_g"]).ravel(),
-            np.asarray(sol["lam_x"]).ravel())
+            Xs, Us, self.level_value(w, p), success, status, int(stats.get("iter_count", 0)), elapsed, w,
+            np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
+            objective=float(sol["f"]) / float(scales[self.k]), infeasibility=infeasibility)
