@@ -18,7 +18,7 @@ import importlib
 import sys
 from typing import Sequence
 
-__all__ = ["COMMANDS", "UsageError", "main", "build_parser"]
+__all__ = ["COMMANDS", "GoopArgumentParser", "UsageError", "main", "build_parser"]
 
 # command name -> module providing add_parser(subparsers)
 COMMANDS: dict[str, str] = {
@@ -31,14 +31,35 @@ COMMANDS: dict[str, str] = {
 }
 
 
+EXAMPLES = """examples:
+  goop scenarios                                   # the built-in scenarios
+  goop rollout --scenario highway --policy all=lexibr --seed 0 \\
+      --video out/highway.mp4 --plot out/highway.png --record out/highway.json
+  goop rollout --scenario city --policy ambulance=lexibr,car_0=scripted:yield,car_1=scripted:lane -n 40
+  goop replay out/highway.json --video out/replay.gif
+
+'goop COMMAND --help' shows the options and an example of each command.
+"""
+
+
 class UsageError(ValueError):
     """A bad command-line value; printed as one line, exit status 2."""
 
 
+class GoopArgumentParser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose errors (unknown flag, bad flag value, ...) are one line
+    ``goop: error: ...`` with exit status 2, like the errors the commands raise. Subcommand
+    parsers inherit it."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"goop: error: {message} (see '{self.prog} --help')\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = GoopArgumentParser(
         prog="goop",
         description="goop: games of ordered preference on the road (ambulance and cars).",
+        epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

@@ -1,0 +1,159 @@
+"""Helpers shared by the ``goop`` subcommands: argument types, output-path checks, text tables and
+the episode summary."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import statistics
+import tempfile
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+from goop_env.cli import UsageError
+
+__all__ = [
+    "positive_int",
+    "nonnegative_float",
+    "check_output_path",
+    "format_table",
+    "summary_text",
+    "RECORD_SUFFIXES",
+]
+
+RECORD_SUFFIXES = (".json",)
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def nonnegative_float(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text!r}") from None
+    if not math.isfinite(value) or value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text!r}")
+    return value
+
+
+def check_output_path(path: str | os.PathLike, what: str, suffixes: Sequence[str]) -> Path:
+    """Check, before any work is done, that ``path`` can be written as a ``what`` file: its suffix
+    is one of ``suffixes``, it is not a folder, and its folder (or the nearest existing parent, the
+    rest is created when writing) accepts a new file. Raises :class:`UsageError`."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in suffixes:
+        raise UsageError(
+            f"unsupported {what} format {suffix or '(no suffix)'!r} in {str(path)!r}; expected one of {list(suffixes)}"
+        )
+    if path.is_dir():
+        raise UsageError(f"{what} path {str(path)!r} is a folder, expected a file name")
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise UsageError(f"cannot write {what} {str(path)!r}: {str(parent)!r} is not a folder")
+    try:  # the real test (os.access is meaningless for root)
+        fd, probe = tempfile.mkstemp(prefix=".goop-write-test.", dir=parent)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise UsageError(f"cannot write {what} {str(path)!r}: folder {str(parent)!r} is not writable ({err.strerror})") from None
+    return path
+
+
+def format_table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """A plain-text table; a cell may hold several lines (separated by newlines)."""
+    cells = [[str(h) for h in headers]] + [[str(c) for c in row] for row in rows]
+    widths = [max(len(line) for row in cells for line in row[j].split("\n")) for j in range(len(headers))]
+    out = []
+    for r, row in enumerate(cells):
+        split = [cell.split("\n") for cell in row]
+        for k in range(max(len(s) for s in split)):
+            parts = [(s[k] if k < len(s) else "").ljust(w) for s, w in zip(split, widths)]
+            out.append("  ".join(parts).rstrip())
+        if r == 0:
+            out.append("  ".join("-" * w for w in widths))
+    return "\n".join(out)
+
+
+def summary_text(record: Any, wall_time: float | None = None) -> str:
+    """The end-of-episode summary of a ``RolloutRecord``: a header line, a table per agent
+    (policy, collision, goal reached, closest distance to the goal, the per-level violations summed
+    over the steps and the number of steps each level was violated) and, for planners that report
+    decision stages, their timings."""
+    from goop_env.rendering import violated_levels
+
+    steps = int(record.steps)
+    collided = [a for a, c in record.collision.items() if c]
+    head = f"{record.scenario.get('name', '?')} (seed {record.seed}): {steps} steps = {steps * float(record.dt):.1f} s simulated"
+    if wall_time is not None:
+        head += f", wall time {wall_time:.2f} s"
+    head += f"; {'collision: ' + ', '.join(collided) if collided else 'no collision'}"
+    rows = []
+    for agent in record.agents:
+        names = list(record.preferences.get(agent, []))
+        levels = record.violations.get(agent, [])
+        lines = []
+        for k, name in enumerate(names):
+            total = sum(float(step[k]) for step in levels)
+            count = sum(1 for step in levels if k in violated_levels(step))
+            lines.append(f"{k + 1} {name:<13} {total:9.3g}  ({count}/{steps} steps)")
+        rows.append([
+            agent,
+            record.policies.get(agent, "?"),
+            "yes" if record.collision.get(agent) else "no",
+            "yes" if record.goal_reached.get(agent) else "no",
+            f"{float(record.min_goal_distance.get(agent, float('nan'))):.1f}",
+            "\n".join(lines) or "-",
+        ])
+    text = head + "\n\n" + format_table(
+        ["agent", "policy", "collision", "goal reached", "min goal dist [m]", "violations by level: sum over steps (steps violated)"],
+        rows,
+    )
+    planners = _planner_lines(record)
+    if planners:
+        text += "\n\nplanner time per decision stage:\n" + "\n".join(planners)
+    return text
+
+
+def _planner_lines(record: Any) -> list[str]:
+    """One line per distinct planner statistics (a planner shared by several agents reports once)."""
+    groups: list[tuple[Any, list[str]]] = []
+    for agent, stats in (record.policy_stats or {}).items():
+        if not isinstance(stats, dict) or not stats.get("stages"):
+            continue
+        for known, agents in groups:
+            if known == stats:
+                agents.append(agent)
+                break
+        else:
+            groups.append((stats, [agent]))
+    lines = []
+    for stats, agents in groups:
+        stages = stats["stages"]
+        times = [float(s.get("time", float("nan"))) for s in stages]
+        iterations = [s.get("iterations") for s in stages if s.get("iterations") is not None]
+        converged = sum(1 for s in stages if s.get("converged"))
+        fallbacks = sum(len(s.get("fallbacks") or []) for s in stages)
+        policy = record.policies.get(agents[0], "?")
+        line = f"  {policy} ({', '.join(agents)}): {len(stages)} stages, mean {statistics.fmean(times):.3f} s, " \
+               f"median {statistics.median(times):.3f} s, max {max(times):.3f} s, total {sum(times):.2f} s"
+        if iterations:
+            line += f"; iterations mean {statistics.fmean(iterations):.2f}"
+        line += f"; converged {converged}/{len(stages)}; fallbacks {fallbacks}"
+        if stats.get("build_time") is not None:
+            line += f"; build (compile) {float(stats['build_time']):.2f} s"
+        lines.append(line)
+    return lines

@@ -1,0 +1,172 @@
+"""``goop rollout``: one episode of a scenario with any mix of policies; writes a video, a figure
+and a JSON record, and prints a summary.
+
+Every output is checked before the episode starts (supported suffix, writable folder) and written
+atomically, so a bad path costs no solve time and an interrupted run leaves no half-written file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from goop_env.cli import UsageError
+from goop_env.commands.common import (
+    RECORD_SUFFIXES,
+    check_output_path,
+    nonnegative_float,
+    positive_int,
+    summary_text,
+)
+
+__all__ = ["add_parser", "run", "PADDINGS"]
+
+PADDINGS = ("null", "last")
+
+EXAMPLES = """examples:
+  goop rollout --scenario highway --policy all=lexibr --seed 0 \\
+      --video out/highway.mp4 --plot out/highway.png --record out/highway.json
+  goop rollout --scenario city --policy ambulance=lexibr,car_0=scripted:yield,car_1=scripted:lane \\
+      --T 15 --turn-length 5 --L 3 --output-folder out
+  goop rollout --scenario overtake --perturb --seed 7 --policy all=scripted:lane -n 30 --video out/overtake.gif
+  goop scenarios --show highway > my.toml && goop rollout --scenario-file my.toml --policy all=scripted:yield
+
+policies (--policy AGENT=POLICY,... or all=POLICY): lexibr (the lexicographic IBR-over-time planner; agents
+given the same planner share one computation), scripted:constant, scripted:lane, scripted:yield, and the
+kinds registered in agents/base.py (e.g. sb3:PATH for a trained Stable-Baselines3 model).
+"""
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "rollout",
+        help="run one episode; write a video (.mp4/.gif), a figure (.png) and a JSON record",
+        description="Run one episode of a scenario with a policy per agent, optionally writing a video "
+        "(MP4 or GIF, at the scenario's real time rate), a trajectory figure and a JSON record "
+        "(replayable with 'goop replay'), and print a summary per agent.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    game = p.add_argument_group("game")
+    which = game.add_mutually_exclusive_group()
+    which.add_argument("--scenario", default="highway", metavar="NAME",
+                       help="built-in scenario (see 'goop scenarios'; default: highway)")
+    which.add_argument("--scenario-file", metavar="TOML", help="scenario file (as written by 'goop scenarios --show')")
+    game.add_argument("--policy", default="all=lexibr", metavar="ASSIGNMENTS",
+                      help="per-agent policies, AGENT=POLICY,... and/or all=POLICY (default: all=lexibr)")
+    game.add_argument("--seed", type=int, default=0, help="seed of the episode and the policies (default: 0)")
+    game.add_argument("--perturb", action="store_true",
+                      help="play a Monte Carlo variation of the initial states, drawn from the seed")
+    game.add_argument("-n", "--n-steps", type=positive_int, metavar="N",
+                      help="stop after at most N steps (default: the scenario's game length T_g)")
+    planner = p.add_argument_group("planner options (None = the scenario's / planner's defaults)")
+    planner.add_argument("--T", type=positive_int, metavar="STEPS", help="planning horizon T [steps]")
+    planner.add_argument("--turn-length", type=positive_int, metavar="STEPS",
+                         help="turn length T_l [steps]: re-plan every T_l steps")
+    planner.add_argument("--L", type=positive_int, metavar="ITERATIONS", help="maximum IBR iterations per stage")
+    planner.add_argument("--epsilon", type=nonnegative_float, metavar="TOL",
+                         help="IBR convergence tolerance on the change between iterations")
+    planner.add_argument("--padding", choices=PADDINGS, help="how predictions are padded: null or last action")
+    out = p.add_argument_group("outputs")
+    out.add_argument("--video", metavar="PATH", help="video file, .mp4 (H.264) or .gif")
+    out.add_argument("--plot", metavar="PATH", help="trajectory figure, .png (or .pdf, .svg)")
+    out.add_argument("--record", metavar="PATH", help="episode record, .json (see 'goop replay')")
+    out.add_argument("--output-folder", metavar="DIR",
+                     help="write every output not given explicitly to DIR/<scenario>-seed<seed>.{mp4,png,json}")
+    out.add_argument("--no-render", action="store_true", help="no video (with --output-folder: only figure and record)")
+    verbosity = out.add_mutually_exclusive_group()
+    verbosity.add_argument("--progress", action="store_true", help="show a progress bar (default: when on a terminal)")
+    verbosity.add_argument("--quiet", action="store_true", help="no progress bar and no 'wrote ...' lines")
+    p.set_defaults(run=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from goop_env.env import GoopEnv
+    from goop_env.rollout import rollout
+    from goop_env.scenarios import get_scenario, load_scenario
+
+    scenario = load_scenario(args.scenario_file) if args.scenario_file else get_scenario(args.scenario)
+    outputs = _outputs(args, scenario.name)
+    n_steps = min(args.n_steps, scenario.T_g) if args.n_steps else None
+    env = GoopEnv(scenario, render_mode="rgb_array" if outputs["video"] else None, perturb=args.perturb,
+                  max_cycles=n_steps)
+    policies, names = _policies(env, args)
+    progress = _progress(args)
+
+    from goop_env.video import VideoWriter
+
+    start = time.perf_counter()
+    if outputs["video"]:
+        with VideoWriter(outputs["video"], fps=1.0 / env.dt) as writer:
+            record = rollout(env, policies, seed=args.seed, policy_names=names, progress=progress,
+                             on_step=lambda e, t: writer.append(e.render()))
+        frames = writer.frames
+    else:
+        record = rollout(env, policies, seed=args.seed, policy_names=names, progress=progress)
+    wall = time.perf_counter() - start
+    env.close()
+    written = []
+    if outputs["video"]:
+        written.append(f"wrote {outputs['video']} ({frames} frames at {1.0 / env.dt:g} frames/s)")
+    if outputs["record"]:
+        record.save(outputs["record"])
+        written.append(f"wrote {outputs['record']}")
+    if outputs["plot"]:
+        from goop_env.figures import save_trajectory_figure
+
+        save_trajectory_figure(record, outputs["plot"])
+        written.append(f"wrote {outputs['plot']}")
+    print(summary_text(record, wall_time=wall))
+    if written and not args.quiet:
+        print("\n" + "\n".join(written))
+    return 0
+
+
+def _outputs(args: argparse.Namespace, scenario_name: str) -> dict[str, Path | None]:
+    """The output paths (explicit, or defaults in --output-folder), all checked before running."""
+    from goop_env.figures import FIGURE_SUFFIXES
+    from goop_env.video import VIDEO_SUFFIXES
+
+    if args.no_render and args.video:
+        raise UsageError(f"--no-render and --video {args.video!r} contradict each other; drop one")
+    stem = f"{scenario_name}-seed{args.seed}" + ("-perturbed" if args.perturb else "")
+    folder = Path(args.output_folder) if args.output_folder else None
+    if folder is not None and folder.exists() and not folder.is_dir():
+        raise UsageError(f"--output-folder {str(folder)!r} is not a folder")
+    wanted = {
+        "video": args.video or (folder / f"{stem}.mp4" if folder is not None and not args.no_render else None),
+        "plot": args.plot or (folder / f"{stem}.png" if folder is not None else None),
+        "record": args.record or (folder / f"{stem}.json" if folder is not None else None),
+    }
+    kinds = {"video": ("video", VIDEO_SUFFIXES), "plot": ("figure", FIGURE_SUFFIXES), "record": ("record", RECORD_SUFFIXES)}
+    checked: dict[str, Path | None] = {}
+    for key, path in wanted.items():
+        checked[key] = None if path is None else check_output_path(path, *kinds[key])
+    paths = [p.resolve() for p in checked.values() if p is not None]
+    if len(set(paths)) != len(paths):
+        raise UsageError(f"two outputs share one path: {[str(p) for p in checked.values() if p is not None]}")
+    return checked
+
+
+def _policies(env: Any, args: argparse.Namespace) -> tuple[dict[str, Any], dict[str, str]]:
+    from agents.base import POLICY_KINDS, make_policies, parse_assignments
+
+    assignments = parse_assignments(args.policy, list(env.possible_agents))
+    for agent, spec in assignments.items():
+        kind = spec.partition(":")[0]
+        if kind not in POLICY_KINDS:
+            raise UsageError(f"unknown policy {spec!r} for agent {agent!r}; expected one of {sorted(POLICY_KINDS)}"
+                             " (with an option as KIND:OPTION, e.g. scripted:yield)")
+    policies = make_policies(env, assignments, T=args.T, T_l=args.turn_length, L=args.L, epsilon=args.epsilon,
+                             padding=args.padding)
+    return policies, dict(assignments)
+
+
+def _progress(args: argparse.Namespace) -> bool:
+    if args.quiet:
+        return False
+    return bool(args.progress or sys.stderr.isatty())
