@@ -216,4 +216,26 @@ def shared_vec_env(
     import supersuit as ss
 
     vec = ss.pettingzoo_env_to_vec_env_v1(GoopEnv(scenario, perturb=perturb, max_cycles=max_cycles))
-    return ss.concat_vec_envs_v1(vec, n_envs, num_cpus=num_cpus, base_class=base_class)
+    if base_class != "stable_baselines3":
+        return ss.concat_vec_envs_v1(vec, n_envs, num_cpus=num_cpus, base_class=base_class)
+    return _seedable_sb3(ss.concat_vec_envs_v1(vec, n_envs, num_cpus=num_cpus, base_class="gymnasium"))
+
+
+def _seedable_sb3(venv: Any) -> Any:
+    """SuperSuit's SB3 wrapper, plus the ``seed()`` SB3 calls when a model gets a ``seed`` (its
+    own forwards to the concatenated env, which has none): the seed goes to the next reset."""
+    from supersuit.vector.sb3_vector_wrapper import SB3VecEnvWrapper
+
+    class SeedableSB3VecEnv(SB3VecEnvWrapper):
+        _next_seed: int | None = None
+
+        def seed(self, seed: int | None = None) -> list[int | None]:
+            self._next_seed = seed
+            return [None if seed is None else seed + i for i in range(self.num_envs)]
+
+        def reset(self, seed: int | None = None, options: Any = None):
+            seed, self._next_seed = (self._next_seed if seed is None else seed), None
+            observations, self.reset_infos = self.venv.reset(seed=seed, options=options)
+            return observations
+
+    return SeedableSB3VecEnv(venv)

@@ -1,0 +1,159 @@
+"""The single-agent Gymnasium view and the SuperSuit parameter-sharing route."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from goop_env.wrappers import SingleAgentEnv, from_unit_action, shared_vec_env, to_unit_action
+
+
+def _quiet_check(check, env):
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*infinity.*")
+        warnings.filterwarnings("ignore", message=".*render modes.*")
+        check(env)
+
+
+def test_gymnasium_check_env_passes():
+    from gymnasium.utils.env_checker import check_env
+
+    _quiet_check(check_env, SingleAgentEnv("highway", "ambulance", "scripted:yield", perturb=True))
+
+
+def test_sb3_check_env_passes():
+    from stable_baselines3.common.env_checker import check_env
+
+    _quiet_check(check_env, SingleAgentEnv("overtake", "car_0", "scripted:lane"))
+
+
+def test_spaces_are_float32_and_unit_box():
+    env = SingleAgentEnv("highway", "ambulance", "scripted:lane")
+    assert env.action_space.dtype == np.float32 and env.observation_space.dtype == np.float32
+    assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
+    assert env.observation_space.shape == env.game.observation_space("ambulance").shape
+    obs, _ = env.reset(seed=0)
+    game_obs = env.game._observations()["ambulance"]
+    np.testing.assert_allclose(obs, game_obs.astype(np.float32))
+
+
+@pytest.mark.parametrize("unit, expected", [(-1.0, "low"), (1.0, "high"), (0.0, "mid"), (3.0, "high")])
+def test_actions_are_rescaled_to_control_bounds(unit, expected):
+    env = SingleAgentEnv("highway", "ambulance", "scripted:constant")
+    env.reset(seed=0)
+    env.step(np.array([unit, unit], dtype=np.float32))
+    low, high = env.game.model.control_low, env.game.model.control_high
+    want = {"low": low, "high": high, "mid": (low + high) / 2}[expected]
+    np.testing.assert_allclose(env.game.last_actions[0], want)
+
+
+def test_unit_action_round_trip():
+    low, high = np.array([-4.0, -0.5]), np.array([4.0, 0.5])
+    u = np.array([1.0, -0.2])
+    np.testing.assert_allclose(from_unit_action(to_unit_action(u, low, high), low, high), u)
+
+
+def test_seeded_reset_replays_the_episode():
+    def play(seed):
+        env = SingleAgentEnv("highway", "ambulance", "scripted:yield", perturb=True)
+        obs, _ = env.reset(seed=seed)
+        trace = [obs]
+        for _ in range(30):
+            obs, reward, terminated, truncated, _ = env.step(np.array([0.3, -0.1], dtype=np.float32))
+            trace.append(np.append(obs, reward))
+            if terminated or truncated:
+                break
+        return np.concatenate(trace)
+
+    np.testing.assert_array_equal(play(3), play(3))
+    assert not np.array_equal(play(3)[:18], play(4)[:18])  # another Monte Carlo variation
+
+
+def test_episode_ends_as_the_game_does():
+    env = SingleAgentEnv("highway", "ambulance", "scripted:constant")
+    env.reset(seed=0)
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(np.array([-1.0, 0.0], dtype=np.float32))  # brake: no crash
+        steps += 1
+    assert truncated and not terminated and steps == env.game.T_g
+    env.reset(seed=0)
+    terminated = truncated = False
+    while not (terminated or truncated):  # full throttle into car_0, which keeps its speed
+        _, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0], dtype=np.float32))
+    assert terminated and info["collision"] and reward < -(2**2) * 10
+    with pytest.raises(ValueError, match="ambulance.*reset"):
+        env.step(np.zeros(2, dtype=np.float32))
+
+
+def test_reward_is_the_env_reward_and_shaping_is_reported():
+    plain = SingleAgentEnv("highway", "ambulance", "scripted:lane")
+    shaped = SingleAgentEnv("highway", "ambulance", "scripted:lane", progress_shaping=0.1, gamma=1.0)
+    plain.reset(seed=1)
+    shaped.reset(seed=1)
+    a = np.array([1.0, 0.0], dtype=np.float32)
+    d0 = shaped.game.x[0, 0]
+    _, r_plain, *_ = plain.step(a)
+    _, r_shaped, _, _, info = shaped.step(a)
+    assert info["env_reward"] == pytest.approx(r_plain)
+    # gamma = 1: the shaping term is 0.1 * (distance covered towards the goal at x = 240)
+    assert r_shaped - r_plain == pytest.approx(0.1 * (shaped.game.x[0, 0] - d0), rel=1e-6)
+
+
+def test_bad_input_is_refused():
+    env = SingleAgentEnv("highway", "ambulance", "scripted:lane")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="ambulance.*shape"):
+        env.step(np.zeros(3))
+    with pytest.raises(ValueError, match="ambulance.*finite"):
+        env.step(np.array([np.nan, 0.0]))
+    with pytest.raises(ValueError, match="unknown learner agent 'truck'"):
+        SingleAgentEnv("highway", "truck", "scripted:lane")
+    with pytest.raises(ValueError, match="unknown policy 'nope'"):
+        SingleAgentEnv("highway", "ambulance", "nope")
+    with pytest.raises(ValueError, match="no policy for other agent"):
+        SingleAgentEnv("highway", "ambulance", {"car_0": "scripted:lane"})
+
+
+def test_others_from_policies_and_from_a_callable():
+    from agents.scripted import make_scripted
+
+    by_name = SingleAgentEnv("highway", "ambulance", "car_0=scripted:yield,car_1=scripted:lane")
+    by_callable = SingleAgentEnv("highway", "ambulance",
+                                 lambda game: {**make_scripted(game, ["car_0"], "yield"), **make_scripted(game, ["car_1"], "lane")})
+    a = np.array([0.5, 0.1], dtype=np.float32)
+    for env in (by_name, by_callable):
+        env.reset(seed=2)
+        for _ in range(20):
+            env.step(a)
+    np.testing.assert_allclose(by_name.game.x, by_callable.game.x)
+    assert by_name.others["car_0"].behaviour == "yield"
+
+
+def test_supersuit_shared_vec_env_steps():
+    venv = shared_vec_env("highway", n_envs=2)
+    obs = venv.reset()
+    assert obs.shape == (2 * 3, 18)
+    roles = obs[:, 4]  # the ego role flag: one ambulance per copy of the game
+    assert roles.sum() == 2
+    for _ in range(100):  # past the end of an episode: the vector env resets itself
+        obs, rewards, dones, infos = venv.step(np.zeros((venv.num_envs, 2)))
+    assert obs.shape == (6, 18) and rewards.shape == (6,) and len(infos) == 6
+    venv.close()
+
+
+def test_tiny_ppo_learns_on_the_shared_vec_env():
+    from stable_baselines3 import PPO
+
+    venv = shared_vec_env("overtake", n_envs=1)
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=48, n_epochs=1, device="cpu", seed=0)
+    model.learn(total_timesteps=96)
+    assert model.num_timesteps >= 96
+    venv.close()
+
+
+def test_shared_vec_env_seeded_reset_replays():
+    a, b = shared_vec_env("highway", 2, perturb=True), shared_vec_env("highway", 2, perturb=True)
+    a.seed(5)
+    b.seed(5)
+    np.testing.assert_array_equal(a.reset(), b.reset())
