@@ -9,7 +9,8 @@ variation with ``--perturb``), played by :func:`goop_env.rollout.rollout`.
 
 Written into ``--output-folder``:
 
-- ``episodes.csv``: one row per (team, episode), appended as each episode finishes, so an
+- ``episodes.csv``: one row per (team, episode) (with ``variation``, a fingerprint of the initial
+  joint state, equal for every team on one seed), appended as each episode finishes, so an
   interrupted evaluation keeps them; a rerun with the same folder skips the episodes already
   there (same team name, assignments, scenario, perturb and seed) unless ``--overwrite``;
 - ``summary.csv`` and ``summary.md``: per team, over its episodes: collision rate, ambulance
@@ -73,7 +74,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="start afresh instead of resuming episodes.csv")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--T", type=int, default=None, help="planner horizon [steps] (default: the scenario's)")
-    p.add_argument("--T_l", "--T-l", dest="T_l", type=int, default=None, help="planner turn length [steps]")
+    p.add_argument("--turn-length", "--T_l", dest="T_l", type=int, default=None, help="planner turn length [steps]")
     p.add_argument("--L", type=int, default=None, help="planner IBR iterations per stage")
     p.add_argument("--epsilon", type=float, default=None, help="planner IBR convergence threshold")
     p.add_argument("--padding", default=None, help="planner prediction padding: null or last")
@@ -305,7 +306,8 @@ def _ambulance(scenario: Any) -> str | None:
 
 
 def _fields(scenario: Any) -> list[str]:
-    fields = ["team", "policies", "scenario", "perturb", "episode", "seed", "steps", "collision", "terminated"]
+    fields = ["team", "policies", "scenario", "perturb", "episode", "seed", "variation", "steps", "collision",
+              "terminated"]
     fields += [f"{a}_goal_reached" for a in scenario.agents]
     fields += ["ambulance_time_to_goal", "ambulance_min_goal_distance"]
     fields += [f"{p.name}_L{k}_{n}" for p in scenario.players for k, n in enumerate(p.preference.names, 1)]
@@ -335,7 +337,7 @@ def _row(env: Any, record: Any, team: Team, label: str, perturb: bool, episode: 
     scenario = env.scenario
     row: dict[str, Any] = {
         "team": team.name, "policies": team.spec, "scenario": label, "perturb": str(bool(perturb)),
-        "episode": episode, "seed": seed, "steps": record.steps,
+        "episode": episode, "seed": seed, "variation": _variation(record.states[0]), "steps": record.steps,
         "collision": int(any(record.collision.values())), "terminated": int(record.terminated),
     }
     for a in record.agents:
@@ -361,6 +363,14 @@ def _row(env: Any, record: Any, team: Team, label: str, perturb: bool, episode: 
     row["fallbacks"] = _fallbacks(record.policy_stats)
     row["wall_time"] = f"{wall:.3f}"
     return row
+
+
+def _variation(initial_states: Any) -> str:
+    """A short fingerprint of the initial joint state (equal across teams on the same seed)."""
+    import hashlib
+
+    text = json.dumps([[round(float(v), 9) for v in row] for row in initial_states])
+    return hashlib.sha1(text.encode()).hexdigest()[:10]
 
 
 def _fallbacks(policy_stats: Mapping[str, Any]) -> int:
@@ -423,9 +433,9 @@ def _argv_of(args: argparse.Namespace) -> list[str]:
            "--seed", str(args.seed), "--output-folder", args.output_folder]
     if args.perturb:
         out.append("--perturb")
-    for name in ("T", "T_l", "L", "epsilon", "padding"):
+    for name, flag in (("T", "--T"), ("T_l", "--turn-length"), ("L", "--L"), ("epsilon", "--epsilon"), ("padding", "--padding")):
         if getattr(args, name) is not None:
-            out += [f"--{name}", str(getattr(args, name))]
+            out += [flag, str(getattr(args, name))]
     return out
 
 

@@ -125,9 +125,10 @@ def _algo_from_zip(path: Path) -> str | None:
             data = archive.read("data").decode("utf-8", "replace")
     except (zipfile.BadZipFile, KeyError, OSError) as err:
         raise ValueError(f"{str(path)!r} is not an SB3 model zip: {err}") from err
-    for algo in ALGOS:
-        if f"stable_baselines3.{algo}." in data:
-            return algo
+    if "stable_baselines3.sac." in data:
+        return "sac"
+    if '"clip_range"' in data:  # PPO's policy class is the shared ActorCriticPolicy; its clip range is its own
+        return "ppo"
     return None
 
 

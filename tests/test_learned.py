@@ -1,0 +1,134 @@
+"""goop train -> sb3:PATH policy -> goop rollout / goop evaluate, and the refusals."""
+
+import csv
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from goop_env.cli import main
+from goop_env.env import GoopEnv
+from goop_env.rollout import rollout
+from goop_env.scenarios import get_scenario
+
+
+@pytest.fixture(scope="module")
+def tiny_model(tmp_path_factory):
+    """A PPO ambulance trained for 1024 steps (one process, a few seconds)."""
+    folder = tmp_path_factory.mktemp("models")
+    code = main(["train", "--scenario", "highway", "--agent", "ambulance", "--algo", "ppo", "--others", "scripted:yield",
+                 "--timesteps", "1024", "--n-envs", "2", "--eval-freq", "512", "--eval-episodes", "1",
+                 "--output-folder", str(folder), "--seed", "1", "--perturb", "--quiet"])
+    assert code == 0
+    return folder / "ambulance_ppo.zip"
+
+
+def test_train_writes_model_and_config(tiny_model):
+    assert tiny_model.is_file() and tiny_model.stat().st_size < 5_000_000
+    config = json.loads(tiny_model.with_suffix(".json").read_text())
+    assert config["scenario"] == "highway" and config["agent"] == "ambulance" and config["algo"] == "ppo"
+    assert config["others"] == "scripted:yield" and config["seed"] == 1 and config["perturb"] is True
+    assert config["trained_timesteps"] >= 1024
+    assert config["observation_space"]["shape"] == [18] and config["action_space"]["shape"] == [2]
+    assert config["control_low"] == [-4.0, -4.0] and config["control_high"] == [4.0, 4.0]
+    assert len(config["obs_normalization"]["mean"]) == 18
+    assert len(config["evaluations"]) == 2  # at 512 and 1024 steps
+    assert config["command"].startswith("goop train --scenario highway --agent ambulance --algo ppo")
+    assert config["goop_version"]
+
+
+def test_loaded_model_acts_deterministically_within_bounds(tiny_model):
+    from agents.base import make_policies
+
+    env = GoopEnv("highway", perturb=True)
+    assignments = {"ambulance": f"sb3:{tiny_model}", "car_0": "scripted:yield", "car_1": "scripted:lane"}
+    first = rollout(env, make_policies(env, assignments), seed=7)
+    second = rollout(env, make_policies(env, assignments), seed=7)
+    actions = first.actions_array[:, 0, :]
+    assert np.all(actions >= -4.0) and np.all(actions <= 4.0)
+    np.testing.assert_array_equal(actions, second.actions_array[:, 0, :])
+    assert first.policy_stats["ambulance"]["decisions"] == first.steps
+
+
+def test_model_acts_through_goop_rollout(tiny_model, tmp_path):
+    spec = f"ambulance=sb3:{tiny_model},car_0=scripted:yield,car_1=scripted:lane"
+    record_path = tmp_path / "run.json"
+    code = main(["rollout", "--scenario", "highway", "--policy", spec, "--seed", "0", "--record", str(record_path), "--quiet"])
+    assert code == 0
+    record = json.loads(record_path.read_text())
+    assert record["policies"]["ambulance"] == f"sb3:{tiny_model}"
+    assert record["policy_stats"]["ambulance"]["decisions"] == record["steps"] > 0
+
+
+def test_mismatching_model_is_refused(tiny_model):
+    from agents.learned import make_sb3
+
+    highway = get_scenario("highway")
+    two_players = replace(highway, name="highway-2", players=highway.players[:2])
+    env = GoopEnv(two_players)
+    with pytest.raises(ValueError) as err:
+        make_sb3(env, ["ambulance"], str(tiny_model))
+    message = str(err.value)
+    assert str(tiny_model) in message and "(18,)" in message and "(13,)" in message
+
+
+def test_model_with_another_action_box_is_refused(tmp_path):
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from agents.learned import make_sb3
+
+    class Probe(gym.Env):
+        observation_space = gym.spaces.Box(-np.inf, np.inf, (18,), np.float32)
+        action_space = gym.spaces.Box(-2.0, 2.0, (2,), np.float32)
+
+    path = tmp_path / "odd.zip"
+    PPO("MlpPolicy", Probe(), n_steps=64, device="cpu").save(str(path))
+    with pytest.raises(ValueError, match=r"odd\.zip.*does not fit scenario 'highway'.*action shape \(2,\)"):
+        make_sb3(GoopEnv("highway"), ["ambulance"], str(path))
+
+
+def test_missing_model_is_a_clear_error(tmp_path, capsys):
+    from agents.learned import make_sb3
+
+    missing = tmp_path / "nope.zip"
+    with pytest.raises(ValueError, match="nope.zip.*not found"):
+        make_sb3(GoopEnv("highway"), ["ambulance"], str(missing))
+    with pytest.raises(ValueError, match="needs a model path"):
+        make_sb3(GoopEnv("highway"), ["ambulance"], None)
+    assert main(["evaluate", "--policies", f"a=all=sb3:{missing}", "--episodes", "1",
+                 "--output-folder", str(tmp_path / "e"), "--quiet"]) == 2
+    assert "nope.zip" in capsys.readouterr().err
+
+
+def test_evaluate_two_teams_writes_table_and_resumes(tiny_model, tmp_path, capsys):
+    out = tmp_path / "eval"
+    teams = (f"learned=ambulance=sb3:{tiny_model},car_0=scripted:yield,car_1=scripted:lane;"
+             "scripted=all=scripted:yield")
+    argv = ["evaluate", "--scenario", "highway", "--policies", teams, "--episodes", "2", "--perturb",
+            "--output-folder", str(out), "--quiet"]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "| learned |" in printed and "| scripted |" in printed and "scorecard" in printed
+    rows = list(csv.DictReader(open(out / "episodes.csv")))
+    assert [(r["team"], r["seed"]) for r in rows] == [("learned", "0"), ("scripted", "0"), ("learned", "1"), ("scripted", "1")]
+    assert rows[0]["variation"] == rows[1]["variation"] != rows[2]["variation"] == rows[3]["variation"]
+    summary = list(csv.DictReader(open(out / "summary.csv")))
+    assert [s["team"] for s in summary] == ["learned", "scripted"]
+    assert float(summary[1]["collision_rate"]) == np.mean([float(r["collision"]) for r in rows if r["team"] == "scripted"])
+    assert (out / "summary.md").read_text().startswith("`goop evaluate")
+    assert main(argv) == 0  # resume: nothing to redo
+    assert len(list(csv.DictReader(open(out / "episodes.csv")))) == 4
+
+
+def test_evaluate_bad_teams_exit_2(tmp_path, capsys):
+    for bad in ["planner", "a=all=scripted:lane;a=all=scripted:yield", "a=car_9=scripted:lane"]:
+        assert main(["evaluate", "--policies", bad, "--episodes", "1", "--output-folder", str(tmp_path), "--quiet"]) == 2
+        assert "goop: error:" in capsys.readouterr().err
+
+
+def test_train_bad_input_exit_2(tmp_path, capsys):
+    for extra in (["--algo", "dqn"], ["--agent", "truck"], ["--timesteps", "0"], ["--others", "nope"]):
+        assert main(["train", "--output-folder", str(tmp_path), "--quiet", *extra]) == 2
+        assert "goop: error:" in capsys.readouterr().err
