@@ -76,7 +76,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exit_:  # --help (0) or a command-line error (2, already printed)
+        return exit_.code if isinstance(exit_.code, int) else 2
     if getattr(args, "run", None) is None:
         parser.print_help()
         return 2

@@ -41,7 +41,7 @@ def check_figure_suffix(path: str | os.PathLike) -> str:
 def trajectory_figure(record: Any):
     """The figure of ``record`` (a ``RolloutRecord``), a ``matplotlib.figure.Figure``."""
     from matplotlib.figure import Figure
-    from matplotlib.ticker import FuncFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     from goop_env.rendering import agent_colors
     from goop_env.scenarios import scenario_from_dict
@@ -101,9 +101,9 @@ def trajectory_figure(record: Any):
     ax_dist.axhline(scenario.collision_radius, color="r", ls=":", lw=1.5, label=f"collision radius {scenario.collision_radius:g} m")
     ax_dist.set_yscale("log")
     ax_dist.set_ylim(bottom=max(min(0.5 * scenario.collision_radius, 0.8 * d_min), 1e-2))
-    plain = FuncFormatter(lambda v, _: f"{v:g}")
-    ax_dist.yaxis.set_major_formatter(plain)
-    ax_dist.yaxis.set_minor_formatter(plain)
+    ax_dist.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax_dist.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax_dist.yaxis.set_minor_formatter(NullFormatter())
     for ax, ylabel in ((ax_speed, "speed [m/s]"), (ax_lat, "lateral offset from own lane centre [m]"),
                        (ax_dist, "pairwise distance [m]")):
         ax.set_xlabel("time [s]")

@@ -149,6 +149,7 @@ class Renderer:
                 self._polyline(path, colors[agent], dashed=False)
         for i, agent in enumerate(self.agents):
             self._draw_vehicle(agent, states[i], colors[agent], collided[i])
+        self._draw_labels(states)
         self._frame.blit(world, (0, 0))
         self._draw_caption(t * scenario.dt, t, violations or {}, colors, any(collided))
         return np.ascontiguousarray(np.transpose(pygame.surfarray.array3d(self._frame), (1, 0, 2)), dtype=np.uint8)
@@ -222,10 +223,28 @@ class Renderer:
         if collided:
             radius = max(world.pix(self.env.scenario.collision_radius), 4)
             pygame.draw.circle(world, COLLISION_COLOR, centre, radius, 2)
-        text = self._label_font.render(agent, True, (15, 15, 15), (245, 245, 245))
-        x = centre[0] - text.get_width() // 2
-        y = centre[1] - world.pix(vehicle.WIDTH / 2 + 0.4) - text.get_height()
-        world.blit(text, (x, y))
+
+    def _draw_labels(self, states: np.ndarray) -> None:
+        """Each vehicle's agent name above it, or below it when a nearby vehicle is above it (or
+        an earlier label is in the way), so that labels do not cover vehicles side by side."""
+        world, placed = self._world, []
+        offset = world.pix(Vehicle.WIDTH / 2 + 0.4)
+        xy = states[:, :2]
+        for i, agent in enumerate(self.agents):
+            text = self._label_font.render(agent, True, (15, 15, 15), (245, 245, 245))
+            cx, cy = world.vec2pix(xy[i])
+            above = text.get_rect(midbottom=(cx, cy - offset))
+            below = text.get_rect(midtop=(cx, cy + offset))
+            near = (np.abs(xy[:, 0] - xy[i, 0]) < 12.0) & (np.abs(xy[:, 1] - xy[i, 1]) < 5.0)
+            near[i] = False
+            upper = bool(np.any(near & (xy[:, 1] < xy[i, 1])))
+            lower = bool(np.any(near & (xy[:, 1] > xy[i, 1])))
+            rect = below if (upper and not lower) else above
+            if rect.collidelist(placed) >= 0:
+                other = above if rect is below else below
+                rect = other if other.collidelist(placed) < 0 else rect
+            placed.append(rect)
+            world.blit(text, rect)
 
     def _draw_caption(
         self,
