@@ -88,18 +88,21 @@ def format_table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     return "\n".join(out)
 
 
-def summary_text(record: Any, wall_time: float | None = None) -> str:
+def summary_text(record: Any, wall_time: float | None = None, video_time: float | None = None) -> str:
     """The end-of-episode summary of a ``RolloutRecord``: a header line, a table per agent
     (policy, collision, goal reached, closest distance to the goal, the per-level violations summed
     over the steps and the number of steps each level was violated) and, for planners that report
-    decision stages, their timings."""
+    decision stages, their timings. ``wall_time`` [s]: the episode loop (policies, env, video
+    frames); ``video_time`` [s]: the part spent drawing and encoding frames."""
     from goop_env.rendering import violated_levels
 
     steps = int(record.steps)
     collided = [a for a, c in record.collision.items() if c]
     head = f"{record.scenario.get('name', '?')} (seed {record.seed}): {steps} steps = {steps * float(record.dt):.1f} s simulated"
     if wall_time is not None:
-        head += f", wall time {wall_time:.2f} s"
+        head += f", episode wall time {wall_time:.2f} s"
+        if video_time is not None:
+            head += f" (of which video frames {video_time:.2f} s)"
     head += f"; {'collision: ' + ', '.join(collided) if collided else 'no collision'}"
     rows = []
     for agent in record.agents:

@@ -99,11 +99,17 @@ def run(args: argparse.Namespace) -> int:
 
     from goop_env.video import VideoWriter
 
+    video_time = [0.0]  # [s] drawing and encoding frames, inside the episode's wall time
     start = time.perf_counter()
     if outputs["video"]:
         with VideoWriter(outputs["video"], fps=1.0 / env.dt) as writer:
-            record = rollout(env, policies, seed=args.seed, policy_names=names, progress=progress,
-                             on_step=lambda e, t: writer.append(e.render()))
+
+            def add_frame(e: Any, t: int) -> None:
+                tic = time.perf_counter()
+                writer.append(e.render())
+                video_time[0] += time.perf_counter() - tic
+
+            record = rollout(env, policies, seed=args.seed, policy_names=names, progress=progress, on_step=add_frame)
         frames = writer.frames
     else:
         record = rollout(env, policies, seed=args.seed, policy_names=names, progress=progress)
@@ -120,7 +126,7 @@ def run(args: argparse.Namespace) -> int:
 
         save_trajectory_figure(record, outputs["plot"])
         written.append(f"wrote {outputs['plot']}")
-    print(summary_text(record, wall_time=wall))
+    print(summary_text(record, wall_time=wall, video_time=video_time[0] if outputs["video"] else None))
     if written and not args.quiet:
         print("\n" + "\n".join(written))
     return 0
