@@ -1,0 +1,260 @@
+"""Tests of the lexicographic IBR-over-time planner (agents.lexibr)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from goop_env.dynamics import DoubleIntegrator
+from goop_env.env import GoopEnv
+from goop_env.preferences import Context, Objective, Preference, trajectory_violation
+from goop_env.road import Road, RoadSpec
+from goop_env.rollout import rollout
+from goop_env.scenarios import get_scenario
+
+from agents.base import make_policies
+from agents.lexibr import (LexIBR, LexIBRPlanner, LexicographicBestResponse, PlannerConfig, make_lexibr, roll_out,
+                           shift_and_pad)
+from agents.lexibr.problem import LevelProblem, player_pieces
+
+MODEL = DoubleIntegrator(dt=0.1, accel_max=4.0)
+ROAD = Road(RoadSpec(layout="two_way", length=250.0, lane_width=4.0))
+
+
+def _single_player(preference: Preference, T: int = 10, goal=(100.0, 0.0)) -> LexicographicBestResponse:
+    ctx = Context(MODEL, ROAD, 0, goal)
+    return LexicographicBestResponse(MODEL, ctx, preference, T, 0, 2.5, solver="ipopt")
+
+
+# -- problem -----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "fatrop"])
+def test_level_value_equals_env_violation(solver):
+    """The level value at the solution is the environment's trajectory violation of that level."""
+    sc = get_scenario("highway")
+    ctx = sc.contexts(MODEL)["car_0"]
+    pref = sc.player("car_0").preference
+    T = 8
+    pieces = player_pieces(MODEL, ctx, pref, T, 2, 2.7)
+    x0 = sc.initial_states(MODEL)[1]
+    others = np.stack([np.array([[0.0 + 12.0 * 0.1 * (t + 1), 0.0] for t in range(T)]),
+                       np.array([[90.0 - 8.0 * 0.1 * (t + 1), 4.0] for t in range(T)])])
+    X, U = roll_out(MODEL, x0, np.zeros((T, 2)))
+    for k in range(pref.K):
+        problem = LevelProblem(pieces, k, solver)
+        scale = 1e-4 if pref.objectives[k].name == "reach_goal" else 1.0  # O(1) scaled objective
+        result = problem.solve(x0, others, [1.0] * k, X, U, [1.0] * k + [scale])
+        assert result.success, result.status
+        Xr, Ur = roll_out(MODEL, x0, result.U)
+        env_value = trajectory_violation(pref.objectives[k], ctx, Xr[1:].T, Ur.T)
+        assert result.value == pytest.approx(env_value, rel=1e-6, abs=1e-8)
+        assert result.objective == pytest.approx(env_value, rel=1e-4, abs=1e-5)
+
+
+# -- lexicographic best response ---------------------------------------------------------------
+
+
+def test_level_one_optimum_kept_with_known_answer():
+    """Start at 8 m/s with a 5 m/s limit: level 1's optimum is braking as hard as allowed (known
+    in closed form); level 2 (reach a goal ahead) must not give it up beyond the tolerance."""
+    T = 10
+    br = _single_player(Preference.of({"name": "speed_limit", "v_max": 5.0}, "reach_goal"), T)
+    x0 = np.array([0.0, 0.0, 8.0, 0.0])
+    X_brake, _ = roll_out(MODEL, x0, np.tile([-4.0, 0.0], (T, 1)))
+    speeds = np.hypot(X_brake[1:, 2], X_brake[1:, 3])
+    expected = float(np.sum(np.maximum(np.sqrt(speeds**2 + 1e-6) - 5.0, 0.0) ** 2))
+    result = br.respond(x0, np.zeros((0, T, 2)), np.zeros((T, 2)))
+    assert result.feasible
+    assert result.status[0] != "skipped" and result.status[1] != "skipped"
+    y1 = result.values[0]
+    assert y1 == pytest.approx(expected, rel=1e-3)
+    assert y1 <= expected * (1 + br.rtol) + br.atol + 1e-9  # level 2 kept level 1's optimum (within tol)
+    assert np.allclose(result.U[:7, 0], -4.0, atol=1e-2)  # full braking while above the limit
+    assert result.U[7:, 0].max() > -3.9  # then free: level 2 brakes less (towards the goal)
+    slack = np.sqrt(br.atol + br.rtol * y1)  # the most level 2 may exceed the limit by in one step
+    assert np.hypot(result.X[8:, 2], result.X[8:, 3]).max() < 5.0 + slack + 1e-3
+
+
+def test_level_two_improves_on_level_one_alone():
+    """At 4 m/s under a 5 m/s limit, level 1 alone is satisfied by coasting; level 2 (reach a goal
+    ahead) then speeds up, but only to the limit (reach_goal alone would accelerate to 8 m/s)."""
+    T = 10
+    pref = Preference.of({"name": "speed_limit", "v_max": 5.0}, "reach_goal")
+    br = _single_player(pref, T)
+    x0 = np.array([0.0, 0.0, 4.0, 0.0])
+    level1_alone = _single_player(Preference.of({"name": "speed_limit", "v_max": 5.0}), T)
+    alone = level1_alone.respond(x0, np.zeros((0, T, 2)), np.zeros((T, 2)))
+    result = br.respond(x0, np.zeros((0, T, 2)), np.zeros((T, 2)))
+    ctx = Context(MODEL, ROAD, 0, (100.0, 0.0))
+    goal_alone = trajectory_violation(pref.objectives[1], ctx, alone.X[1:].T, alone.U.T)
+    assert result.values[0] <= br.atol + 1e-9
+    assert result.values[1] < goal_alone - 1.0  # a real improvement of level 2
+    speeds = np.hypot(result.X[:, 2], result.X[:, 3])
+    assert speeds.max() > 4.5 and speeds.max() < 5.0 + 0.05
+
+
+def test_satisfied_level_is_skipped_and_failure_never_raises():
+    T = 6
+    br = _single_player(Preference.of({"name": "speed_limit", "v_max": 5.0}, "reach_goal"), T)
+    x0 = np.array([0.0, 0.0, 4.0, 0.0])
+    result = br.respond(x0, np.zeros((0, T, 2)), np.zeros((T, 2)))
+    assert result.skipped[0] and result.status[0] == "skipped" and result.times[0] == 0.0
+    # an obstacle sitting on the player at every step: no feasible trajectory exists
+    blocked = LexicographicBestResponse(MODEL, Context(MODEL, ROAD, 0, (100.0, 0.0)),
+                                        Preference.of("reach_goal"), T, 1, 2.5, solver="ipopt")
+    X_guess, _ = roll_out(MODEL, x0, np.zeros((T, 2)))
+    result = blocked.respond(x0, X_guess[None, 1:, :2], np.zeros((T, 2)))
+    assert not result.feasible
+    assert result.status[0].startswith("failed")
+    assert np.all(np.isfinite(result.U))
+
+
+# -- IBR over time -----------------------------------------------------------------------------
+
+
+def test_shift_and_pad_both_modes():
+    U = np.arange(10.0).reshape(5, 2)  # rows (0,1), (2,3), ..., (8,9)
+    null = shift_and_pad(U, 2, "null")
+    assert np.array_equal(null, [[4, 5], [6, 7], [8, 9], [0, 0], [0, 0]])
+    repeat = shift_and_pad(U, 2, "repeat")
+    assert np.array_equal(repeat, [[4, 5], [6, 7], [8, 9], [8, 9], [8, 9]])
+    assert np.array_equal(shift_and_pad(U, 7, "repeat"), np.tile([8, 9], (5, 1)))
+    assert np.array_equal(shift_and_pad(U, 0, "null"), U)
+    with pytest.raises(ValueError, match="padding"):
+        shift_and_pad(U, 1, "zero")
+
+
+def test_planner_predictions_are_shifted_plans():
+    """At the second stage the first IBR iterate is the first stage's plan shifted by T_l and
+    padded (for a controlled agent) and the observed last action padded (for another agent)."""
+    sc = get_scenario("overtake-k2")
+    for padding in ("null", "repeat"):
+        planner = LexIBRPlanner(sc, ["ambulance", "car_0"], PlannerConfig(T=8, T_l=3, padding=padding, L=1))
+        x0 = sc.initial_states()
+        planner.plan(x0, 0)
+        U_first = planner._plan_U["ambulance"].copy()
+        observed = np.array([[0.0, 0.0], [0.0, 0.0], [0.5, -0.25]])
+        pred = planner._predictions(3, observed)
+        assert np.array_equal(pred["ambulance"], shift_and_pad(U_first, 3, padding))
+        assert np.array_equal(pred["ambulance"][:5], U_first[3:])
+        expected_other = np.tile([0.5, -0.25] if padding == "repeat" else [0.0, 0.0], (8, 1))
+        assert np.array_equal(pred["car_1"], expected_other)
+
+
+def _two_player_scenario():
+    sc = get_scenario("overtake-k2")
+    return replace(sc, players=sc.players[:2])
+
+
+def test_ibr_converges_with_large_L():
+    sc = _two_player_scenario()
+    ibr = LexIBR(sc, sc.agents, T=10, solver="ipopt")
+    x0 = sc.initial_states()
+    U0 = {a: np.zeros((10, 2)) for a in sc.agents}
+    result = ibr.solve(x0, U0, L=30, epsilon=1e-4, extra_iteration=True)
+    assert result.converged and result.change < 1e-4
+    assert result.iterations < 30
+    assert result.l1_next is not None and result.l1_next < 1e-3
+    assert all(result.feasible.values())
+
+
+def test_parallel_jacobi_runs_and_agrees_at_convergence():
+    sc = _two_player_scenario()
+    x0 = sc.initial_states()
+    U0 = {a: np.zeros((10, 2)) for a in sc.agents}
+    seq = LexIBR(sc, sc.agents, T=10, solver="ipopt").solve(x0, U0, L=30, epsilon=1e-5)
+    par_ibr = LexIBR(sc, sc.agents, T=10, solver="ipopt", parallel=True)
+    par = par_ibr.solve(x0, U0, L=30, epsilon=1e-5)
+    par_ibr.close()
+    assert par.converged
+    for a in sc.agents:
+        assert np.abs(par.X[a] - seq.X[a]).max() < 1e-2
+
+
+# -- the receding-horizon planner ---------------------------------------------------------------
+
+
+def test_model_agreement_planned_next_state_is_env_next_state():
+    env = GoopEnv("highway")
+    obs, _ = env.reset(seed=0)
+    planner = LexIBRPlanner(env.base_scenario, env.possible_agents, PlannerConfig(T=8, T_l=4), env=env)
+    plans = planner.plan(env.joint_state(), 0)
+    for k in range(4):
+        actions = {a: planner.policies()[a].act(obs[a]) for a in env.agents}
+        obs, *_ = env.step(actions)
+        for i, a in enumerate(env.possible_agents):
+            assert np.allclose(env.joint_state()[i], plans[a][k + 1], atol=1e-10, rtol=0)
+
+
+def test_policies_share_one_plan_and_stats_contract():
+    env = GoopEnv("overtake")
+    policies = make_policies(env, {a: "lexibr" for a in env.possible_agents}, T=8, T_l=4, L=2, epsilon=None,
+                             padding=None, unrelated_option=3)
+    record = rollout(env, policies, seed=1)
+    assert record.steps == env.T_g
+    stats = record.policy_stats["ambulance"]
+    assert stats["config"]["T"] == 8 and stats["config"]["L"] == 2
+    assert stats["build_time"] > 0
+    stages = stats["stages"]
+    assert [s["step"] for s in stages] == list(range(0, env.T_g, 4))
+    for s in stages:
+        assert {"step", "time", "iterations", "converged", "change", "l1_next", "level_times", "status",
+                "fallbacks"} <= set(s)
+        assert 1 <= s["iterations"] <= 2
+        assert set(s["level_times"]) == set(env.possible_agents)
+        assert all(len(v) == 3 for v in s["level_times"].values())
+    overlays = policies["car_0"].overlays()
+    assert set(overlays["plans"]) == set(env.possible_agents)
+    assert len(overlays["plans"]["ambulance"]) == 9
+    assert overlays is policies["ambulance"].overlays()  # one shared object, drawn once
+
+
+def test_mixed_control_planner_ambulance_scripted_cars():
+    env = GoopEnv("highway")
+    policies = make_policies(env, {"ambulance": "lexibr", "car_0": "scripted:yield", "car_1": "scripted:lane"})
+    record = rollout(env, policies, seed=0)
+    assert record.steps == env.T_g
+    assert not any(record.collision.values())
+    stats = record.policy_stats["ambulance"]
+    assert set(stats["stages"][0]["level_times"]) == {"ambulance"}
+
+
+def test_infeasible_start_falls_back_and_reports():
+    """Two vehicles on top of each other: no feasible response; the planner brakes (first
+    stage), then executes its shifted previous plan, reports both, and never raises."""
+    sc = get_scenario("highway")
+    planner = LexIBRPlanner(sc, ["ambulance"], PlannerConfig(T=6, T_l=3))
+    x0 = sc.initial_states()
+    x0[0, :2] = x0[1, :2]  # the ambulance on car_0
+    plans = planner.plan(x0, 0)
+    assert np.all(np.isfinite(plans["ambulance"]))
+    plans = planner.plan(x0, 3)
+    fallbacks = [s["fallbacks"] for s in planner.stats()["stages"]]
+    assert fallbacks == [["ambulance: braking"], ["ambulance: shifted previous plan"]]
+    assert planner.stats()["stages"][0]["status"]["ambulance"][0].startswith("failed")
+
+
+def test_absurd_solver_options_fall_back_without_raising():
+    sc = get_scenario("highway")
+    planner = LexIBRPlanner(sc, sc.agents, PlannerConfig(T=6, T_l=3, solver_options={"ipopt.max_iter": 0}))
+    planner.plan(sc.initial_states(), 0)
+    stage = planner.stats()["stages"][0]
+    assert any("Maximum_Iterations_Exceeded" in s or s == "skipped" for v in stage["status"].values() for s in v)
+    assert all(np.all(np.isfinite(planner._plan_U[a])) for a in sc.agents)
+
+
+def test_bad_config_raises_value_error():
+    with pytest.raises(ValueError, match="padding"):
+        PlannerConfig(padding="zeros")
+    with pytest.raises(ValueError, match="'L'"):
+        PlannerConfig(L=0)
+    with pytest.raises(ValueError, match="solver"):
+        PlannerConfig(solver="path")
+    with pytest.raises(ValueError, match="car_9"):
+        LexIBRPlanner(get_scenario("highway"), ["car_9"])
+    env = GoopEnv("highway")
+    with pytest.raises(ValueError, match="lexibr option"):
+        make_lexibr(env, ["ambulance"], "nonsense")
