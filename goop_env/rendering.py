@@ -239,7 +239,10 @@ class Renderer:
             near[i] = False
             upper = bool(np.any(near & (xy[:, 1] < xy[i, 1])))
             lower = bool(np.any(near & (xy[:, 1] > xy[i, 1])))
-            rect = below if (upper and not lower) else above
+            if upper and lower:  # between two vehicles: behind it, on its own line
+                rect = text.get_rect(midright=(cx - world.pix(Vehicle.LENGTH / 2 + 1.2), cy))
+            else:
+                rect = below if upper else above
             if rect.collidelist(placed) >= 0:
                 other = above if rect is below else below
                 rect = other if other.collidelist(placed) < 0 else rect
