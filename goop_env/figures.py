@@ -73,7 +73,9 @@ def trajectory_figure(record: Any):
     xs = states[:, :, 0]
     x_lo, x_hi = float(xs.min()) - 10.0, float(xs.max()) + 10.0
     ax_road.set_xlim(max(x_lo, -5.0), min(x_hi, road.length + 5.0))
-    ax_road.set_ylim(road.y_max + 1.5, road.y_min - 1.5)  # y down, as in the videos
+    ys = states[:, :, 1]
+    y_lo, y_hi = min(road.y_min - 1.5, float(ys.min()) - 1.0), max(road.y_max + 1.5, float(ys.max()) + 1.0)
+    ax_road.set_ylim(y_hi, y_lo)  # y down, as in the videos
     ax_road.set_xlabel("x [m]")
     ax_road.set_ylabel("y [m]")
     outcome = "collision" if any(record.collision.values()) else "no collision"

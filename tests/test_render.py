@@ -116,3 +116,33 @@ def test_odd_frames_are_padded_for_h264(tmp_path):
     assert reader.get_meta_data()["size"] == (14, 12)
     assert reader.count_frames() == 4
     reader.close()
+
+
+def test_trajectory_figure_draws_paths_predictions_and_preferences(tmp_path):
+    from agents.base import make_policies, parse_assignments
+    from goop_env.figures import save_trajectory_figure, trajectory_figure
+
+    env = GoopEnv("city", max_cycles=10)
+    policies = make_policies(env, parse_assignments("all=scripted:lane", env.possible_agents))
+    record = rollout(env, policies, seed=0)
+
+    def dashed_lines(fig):
+        road = fig.axes[0]
+        return [ln for ln in road.get_lines() if ln.get_linestyle() == "--" and len(ln.get_xdata()) > 1]
+
+    plain = trajectory_figure(record)
+    assert dashed_lines(plain) == []
+    legend = " ".join(t.get_text() for t in plain.axes[0].get_legend().get_texts())
+    assert "stay_on_road > reach_goal" in legend and "stay_in_lane > not_brake > reach_goal" in legend
+    assert len(plain.axes) == 4  # road, speed, lateral offset, pairwise distance
+    distance_axis = plain.axes[3]
+    assert any(list(ln.get_ydata()) == [2.5, 2.5] for ln in distance_axis.get_lines())  # collision radius
+
+    for k, overlay in enumerate(record.overlays):  # a prediction per 5-step stage
+        stage = record.states[k - k % 5]
+        overlay["predictions"] = {a: [stage[i][:2], [stage[i][0] + 10.0, stage[i][1]]] for i, a in enumerate(record.agents)}
+    assert len(dashed_lines(trajectory_figure(record))) == 2 * len(record.agents)  # 2 stages x 3 agents
+    save_trajectory_figure(record, tmp_path / "fig.png")
+    assert [p.name for p in tmp_path.iterdir()] == ["fig.png"]
+    with pytest.raises(ValueError, match=r"'\.jpg'.*'\.png'"):
+        save_trajectory_figure(record, tmp_path / "fig.jpg")
