@@ -128,7 +128,8 @@ def test_trajectory_figure_draws_paths_predictions_and_preferences(tmp_path):
 
     def dashed_lines(fig):
         road = fig.axes[0]
-        return [ln for ln in road.get_lines() if ln.get_linestyle() == "--" and len(ln.get_xdata()) > 1]
+        return [ln for ln in road.get_lines()  # the white dashed lines are lane markings
+                if ln.get_linestyle() == "--" and len(ln.get_xdata()) > 1 and ln.get_color() != "white"]
 
     plain = trajectory_figure(record)
     assert dashed_lines(plain) == []
