@@ -45,6 +45,7 @@ POLICY_KINDS: dict[str, str | PolicyKind] = {
     "scripted": "agents.scripted:make_scripted",
     "sb3": "agents.learned:make_sb3",
     "lexibr": "agents.lexibr:make_lexibr",
+    "baseline": "agents.baseline:make_baseline",
 }
 
 

@@ -1,0 +1,19 @@
+"""The coupled GOOP baseline: every player's nested lexicographic problem flattened with KKT
+conditions, all players stacked into one relaxed complementarity NLP, solved with IPOPT over a
+tightening relaxation schedule, in receding horizon (policy kind ``baseline``).
+
+- :mod:`agents.baseline.kkt`: the symbolic flattening and the coupled NLP (CasADi);
+- :mod:`agents.baseline.planner`: the receding-horizon agent and its policies.
+"""
+
+from agents.baseline.planner import BaselineConfig, BaselinePlanner, BaselinePolicy, make_baseline
+
+__all__ = ["BaselineConfig", "BaselinePlanner", "BaselinePolicy", "make_baseline", "CoupledGame", "flatten_player"]
+
+
+def __getattr__(name: str):  # the CasADi part on first use
+    if name in ("CoupledGame", "flatten_player", "FlatPlayer", "GameSolution"):
+        from agents.baseline import kkt
+
+        return getattr(kkt, name)
+    raise AttributeError(name)

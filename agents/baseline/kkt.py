@@ -1,0 +1,299 @@
+"""The coupled game of ordered preference, flattened with KKT conditions into one NLP.
+
+The standard formulation (Lee et al. 2025, the reference Julia code
+CLeARoboticsLab/ordered-preferences, ``parametric_ordered_preferences_MPCC_game.jl``):
+
+**One player, level by level.** Level ``k`` (0-based, level 0 = highest priority) of player
+``i`` minimises ``f_k = sum_t |s_{k,t}|^2`` (the smooth squared hinge of its residuals, as in
+:mod:`agents.lexibr.problem`) over the primal ``z_k`` subject to ``g_k(z_k) = 0`` and
+``h_k(z_k) >= 0``. Level 0 has ``z_0 = [X, U, s_0]``, ``g_0`` = initial state and dynamics
+defects, ``h_0`` = control (and speed) bounds, the collision constraints against the other
+players' positions and ``s_0 - r_0 >= 0``. Level ``k + 1`` inherits everything and adds the KKT
+conditions of level ``k`` (derived symbolically, ``ca.gradient``)::
+
+    z_{k+1} = [z_k, s_{k+1}, lam_k, mu_k]                (the duals become primals)
+    g_{k+1} = [g_k, grad_z L_k],   L_k = f_k - lam_k' h_k - mu_k' g_k
+    h_{k+1} = [h_k, s_{k+1} - r_{k+1}, lam_k, eps - sum(lam_k * h_k)]
+
+The last line is the reference code's *summed relaxation* of the complementarity
+``lam_k * h_k = 0``; ``eps`` is a parameter, tightened over a schedule by the solver.
+
+**All players, coupled.** At the outermost level ``K - 1`` each player ``i`` has the problem
+``min f^i s.t. g^i = 0, h^i >= 0`` plus the collision constraints, which become *shared*
+constraints ``|p_i(t) - p_j(t)|^2 - radius^2 >= 0`` (one per pair and step) with one multiplier
+``lam_s`` shared by both players of the pair (a variational generalised Nash equilibrium). The
+game's KKT system (every player's stationarity ``grad_{z^i} L^i = 0``, primal feasibility, dual
+feasibility and the relaxed complementarities ``sum(lam^i * h^i) <= eps``,
+``sum(lam_s * h_s) <= eps``) is one mixed complementarity problem; without PATH we solve it as
+an NLP with IPOPT: the KKT conditions are the constraints, and the objective is a small proximal
+term ``rho / 2 |w - w_ref|^2`` to the warm start (the role of PATH's proximal perturbation in the
+reference code), which selects one point among a continuum of multipliers.
+
+The NLP is built once per (scenario, ``T``) and solved with parameters ``p = [x0 of every player
+(N * n), eps, w_ref]``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import casadi as ca
+import numpy as np
+
+from agents.lexibr.problem import player_pieces
+from goop_env.preferences import collision_residual
+from goop_env.scenarios import Scenario
+
+__all__ = ["FlatPlayer", "flatten_player", "CoupledGame", "GameSolution"]
+
+
+@dataclass
+class FlatPlayer:
+    """One player's flattened lexicographic problem (its outermost level), CasADi SX.
+
+    ``z`` the outermost primal (trajectory, slacks and the induced primals), ``f`` the
+    outermost objective, ``g`` equalities ``= 0``, ``h`` private inequalities ``>= 0`` (the
+    player's own collision rows removed: they are the game's shared constraints), ``h_collision``
+    those rows (used when the player is solved alone), ``products`` the exact complementarity
+    products ``lam * h`` of all inner levels, ``x``/``u`` the trajectory symbols, ``sizes`` the
+    per-level primal sizes (for reporting the growth of the problem)."""
+
+    name: str
+    z: Any
+    f: Any
+    g: Any
+    h: Any
+    h_collision: Any
+    products: Any
+    x: list[Any]
+    u: list[Any]
+    x0: Any
+    sizes: list[int] = field(default_factory=list)
+
+
+def flatten_player(
+    scenario: Scenario,
+    name: str,
+    T: int,
+    eps: Any,
+    others: Any | None = None,
+    n_others: int | None = None,
+    radius: float | None = None,
+) -> FlatPlayer:
+    """Flatten player ``name``'s nested lexicographic problem over horizon ``T`` (see module doc).
+
+    ``eps`` is the (symbolic) relaxation parameter; ``others`` ``(2 * n_others, T)`` the other
+    players' positions at steps ``1 .. T`` (expressions or a symbol); ``radius`` [m] the
+    collision radius (default: the scenario's)."""
+    model = scenario.make_model()
+    ctx = scenario.contexts(model)[name]
+    spec = scenario.player(name)
+    if n_others is None:
+        n_others = len(scenario.players) - 1
+    radius = scenario.collision_radius if radius is None else float(radius)
+    pieces = player_pieces(model, ctx, spec.preference, T, n_others, radius,
+                           others=others, name=f"{name}_")
+    traj = ca.vertcat(*pieces.x, *pieces.u)
+    g = ca.vertcat(pieces.x[0] - pieces.x0, *pieces.defects)
+    lo, hi = model.control_low, model.control_high
+    bounds = []
+    for t in range(T):
+        bounds += [pieces.u[t] - lo, hi - pieces.u[t]]
+        if model.speed_bounds is not None:
+            vlo, vhi = model.speed_bounds
+            bounds += [pieces.x[t + 1][3] - vlo, vhi - pieces.x[t + 1][3]]
+    h_bounds = ca.vertcat(*bounds)
+    h_col = ca.vertcat(*[-c for c in pieces.collision]) if n_others else ca.SX(0, 1)
+    n_bounds, n_col = int(h_bounds.numel()), int(h_col.numel())
+    z, h = traj, ca.vertcat(h_bounds, h_col)
+    products, sizes = [], []
+    K = spec.preference.K
+    f = None
+    for k in range(K):
+        s_k = ca.SX.sym(f"{name}_s{k}", pieces.n_residuals(k) * T)
+        r_k = ca.vertcat(*pieces.residuals[k])
+        z = ca.vertcat(z, s_k)
+        h = ca.vertcat(h, s_k - r_k)
+        f = ca.sumsqr(s_k)
+        sizes.append(int(z.numel()))
+        if k == K - 1:
+            break
+        lam = ca.SX.sym(f"{name}_lam{k}", h.numel())
+        mu = ca.SX.sym(f"{name}_mu{k}", g.numel())
+        lagrangian = f - ca.dot(lam, h) - ca.dot(mu, g)
+        products.append(lam * h)
+        g = ca.vertcat(g, ca.gradient(lagrangian, z))
+        h = ca.vertcat(h, lam, eps - ca.sum1(lam * h))
+        z = ca.vertcat(z, lam, mu)
+    keep = [r for r in range(int(h.numel())) if not n_bounds <= r < n_bounds + n_col]
+    return FlatPlayer(name, z, f, g, h[keep], h_col,
+                      ca.vertcat(*products) if products else ca.SX(0, 1),
+                      pieces.x, pieces.u, pieces.x0, sizes)
+
+
+@dataclass
+class GameSolution:
+    """One relaxed solve: ``X[agent]`` ``(T + 1, n)``, ``U[agent]`` ``(T, m)``, the full primal
+    ``w``, IPOPT's duals, ``success``/``status``/``iterations``/``time`` [s] of the call,
+    ``complementarity`` the largest exact complementarity product ``lam * h`` (with ``eps = 0``)."""
+
+    X: dict[str, np.ndarray]
+    U: dict[str, np.ndarray]
+    w: np.ndarray
+    lam_g: np.ndarray | None
+    lam_x: np.ndarray | None
+    success: bool
+    status: str
+    iterations: int
+    time: float
+    complementarity: float
+
+
+class CoupledGame:
+    """The coupled, KKT-flattened game of ordered preference of ``scenario`` over horizon
+    ``T``, as one parametric NLP (see the module docstring), keeping ``radius`` [m] between
+    players (default: the scenario's collision radius). Built once (``build_time`` [s]);
+    :meth:`solve` solves it for the measured joint state ``x0`` ``(N, n)`` at relaxation
+    ``eps`` from a guess."""
+
+    def __init__(self, scenario: Scenario, T: int, *, radius: float | None = None, rho: float = 1e-4,
+                 options: Mapping[str, Any] | None = None):
+        if not isinstance(T, int) or isinstance(T, bool) or T < 1:
+            raise ValueError(f"baseline horizon T must be an integer >= 1, got {T!r}")
+        t0 = time.perf_counter()
+        self.scenario, self.T, self.rho = scenario, T, float(rho)
+        self.radius = scenario.collision_radius if radius is None else float(radius)
+        self.agents = scenario.agents
+        self.model = scenario.make_model()
+        n, N = self.model.state_dim, len(self.agents)
+        self.n, self.m, self.N = n, self.model.control_dim, N
+        eps = ca.SX.sym("eps")
+        # every player's state symbols first, so that each player's collision rows can refer to
+        # the others' positions: build the pieces with placeholders, then substitute
+        pos = [ca.SX.sym(f"pos{i}", 2, T) for i in range(N)]
+        players = []
+        for i, name in enumerate(self.agents):
+            others = ca.vertcat(*[pos[j] for j in range(N) if j != i]) if N > 1 else None
+            players.append(flatten_player(scenario, name, T, eps, others=others, n_others=N - 1, radius=self.radius))
+        actual = [ca.horzcat(*[ca.vertcat(*self.model.position(p.x[t + 1])) for t in range(T)]) for p in players]
+        sub_from = ca.vertcat(*[ca.vec(q) for q in pos])
+        sub_to = ca.vertcat(*[ca.vec(q) for q in actual])
+        shared = []
+        for i in range(N):
+            for j in range(i + 1, N):
+                for t in range(T):
+                    shared.append(-collision_residual(self.model.position(players[i].x[t + 1]),
+                                                      self.model.position(players[j].x[t + 1]),
+                                                      self.radius))
+        h_s = ca.vertcat(*shared) if shared else ca.SX(0, 1)
+        lam_s = ca.SX.sym("lam_s", h_s.numel())
+        w_blocks, g_rows, lbg, ubg, lbw, ubw = [], [], [], [], [], []
+        products = []
+        self._blocks: list[dict[str, Any]] = []
+        offset = 0
+        for p in players:
+            g = ca.substitute(p.g, sub_from, sub_to)
+            h = ca.substitute(p.h, sub_from, sub_to)
+            lam_o = ca.SX.sym(f"{p.name}_lamo", h.numel())
+            mu_o = ca.SX.sym(f"{p.name}_muo", g.numel())
+            lagrangian = p.f - ca.dot(lam_o, h) - ca.dot(mu_o, g) - ca.dot(lam_s, h_s)
+            stationarity = ca.gradient(lagrangian, p.z)
+            relaxed = eps - ca.sum1(lam_o * h)
+            nz, ng, nh = int(p.z.numel()), int(g.numel()), int(h.numel())
+            w_blocks += [p.z, lam_o, mu_o]
+            lbw += [-np.inf] * nz + [0.0] * nh + [-np.inf] * ng
+            ubw += [np.inf] * (nz + nh + ng)
+            g_rows += [stationarity, g, h, relaxed]
+            lbg += [0.0] * (nz + ng) + [0.0] * nh + [0.0]
+            ubg += [0.0] * (nz + ng) + [np.inf] * nh + [np.inf]
+            products += [ca.substitute(p.products, sub_from, sub_to), lam_o * h]
+            self._blocks.append({"offset": offset, "z": p.z, "x": p.x, "u": p.u, "sizes": p.sizes,
+                                 "n_z": nz, "n_g": ng, "n_h": nh})
+            offset += nz + nh + ng
+        if h_s.numel():
+            w_blocks.append(lam_s)
+            lbw += [0.0] * int(h_s.numel())
+            ubw += [np.inf] * int(h_s.numel())
+            g_rows += [h_s, eps - ca.sum1(lam_s * h_s)]
+            lbg += [0.0] * (int(h_s.numel()) + 1)
+            ubg += [np.inf] * (int(h_s.numel()) + 1)
+            products.append(lam_s * h_s)
+        w = ca.vertcat(*w_blocks)
+        self.nw = int(w.numel())
+        x0 = ca.vertcat(*[p.x0 for p in players])
+        w_ref = ca.SX.sym("w_ref", self.nw)
+        params = ca.vertcat(x0, eps, w_ref)
+        constraints = ca.vertcat(*g_rows)
+        self.ng = int(constraints.numel())
+        objective = 0.5 * self.rho * ca.sumsqr(w - w_ref)
+        opts = {
+            "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+            "ipopt.max_iter": 1000, "ipopt.tol": 1e-6, "ipopt.acceptable_tol": 1e-4,
+            "ipopt.acceptable_iter": 5, "ipopt.mu_strategy": "adaptive",
+        }
+        opts.update(options or {})
+        self.solver = ca.nlpsol("coupled_goop", "ipopt",
+                                {"x": w, "p": params, "f": objective, "g": constraints}, opts)
+        self._lbw, self._ubw = np.array(lbw, float), np.array(ubw, float)
+        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
+        self._products = ca.Function("products", [w, params], [ca.vertcat(*products)])
+        # index maps of the trajectories inside w
+        index = ca.Function("index", [w], [ca.vertcat(*[ca.vertcat(*b["x"], *b["u"]) for b in self._blocks])])
+        probe = np.asarray(index(np.arange(self.nw, dtype=float))).ravel().astype(int)
+        per = (T + 1) * n + T * self.m
+        self.ix = {a: probe[i * per:i * per + (T + 1) * n].reshape(T + 1, n) for i, a in enumerate(self.agents)}
+        self.iu = {a: probe[i * per + (T + 1) * n:(i + 1) * per].reshape(T, self.m) for i, a in enumerate(self.agents)}
+        self.level_sizes = {a: b["sizes"] for a, b in zip(self.agents, self._blocks)}
+        self.build_time = time.perf_counter() - t0
+
+    def params(self, x0: np.ndarray, eps: float, w_ref: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.asarray(x0, float).reshape(-1), [float(eps)], np.asarray(w_ref, float)])
+
+    def initial_guess(self, x0: np.ndarray, U: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
+        """A primal guess: the trajectories rolled out from ``x0`` ``(N, n)`` with controls ``U``
+        (default zero), everything else (slacks, multipliers) zero."""
+        w = np.zeros(self.nw)
+        x0 = np.asarray(x0, float).reshape(self.N, self.n)
+        for i, a in enumerate(self.agents):
+            u = np.zeros((self.T, self.m)) if U is None or a not in U else np.asarray(U[a], float)
+            X = [x0[i]]
+            for t in range(self.T):
+                X.append(np.asarray(self.model.step(X[-1], u[t]), float))
+            w[self.ix[a]] = np.array(X)
+            w[self.iu[a]] = u
+        return w
+
+    def trajectories(self, w: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        return ({a: w[self.ix[a]].copy() for a in self.agents}, {a: w[self.iu[a]].copy() for a in self.agents})
+
+    def complementarity(self, w: np.ndarray, x0: np.ndarray) -> float:
+        """The largest exact complementarity product ``lam * h`` at ``w`` (``eps = 0``)."""
+        values = np.asarray(self._products(w, self.params(x0, 0.0, w))).ravel()
+        return float(np.max(np.abs(values))) if values.size else 0.0
+
+    def solve(self, x0: np.ndarray, eps: float, w0: np.ndarray,
+              lam_g: np.ndarray | None = None, lam_x: np.ndarray | None = None) -> GameSolution:
+        """One relaxed solve at ``eps`` from the primal guess ``w0`` (and dual guesses)."""
+        p = self.params(x0, eps, w0)
+        args = dict(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg)
+        if lam_g is not None:
+            args["lam_g0"] = lam_g
+        if lam_x is not None:
+            args["lam_x0"] = lam_x
+        t0 = time.perf_counter()
+        try:
+            sol = self.solver(**args)
+            stats = self.solver.stats()
+        except RuntimeError as err:  # a solver crash is a failure, never an exception
+            X, U = self.trajectories(w0)
+            return GameSolution(X, U, w0, None, None, False, f"error: {err}", 0, time.perf_counter() - t0, np.inf)
+        elapsed = time.perf_counter() - t0
+        w = np.asarray(sol["x"]).ravel()
+        X, U = self.trajectories(w)
+        status = str(stats.get("return_status", ""))
+        success = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
+        return GameSolution(X, U, w, np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
+                            success, status, int(stats.get("iter_count", 0)), elapsed,
+                            self.complementarity(w, x0))
