@@ -288,9 +288,11 @@ class Renderer:
                 pygame.display.set_caption(f"goop: {self.env.scenario.name}")
             except pygame.error as err:
                 raise RuntimeError(f"cannot open a window for render_mode='human' ({err}); use 'rgb_array'") from err
+            self._clock = pygame.time.Clock()
         pygame.event.pump()
         self._window.blit(self._frame, (0, 0))
         pygame.display.flip()
+        self._clock.tick(self.env.metadata["render_fps"])  # play at the real time rate
 
 
 def _collisions(positions: np.ndarray, radius: float) -> list[bool]:
