@@ -119,7 +119,7 @@ BAD_INPUTS = [
     (["rollout", "--T", "0"], ["--T", "'0'", "positive integer"]),
     (["rollout", "-n", "many"], ["--n-steps", "'many'"]),
     (["rollout", "--epsilon", "-1"], ["--epsilon", "'-1'"]),
-    (["rollout", "--padding", "zero"], ["'zero'", "'null'", "'last'"]),
+    (["rollout", "--padding", "zero"], ["'zero'", "'null'", "'repeat'"]),
     (["rollout", "--video", "out/h.avi"], ["'.avi'", "'.mp4'", "'.gif'"]),
     (["rollout", "--video", "out/h"], ["(no suffix)", "'.mp4'"]),
     (["rollout", "--plot", "out/h.jpg"], ["'.jpg'", "'.png'"]),
@@ -183,15 +183,24 @@ def test_lexibr_rollout_records_and_draws_plans_and_predictions(in_tmp, capsys):
     if "lexibr" not in POLICY_KINDS:
         pytest.skip("the lexibr planner is not registered")
     argv = ["rollout", "--scenario", "highway", "--policy", "ambulance=lexibr,car_0=scripted:yield,car_1=scripted:lane",
-            "-n", "6", "--T", "8", "--turn-length", "3", "--L", "1", "--quiet", "--video", "l.mp4", "--record", "l.json"]
+            "-n", "6", "--T", "8", "--turn-length", "3", "--L", "2", "--epsilon", "0.01", "--padding", "repeat", "--quiet", "--video", "l.mp4", "--record", "l.json"]
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "planner time per decision stage" in out and "lexibr (ambulance)" in out
     record = json.loads(Path("l.json").read_text())
     stages = record["policy_stats"]["ambulance"]["stages"]
     assert [s["step"] for s in stages] == [0, 3]
+    config = record["policy_stats"]["ambulance"]["config"]
+    assert (config["T"], config["T_l"], config["L"], config["epsilon"], config["padding"]) == (8, 3, 2, 0.01, "repeat")
     assert all(o["plans"].get("ambulance") for o in record["overlays"])
     assert _mp4(Path("l.mp4"))[0] == 7
+
+
+def test_padding_choices_are_the_planners():
+    from goop_env.commands.rollout import PADDINGS
+
+    ibr = pytest.importorskip("agents.lexibr.ibr")
+    assert PADDINGS == ibr.PADDINGS
 
 
 def test_python_dash_m_goop_env(in_tmp):

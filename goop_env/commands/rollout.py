@@ -24,7 +24,7 @@ from goop_env.commands.common import (
 
 __all__ = ["add_parser", "run", "PADDINGS"]
 
-PADDINGS = ("null", "last")
+PADDINGS = ("null", "repeat")  # agents.lexibr.ibr.PADDINGS (not imported here: it loads CasADi)
 
 EXAMPLES = """examples:
   goop rollout --scenario highway --policy all=lexibr --seed 0 \\
@@ -69,7 +69,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     planner.add_argument("--L", type=positive_int, metavar="ITERATIONS", help="maximum IBR iterations per stage")
     planner.add_argument("--epsilon", type=nonnegative_float, metavar="TOL",
                          help="IBR convergence tolerance on the change between iterations")
-    planner.add_argument("--padding", choices=PADDINGS, help="how predictions are padded: null or last action")
+    planner.add_argument("--padding", choices=PADDINGS, help="how the shifted predictions are padded: null action or the last action repeated")
     out = p.add_argument_group("outputs")
     out.add_argument("--video", metavar="PATH", help="video file, .mp4 (H.264) or .gif")
     out.add_argument("--plot", metavar="PATH", help="trajectory figure, .png (or .pdf, .svg)")
