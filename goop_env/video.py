@@ -123,21 +123,23 @@ class VideoWriter:
 
     def __exit__(self, exc_type, exc, tb) -> bool:
         tmp, self._tmp = self._tmp, None
+        if exc_type is not None:  # the caller failed: drop the partial video, re-raise
+            self._discard(tmp)
+            return False
         try:
-            if exc_type is None:
-                if self.frames == 0:
-                    raise ValueError(f"no frames to write to {str(self.path)!r}")
-                self._finish(tmp)
-                publish(tmp, self.path)
+            if self.frames == 0:
+                raise ValueError(f"no frames to write to {str(self.path)!r}")
+            self._finish(tmp)
+            publish(tmp, self.path)
         except BaseException:
-            exc_type = True
+            self._discard(tmp)
             raise
-        finally:
-            if exc_type is not None:
-                self._close_writer()
-                with contextlib.suppress(FileNotFoundError):
-                    os.unlink(tmp)
         return False
+
+    def _discard(self, tmp: Path) -> None:
+        self._close_writer()
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
 
     def _finish(self, tmp: Path) -> None:
         if self.suffix == ".gif":
