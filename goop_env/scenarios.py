@@ -343,7 +343,8 @@ _TWO_LANES = RoadSpec(layout="same_direction", length=250.0, lane_width=4.0, n_l
 
 def _two_way(name: str, description: str, ambulance: Preference, cars: Preference) -> Scenario:
     """The paper's qualitative road: the ambulance behind ``car_0`` in lane 0 (driving +x),
-    ``car_1`` coming the other way in lane 1."""
+    ``car_1`` coming the other way in lane 1. ``car_1`` starts 55 m ahead so that it meets the
+    ambulance while the ambulance (accelerating towards its goal) overtakes ``car_0``."""
     return Scenario(
         name=name,
         description=description,
@@ -351,7 +352,7 @@ def _two_way(name: str, description: str, ambulance: Preference, cars: Preferenc
         players=(
             PlayerSpec("ambulance", "ambulance", (0.0, 0.0), (12.0, 0.0), 0, (240.0, 0.0), ambulance),
             PlayerSpec("car_0", "car", (18.0, 0.0), (8.0, 0.0), 0, (240.0, 0.0), cars),
-            PlayerSpec("car_1", "car", (90.0, 4.0), (-8.0, 0.0), 1, (0.0, 4.0), cars),
+            PlayerSpec("car_1", "car", (55.0, 4.0), (-8.0, 0.0), 1, (0.0, 4.0), cars),
         ),
         dt=0.1,
         T_g=80,
@@ -387,19 +388,22 @@ def _overtake(name: str, description: str, ambulance: Preference, cars: Preferen
 
 _AMBULANCE_SPEED = {"name": "speed_limit", "v_max": 15.0}
 _CAR_SPEED = {"name": "speed_limit", "v_max": 8.0}
+# the cars of the two-way road cruise: their goal counts as reached anywhere on the road, so
+# reach_goal does not drive them to full throttle for the whole game (it stays their last level)
+_CRUISING_GOAL = {"name": "reach_goal", "tolerance": 250.0}
 
 SCENARIOS: dict[str, Scenario] = {
     "highway": _two_way(
         "highway",
         "Two-way road, highway preferences: cars would rather leave their lane than brake.",
         Preference.of("reach_goal", "stay_on_road"),
-        Preference.of("not_brake", "stay_in_lane", "reach_goal"),
+        Preference.of("not_brake", "stay_in_lane", _CRUISING_GOAL),
     ),
     "city": _two_way(
         "city",
         "Two-way road, city preferences: nobody leaves the road, cars keep their lane before their speed.",
         Preference.of("stay_on_road", "reach_goal"),
-        Preference.of("stay_in_lane", "not_brake", "reach_goal"),
+        Preference.of("stay_in_lane", "not_brake", _CRUISING_GOAL),
     ),
     "overtake": _overtake(
         "overtake",

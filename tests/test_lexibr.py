@@ -258,3 +258,67 @@ def test_bad_config_raises_value_error():
     env = GoopEnv("highway")
     with pytest.raises(ValueError, match="lexibr option"):
         make_lexibr(env, ["ambulance"], "nonsense")
+
+
+# -- Result 1 of the paper: different preference orders, different behaviour -------------------
+
+
+def _planned_rollout(name: str):
+    env = GoopEnv(name)
+    record = rollout(env, make_policies(env, {a: "lexibr" for a in env.possible_agents}), seed=0)
+    return record, env
+
+
+@pytest.fixture(scope="module")
+def result1():
+    return {name: _planned_rollout(name) for name in ("highway", "city")}
+
+
+def _y(record, agent):
+    return record.states_array[:, record.agents.index(agent), 1]
+
+
+def _alongside(record, a, b, dx=5.0):
+    S = record.states_array
+    return np.abs(S[:, record.agents.index(a), 0] - S[:, record.agents.index(b), 0]) < dx
+
+
+def test_result1_no_collisions_and_the_ambulance_passes(result1):
+    for name, (record, env) in result1.items():
+        assert record.steps == env.T_g and not any(record.collision.values()), name
+        S = record.states_array
+        assert S[-1, 0, 0] > S[-1, 1, 0] + 5.0, name  # the ambulance ends ahead of car_0
+
+
+def test_result1_highway_ambulance_keeps_its_speed_and_may_leave_the_road(result1):
+    """Highway: reach_goal above stay_on_road, so the ambulance never slows down, and passes
+    car_0 off the road rather than wait (its second level is violated, its first is not given up)."""
+    record, env = result1["highway"]
+    S = record.states_array
+    speed = np.hypot(S[:, 0, 2], S[:, 0, 3])
+    assert speed.min() >= 12.0 - 1e-6
+    assert record.total_violations()["ambulance"][1] > 1.0  # stay_on_road given up for reach_goal
+    y = _y(record, "ambulance")
+    assert np.any((y < env.road.y_min) | (y > env.road.y_max))
+
+
+def test_result1_city_nobody_leaves_the_road_car0_at_its_lane_edge_overtake_in_opposite_lane(result1):
+    record, env = result1["city"]
+    for agent in record.agents:
+        y = _y(record, agent)
+        assert np.all((y >= env.road.y_min) & (y <= env.road.y_max)), agent
+    assert record.total_violations()["ambulance"][0] < 1e-3  # stay_on_road is the ambulance's top level
+    y0 = _y(record, "car_0")
+    assert record.total_violations()["car_0"][0] < 1e-3  # stay_in_lane, the cars' top level
+    assert y0.min() < -0.75  # moved to the outer edge of its lane (lane centre 0, edge at -1 with margin)
+    y_amb = _y(record, "ambulance")[_alongside(record, "ambulance", "car_0")]
+    assert y_amb.size and y_amb.max() > env.road.lane_centre(0) + env.road.widths[0] / 2  # in the opposite lane
+
+
+@pytest.mark.xfail(strict=True, reason="not reproduced: with the ambulance best-responding first it passes car_0 "
+                   "off the road itself, so neither car has to move (see the planner's report)")
+def test_result1_highway_cars_make_way(result1):
+    record, env = result1["highway"]
+    assert np.abs(_y(record, "car_0")).max() > 1.0  # car_0 leaves its lane (beyond the margin)
+    y1 = _y(record, "car_1")
+    assert np.any(y1 > env.road.y_max)  # car_1 leaves the road for a while
