@@ -48,6 +48,7 @@ class TrainConfig:
     eval_freq: int = 10_000  # [learner steps, summed over the envs]
     eval_episodes: int = 5
     progress_shaping: float = 0.0  # see goop_env.wrappers; 0: the environment's reward only
+    shaping_gamma: float = 1.0  # 1: pure progress term; the learner's gamma: policy-invariant
     threads: int = 1  # torch threads
     quiet: bool = False
     hyperparameters: dict[str, Any] = field(default_factory=dict)
@@ -74,6 +75,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--eval-episodes", type=int, default=5, help="episodes per evaluation (default: 5)")
     p.add_argument("--progress-shaping", type=float, default=0.0,
                    help="potential-based progress shaping per metre towards the goal, training only (default: 0, off)")
+    p.add_argument("--shaping-gamma", type=float, default=1.0,
+                   help="discount of the shaping potential (default: 1, the pure progress term; see goop_env.wrappers)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default: 1; the machine is shared)")
     p.add_argument("--quiet", action="store_true", help="no progress bar or evaluation lines")
     p.set_defaults(run=run)
@@ -85,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         scenario=args.scenario, agent=args.agent, algo=args.algo, others=args.others, timesteps=args.timesteps,
         output_folder=args.output_folder, seed=args.seed, perturb=args.perturb, n_envs=args.n_envs,
         eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
-        progress_shaping=args.progress_shaping, threads=args.threads, quiet=args.quiet,
+        progress_shaping=args.progress_shaping, shaping_gamma=args.shaping_gamma, threads=args.threads, quiet=args.quiet,
     )
     model_path, _ = train(config)
     if not config.quiet:
@@ -115,6 +118,8 @@ def command_line(config: TrainConfig) -> str:
         parts.append("--perturb")
     if config.progress_shaping:
         parts += ["--progress-shaping", repr(config.progress_shaping)]
+        if config.shaping_gamma != 1.0:
+            parts += ["--shaping-gamma", repr(config.shaping_gamma)]
     return shlex.join(parts)
 
 
@@ -145,7 +150,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     def make(shaping: float):
         def build():
             return Monitor(SingleAgentEnv(scenario, config.agent, config.others, perturb=config.perturb,
-                                          progress_shaping=shaping, gamma=hyper.get("gamma", 0.99)))
+                                          progress_shaping=shaping, shaping_gamma=config.shaping_gamma))
         return build
 
     venv = DummyVecEnv([make(config.progress_shaping) for _ in range(n_envs)])
@@ -199,6 +204,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         "seed": config.seed,
         "perturb": config.perturb,
         "progress_shaping": config.progress_shaping,
+        "shaping_gamma": config.shaping_gamma,
         "n_envs": n_envs,
         "hyperparameters": hyper,
         "observation_space": {"shape": list(probe.observation_space.shape), "dtype": str(probe.observation_space.dtype)},
@@ -233,6 +239,8 @@ def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
             raise ValueError(f"--{name.replace('_', '-')} must be a positive integer, got {value!r}")
     if not (config.progress_shaping >= 0.0 and config.progress_shaping < float("inf")):
         raise ValueError(f"--progress-shaping must be a finite number >= 0, got {config.progress_shaping!r}")
+    if not (0.0 < config.shaping_gamma <= 1.0):
+        raise ValueError(f"--shaping-gamma must be in (0, 1], got {config.shaping_gamma!r}")
     if config.n_envs is not None and config.n_envs < 1:
         raise ValueError(f"--n-envs must be a positive integer, got {config.n_envs!r}")
 

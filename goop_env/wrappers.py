@@ -27,10 +27,13 @@ entry (per-level ``violations``, ``collision``, ``goal_distance``, ...).
 
 Optional progress shaping (``progress_shaping=c > 0``, off by default): the reward above is
 nearly flat far from the goal (``reach_goal``'s normalised violation is ~1 at 100 m and more),
-so for training one may add the potential-based term ``gamma * Phi(s') - Phi(s)`` with
-``Phi(s) = -c * goal_distance(s)`` [c per metre] (Ng, Harada & Russell 1999: it leaves the
-optimal policies of the discounted problem unchanged). ``info["env_reward"]`` is then the
-unshaped reward; evaluations always use the environment's own metrics.
+so for training one may add the potential-based term ``shaping_gamma * Phi(s') - Phi(s)`` with
+``Phi(s) = -c * goal_distance(s)`` [c per metre] (Ng, Harada & Russell 1999). With
+``shaping_gamma = 1`` (the default) it is ``c`` times the step's progress towards the goal and
+sums to ``c`` times the episode's net progress; with the learner's discount it leaves the optimal
+policies of the discounted problem unchanged, but then also pays ``c * (1 - gamma) * distance``
+per step for staying far away. ``info["env_reward"]`` is then the unshaped reward; evaluations
+always use the environment's own metrics.
 
 Seeding: ``reset(seed=s)`` seeds the environment with ``s`` and every other policy with a seed
 drawn from the wrapper's own generator (seeded by ``s``), so a seeded reset replays exactly.
@@ -96,13 +99,13 @@ class SingleAgentEnv(gym.Env):
         render_mode: str | None = None,
         policy_options: Mapping[str, Any] | None = None,
         progress_shaping: float = 0.0,
-        gamma: float = 0.99,
+        shaping_gamma: float = 1.0,
     ):
         if not (np.isfinite(progress_shaping) and progress_shaping >= 0.0):
             raise ValueError(f"progress_shaping must be a finite number >= 0, got {progress_shaping!r}")
-        if not (0.0 < gamma <= 1.0):
-            raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
-        self.progress_shaping, self.gamma = float(progress_shaping), float(gamma)
+        if not (0.0 < shaping_gamma <= 1.0):
+            raise ValueError(f"shaping_gamma must be in (0, 1], got {shaping_gamma!r}")
+        self.progress_shaping, self.shaping_gamma = float(progress_shaping), float(shaping_gamma)
         self.game = GoopEnv(scenario, render_mode=render_mode, perturb=perturb, max_cycles=max_cycles)
         if agent not in self.game.possible_agents:
             raise ValueError(f"unknown learner agent {agent!r}; expected one of {self.game.possible_agents}")
@@ -150,7 +153,7 @@ class SingleAgentEnv(gym.Env):
         if self.progress_shaping > 0.0:
             distance = float(info["goal_distance"])
             info = {**info, "env_reward": reward}
-            reward += self.progress_shaping * (self._distance - self.gamma * distance)
+            reward += self.progress_shaping * (self._distance - self.shaping_gamma * distance)
             self._distance = distance
         return (
             self._obs(observations[self.agent]),

@@ -88,7 +88,7 @@ def test_episode_ends_as_the_game_does():
 
 def test_reward_is_the_env_reward_and_shaping_is_reported():
     plain = SingleAgentEnv("highway", "ambulance", "scripted:lane")
-    shaped = SingleAgentEnv("highway", "ambulance", "scripted:lane", progress_shaping=0.1, gamma=1.0)
+    shaped = SingleAgentEnv("highway", "ambulance", "scripted:lane", progress_shaping=0.1)
     plain.reset(seed=1)
     shaped.reset(seed=1)
     a = np.array([1.0, 0.0], dtype=np.float32)
@@ -96,7 +96,7 @@ def test_reward_is_the_env_reward_and_shaping_is_reported():
     _, r_plain, *_ = plain.step(a)
     _, r_shaped, _, _, info = shaped.step(a)
     assert info["env_reward"] == pytest.approx(r_plain)
-    # gamma = 1: the shaping term is 0.1 * (distance covered towards the goal at x = 240)
+    # shaping_gamma = 1: the shaping term is 0.1 * (distance covered towards the goal at x = 240)
     assert r_shaped - r_plain == pytest.approx(0.1 * (shaped.game.x[0, 0] - d0), rel=1e-6)
 
 
