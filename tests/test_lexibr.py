@@ -69,9 +69,9 @@ def test_level_one_optimum_kept_with_known_answer():
     result = br.respond(x0, np.zeros((0, T, 2)), np.zeros((T, 2)))
     assert result.feasible
     assert result.status[0] != "skipped" and result.status[1] != "skipped"
-    y1 = result.values[0]
-    assert y1 == pytest.approx(expected, rel=1e-3)
-    assert y1 <= expected * (1 + br.rtol) + br.atol + 1e-9  # level 2 kept level 1's optimum (within tol)
+    y1 = result.optima[0]
+    assert y1 == pytest.approx(expected, rel=1e-4)
+    assert result.values[0] <= y1 * (1 + br.rtol) + br.atol + 1e-6  # level 2 kept level 1's optimum (within tol)
     assert np.allclose(result.U[:7, 0], -4.0, atol=1e-2)  # full braking while above the limit
     assert result.U[7:, 0].max() > -3.9  # then free: level 2 brakes less (towards the goal)
     slack = np.sqrt(br.atol + br.rtol * y1)  # the most level 2 may exceed the limit by in one step
@@ -90,7 +90,7 @@ def test_level_two_improves_on_level_one_alone():
     result = br.respond(x0, np.zeros((0, T, 2)), np.zeros((T, 2)))
     ctx = Context(MODEL, ROAD, 0, (100.0, 0.0))
     goal_alone = trajectory_violation(pref.objectives[1], ctx, alone.X[1:].T, alone.U.T)
-    assert result.values[0] <= br.atol + 1e-9
+    assert result.optima[0] == 0.0 and result.values[0] <= br.atol + 1e-6  # within the tolerance of y1* = 0
     assert result.values[1] < goal_alone - 1.0  # a real improvement of level 2
     speeds = np.hypot(result.X[:, 2], result.X[:, 3])
     assert speeds.max() > 4.5 and speeds.max() < 5.0 + 0.05

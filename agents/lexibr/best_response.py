@@ -26,6 +26,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
+import casadi as ca
 import numpy as np
 
 from goop_env.dynamics import Model
@@ -41,7 +42,9 @@ class BestResponse:
     """One player's lexicographic best response.
 
     ``X`` ``(T + 1, n)`` states (``X[0]`` the measured state), ``U`` ``(T, m)`` controls;
-    per level (K entries): ``values`` the violation ``y_k*`` of the returned trajectory,
+    per level (K entries): ``values`` the violations of the returned trajectory (what the
+    environment will score), ``optima`` the recorded optima ``y_k*`` (each level's value when it
+    was solved; later levels keep ``values[k] <= y_k* + atol + rtol y_k*``),
     ``status`` (the solver's status, ``"skipped"`` or ``"not solved: ..."``), ``times`` the
     solver wall time [s] (0 when skipped), ``iterations``; ``feasible`` whether the returned
     trajectory satisfies every hard constraint (collision, bounds)."""
@@ -54,6 +57,7 @@ class BestResponse:
     iterations: list[int]
     feasible: bool
     skipped: list[bool] = field(default_factory=list)
+    optima: list[float] = field(default_factory=list)
 
     @property
     def solve_time(self) -> float:
@@ -111,6 +115,12 @@ class LexicographicBestResponse:
         self.warm_duals = warm_duals
         self.pieces = player_pieces(model, ctx, preference, T, n_others, radius, name=name)
         self.levels = [LevelProblem(self.pieces, k, solver, options) for k in range(preference.K)]
+        pieces = self.pieces
+        stages = [ca.vertcat(*[pieces.residuals[j][t] for j in range(preference.K)]) for t in range(T)]
+        self._residual_fn = ca.Function("residuals", [ca.vertcat(*pieces.x[:T]), ca.vertcat(*pieces.u)],
+                                        [ca.horzcat(*stages)])
+        offsets = np.cumsum([0] + [pieces.n_residuals(j) for j in range(preference.K)])
+        self._slices = [slice(int(a), int(b)) for a, b in zip(offsets[:-1], offsets[1:])]
         self._duals: list[tuple[np.ndarray, np.ndarray] | None] = [None] * preference.K
         self.build_time = time.perf_counter() - t0
 
@@ -122,59 +132,72 @@ class LexicographicBestResponse:
         """Forget the dual warm starts (a new episode)."""
         self._duals = [None] * self.K
 
+    def evaluate(self, X: np.ndarray, U: np.ndarray, others: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+        """Numeric evaluation of a trajectory ``X`` ``(T + 1, n)``, ``U`` ``(T, m)`` against the
+        others' positions ``(n_others, T, 2)``: the K level values (squared hinges, exactly the
+        environment's), the largest collision residual ``radius^2 - d^2`` (``<= 0`` is safe)
+        [m^2] and the stage residuals ``(T, sum_k R_k)``."""
+        R = np.asarray(self._residual_fn(X[:-1].ravel(), U.ravel())).T
+        hinge = np.maximum(R, 0.0) ** 2
+        values = np.array([hinge[:, sl].sum() for sl in self._slices])
+        if others.shape[0]:
+            d2 = np.sum((X[None, 1:, :2] - others) ** 2, axis=-1)
+            collision = float(self.pieces.radius**2 - d2.min())
+        else:
+            collision = -np.inf
+        return values, collision, R
+
     def respond(self, x0: np.ndarray, others: np.ndarray, U_guess: np.ndarray) -> BestResponse:
         """Best response from the measured state ``x0`` ``(n,)`` to the others' positions
         ``others`` ``(n_others, T, 2)`` [m] at steps ``1 .. T``, starting from the controls
         ``U_guess`` ``(T, m)`` (rolled out from ``x0``)."""
         K = self.K
+        others = np.asarray(others, float)
         X, U = roll_out(self.model, x0, U_guess)
-        values, status, times, iters, skipped = [np.nan] * K, ["not solved"] * K, [0.0] * K, [0] * K, [False] * K
+        vals, collision, R = self.evaluate(X, U, others)
+        status, times, iters, skipped = ["not solved"] * K, [0.0] * K, [0] * K, [False] * K
         ystar: list[float] = []
-        feasible = None  # unknown until level 1 is checked or solved
+        feasible = collision <= FEASIBILITY_TOL
         for k, problem in enumerate(self.levels):
             bounds = [y + self.atol + self.rtol * y for y in ystar]
-            ones = problem.params(x0, others, np.ones(k + 1))
-            w_guess = problem.pack(X, U, ones)
-            guess_value = problem.level_value(w_guess, ones)
-            scales = [1.0 / max(1.0, y) for y in ystar] + [1.0 / max(1.0, guess_value)]
-            p = problem.params(x0, others, scales)
-            ubg = problem._ubg.copy()
-            ubg[problem.ub_rows] = np.asarray(scales[:k]) * np.asarray(bounds)
-            guess_feasible = problem.infeasibility(problem.pack(X, U, p), p, ubg) <= FEASIBILITY_TOL
-            if k == 0:
-                feasible = guess_feasible
+            guess_feasible = feasible  # the current trajectory satisfies every constraint so far
+            guess_value = float(vals[k])
             if self.skip_satisfied and guess_feasible and guess_value <= self.zero_tol:
-                values[k], status[k], skipped[k] = guess_value, "skipped", True
+                status[k], skipped[k] = "skipped", True
                 ystar.append(guess_value)
                 continue
+            scales = [1.0 / max(1.0, y) for y in ystar] + [1.0 / max(1.0, guess_value)]
             duals = self._duals[k] if self.warm_duals else None
-            result = problem.solve(x0, others, bounds, X, U, scales, *(duals or (None, None)))
+            result = problem.solve(x0, others, bounds, X, U, scales, *(duals or (None, None)), residuals=R, check=False)
             times[k], iters[k] = result.time, result.iterations
-            Xr, Ur = roll_out(self.model, x0, result.U) if np.all(np.isfinite(result.U)) else (X, U)
-            value = problem.level_value(problem.pack(Xr, Ur, p), p)
-            if result.infeasibility <= FEASIBILITY_TOL:
+            ok = False
+            if np.all(np.isfinite(result.U)):
+                Xr, Ur = roll_out(self.model, x0, result.U)
+                vals_r, collision_r, R_r = self.evaluate(Xr, Ur, others)
+                ok = collision_r <= FEASIBILITY_TOL and all(
+                    vals_r[j] <= bounds[j] + FEASIBILITY_TOL / scales[j] for j in range(k))
+            if ok:
                 if result.lam_g is not None:
                     self._duals[k] = (result.lam_g, result.lam_x)
                 note = "" if result.success else " (feasible iterate)"
-                if guess_feasible and value > guess_value:  # the solver did not improve: keep the guess
-                    value, note = guess_value, note + " (guess kept)"
+                if guess_feasible and vals_r[k] > guess_value:  # the solver did not improve: keep the guess
+                    note += " (guess kept)"
                 else:
-                    X, U, feasible = Xr, Ur, True
-                values[k], status[k] = value, result.status + note
-                ystar.append(value)
+                    X, U, vals, R, feasible = Xr, Ur, vals_r, R_r, True
+                status[k] = result.status + note
+                ystar.append(float(vals[k]))
                 continue
             self._duals[k] = None
             if guess_feasible:  # keep the best feasible trajectory so far and go on
-                values[k], status[k] = guess_value, f"failed: {result.status} (previous kept)"
+                status[k] = f"failed: {result.status} (previous kept)"
                 ystar.append(guess_value)
                 continue
             # level 1 without any feasible trajectory: the solver's last point, flagged infeasible
-            X, U = Xr, Ur
+            if np.all(np.isfinite(result.U)):
+                X, U, vals = Xr, Ur, vals_r
             status[k] = f"failed: {result.status}"
-            for j in range(k, K):
-                pj = self.levels[j].params(x0, others, np.ones(j + 1))
-                values[j] = self.levels[j].level_value(self.levels[j].pack(X, U, pj), pj)
-                if j > k:
-                    status[j] = f"not solved: level {k + 1} infeasible"
+            for j in range(k + 1, K):
+                status[j] = f"not solved: level {k + 1} infeasible"
             break
-        return BestResponse(X, U, [float(v) for v in values], status, times, iters, bool(feasible), skipped)
+        return BestResponse(X, U, [float(v) for v in vals], status, times, iters, bool(feasible), skipped,
+                            [float(y) for y in ystar])

@@ -313,13 +313,14 @@ class LevelProblem:
             raise ValueError(f"level {self.k} needs {self.k + 1} positive scales, got {scales!r}")
         return np.concatenate([np.asarray(x0, float), o.transpose(1, 0, 2).reshape(-1), scales])
 
-    def pack(self, X: np.ndarray, U: np.ndarray, p: np.ndarray) -> np.ndarray:
+    def pack(self, X: np.ndarray, U: np.ndarray, p: np.ndarray, residuals: np.ndarray | None = None) -> np.ndarray:
         """A full primal guess from states ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``:
-        slacks at their optimum ``max(0, r)`` and running sums accordingly."""
+        slacks at their optimum ``max(0, r)`` and running sums accordingly. ``residuals``
+        ``(T, >= ns)``: the stage residuals of levels ``0 .. k`` (first columns), if known."""
         w = np.zeros(self.nw)
         w[self.ix] = X
         w[self.iu] = U
-        r = np.asarray(self._residual_fn(w, p)).T  # (T, ns)
+        r = np.asarray(self._residual_fn(w, p)).T if residuals is None else residuals[:, : self.ns]  # (T, ns)
         s = np.maximum(r, 0.0)
         w[self.is_] = s
         if self.nc:
@@ -354,12 +355,17 @@ class LevelProblem:
         scales: Sequence[float] | None = None,
         lam_g: np.ndarray | None = None,
         lam_x: np.ndarray | None = None,
+        residuals: np.ndarray | None = None,
+        check: bool = True,
     ) -> LevelResult:
         """Solve from the guess ``(X, U)`` (and dual guesses, if given). Never raises on a
-        solver failure: the result then has ``success=False`` and a status saying why."""
+        solver failure: the result then has ``success=False`` and a status saying why.
+        ``residuals``: the guess's stage residuals (see :meth:`pack`), if known; ``check=False``
+        skips the numeric evaluation of the solution (``value`` and ``infeasibility`` are then
+        NaN and ``success`` is the solver's word; the caller checks the solution itself)."""
         scales = np.ones(self.k + 1) if scales is None else np.asarray(scales, float)
         p = self.params(x0, others, scales)
-        w0 = self.pack(X, U, p)
+        w0 = self.pack(X, U, p, residuals)
         ubg = self._ubg.copy()
         bounds = np.asarray(bounds, float).reshape(-1)
         if bounds.shape != (self.nc,):
@@ -379,8 +385,12 @@ class LevelProblem:
         elapsed = time.perf_counter() - t0
         w = np.asarray(sol["x"]).ravel()
         Xs, Us = self.unpack(w)
-        infeasibility = self.infeasibility(w, p, ubg) if np.all(np.isfinite(w)) else np.inf
         status = str(stats.get("return_status", stats.get("unified_return_status", "")))
+        if not check:
+            return LevelResult(Xs, Us, np.nan, bool(stats.get("success", False)), status,
+                               int(stats.get("iter_count", 0)), elapsed, w, np.asarray(sol["lam_g"]).ravel(),
+                               np.asarray(sol["lam_x"]).ravel(), objective=float(sol["f"]) / float(scales[self.k]))
+        infeasibility = self.infeasibility(w, p, ubg) if np.all(np.isfinite(w)) else np.inf
         success = bool(stats.get("success", False)) and infeasibility <= FEASIBILITY_TOL
         return LevelResult(
             Xs, Us, self.level_value(w, p), success, status, int(stats.get("iter_count", 0)), elapsed, w,
