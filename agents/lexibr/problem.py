@@ -134,17 +134,25 @@ def player_pieces(
     x0 = ca.SX.sym(f"{name}x0p", n)
     if others is None:
         others = ca.SX.sym(f"{name}others", 2 * n_others, T)
+    # one stage written once with the scenario's model and objectives, as CasADi Functions, then
+    # applied to every stage's symbols (one call per stage instead of one per operation: fast builds)
+    xs, us, qs = ca.SX.sym("x", n), ca.SX.sym("u", m), ca.SX.sym("q", 2 * n_others)
+    xn_s = model.step(xs, us)
+    step_fn = ca.Function("step", [xs, us], [xn_s])
+    p_s = model.position(xn_s)
+    col_s = [collision_residual(p_s, (qs[2 * j], qs[2 * j + 1]), radius) for j in range(n_others)]
+    col_fn = ca.Function("collision", [xs, us, qs], [ca.vertcat(*col_s) if col_s else ca.SX(0, 1)])
+    res_fns = [ca.Function(f"res{k}", [xs, us], [ca.vertcat(*objective.residuals(ctx, xn_s, us))])
+               for k, objective in enumerate(preference.objectives)]
     next_states, defects, collision = [], [], []
     residuals: list[list[Any]] = [[] for _ in preference.objectives]
     for t in range(T):
-        xn = model.step(x[t], u[t])
+        xn = step_fn(x[t], u[t])
         next_states.append(xn)
         defects.append(x[t + 1] - xn)
-        p = model.position(xn)
-        col = [collision_residual(p, (others[2 * j, t], others[2 * j + 1, t]), radius) for j in range(n_others)]
-        collision.append(ca.vertcat(*col) if col else ca.SX(0, 1))
-        for k, objective in enumerate(preference.objectives):
-            residuals[k].append(ca.vertcat(*objective.residuals(ctx, xn, u[t])))
+        collision.append(col_fn(x[t], u[t], others[:, t]) if n_others else ca.SX(0, 1))
+        for k, fn in enumerate(res_fns):
+            residuals[k].append(fn(x[t], u[t]))
     return PlayerPieces(model, ctx, preference, T, n_others, float(radius), x, u, x0, others,
                         next_states, defects, collision, residuals)
 
