@@ -51,7 +51,7 @@ def test_level_value_equals_env_violation(solver):
         Xr, Ur = roll_out(MODEL, x0, result.U)
         env_value = trajectory_violation(pref.objectives[k], ctx, Xr[1:].T, Ur.T)
         assert result.value == pytest.approx(env_value, rel=1e-6, abs=1e-8)
-        assert result.objective == pytest.approx(env_value, rel=1e-4, abs=1e-5)
+        assert result.objective == pytest.approx(env_value, rel=1e-4, abs=1e-4)  # within the solver tolerance
 
 
 # -- lexicographic best response ---------------------------------------------------------------

@@ -161,7 +161,10 @@ def player_pieces(
 
 
 def default_solver_options(solver: str) -> dict[str, Any]:
-    """Options tuned for these small, warm-started problems (see the module notes)."""
+    """Options tuned for these small, warm-started problems. Every level is scaled to O(1)
+    (see :class:`LevelProblem`); fatrop stops at 1e-4 (below the lexicographic tolerance, 1e-3
+    relative; feasibility is checked numerically afterwards anyway), ~10 % faster than 1e-6.
+    IPOPT keeps 1e-6: at 1e-4 the closed-loop city rollout of Result 1 changes qualitatively."""
     if solver == "ipopt":
         return {
             "ipopt.print_level": 0,
@@ -177,7 +180,7 @@ def default_solver_options(solver: str) -> dict[str, Any]:
     if solver == "fatrop":
         return {
             "print_time": False,
-            "fatrop": {"print_level": 0, "max_iter": 200, "tol": 1e-6},
+            "fatrop": {"print_level": 0, "max_iter": 200, "tol": 1e-4},
         }
     if solver == "sqp":
         return {
