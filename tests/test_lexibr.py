@@ -322,3 +322,15 @@ def test_result1_highway_cars_make_way(result1):
     assert np.abs(_y(record, "car_0")).max() > 1.0  # car_0 leaves its lane (beyond the margin)
     y1 = _y(record, "car_1")
     assert np.any(y1 > env.road.y_max)  # car_1 leaves the road for a while
+
+
+def test_backup_solver_takes_over_when_the_first_fails():
+    T = 10
+    ctx = Context(MODEL, ROAD, 0, (100.0, 0.0))
+    pref = Preference.of({"name": "speed_limit", "v_max": 5.0}, "reach_goal")
+    br = LexicographicBestResponse(MODEL, ctx, pref, T, 0, 2.5, solver="fatrop", options={"fatrop": {"max_iter": 1}},
+                                   backup_solver="ipopt")
+    result = br.respond(np.array([0.0, 0.0, 8.0, 0.0]), np.zeros((0, T, 2)), np.zeros((T, 2)))
+    assert result.feasible
+    assert "fatrop not converged" in result.status[0] and "; ipopt: Solve_Succeeded" in result.status[0]
+    assert result.optima[0] == pytest.approx(18.2, rel=1e-3)  # the known optimum (see above)

@@ -89,6 +89,9 @@ class LexicographicBestResponse:
         rtol, atol: tolerance of the earlier levels' bounds (relative, absolute [violation units]).
         skip_satisfied: skip a level whose optimum is known to be 0 (see the module docstring).
         warm_duals: pass each level's previous multipliers as the dual warm start.
+        backup_solver: a second solver (e.g. ``"ipopt"`` behind ``"fatrop"``, whose missing
+            restoration phase makes it fail from infeasible guesses) tried when the first
+            fails at a level; its problems are built here too (build time doubles).
     """
 
     def __init__(
@@ -107,6 +110,7 @@ class LexicographicBestResponse:
         skip_satisfied: bool = True,
         zero_tol: float = 1e-10,
         warm_duals: bool = False,
+        backup_solver: str | None = None,
         name: str = "",
     ):
         t0 = time.perf_counter()
@@ -115,6 +119,8 @@ class LexicographicBestResponse:
         self.warm_duals = warm_duals
         self.pieces = player_pieces(model, ctx, preference, T, n_others, radius, name=name)
         self.levels = [LevelProblem(self.pieces, k, solver, options) for k in range(preference.K)]
+        self.backup = [LevelProblem(self.pieces, k, backup_solver) for k in range(preference.K)] \
+            if backup_solver is not None and backup_solver != solver else []
         pieces = self.pieces
         stages = [ca.vertcat(*[pieces.residuals[j][t] for j in range(preference.K)]) for t in range(T)]
         self._residual_fn = ca.Function("residuals", [ca.vertcat(*pieces.x[:T]), ca.vertcat(*pieces.u)],
@@ -168,14 +174,28 @@ class LexicographicBestResponse:
                 continue
             scales = [1.0 / max(1.0, y) for y in ystar] + [1.0 / max(1.0, guess_value)]
             duals = self._duals[k] if self.warm_duals else None
-            result = problem.solve(x0, others, bounds, X, U, scales, *(duals or (None, None)), residuals=R, check=False)
-            times[k], iters[k] = result.time, result.iterations
-            ok = False
-            if np.all(np.isfinite(result.U)):
-                Xr, Ur = roll_out(self.model, x0, result.U)
-                vals_r, collision_r, R_r = self.evaluate(Xr, Ur, others)
-                ok = collision_r <= FEASIBILITY_TOL and all(
-                    vals_r[j] <= bounds[j] + FEASIBILITY_TOL / scales[j] for j in range(k))
+            ok, tried, candidate = False, [], None
+            for attempt, prob in enumerate([problem] + ([self.backup[k]] if self.backup else [])):
+                result = prob.solve(x0, others, bounds, X, U, scales, *((duals or (None, None)) if attempt == 0
+                                    else (None, None)), residuals=R, check=False)
+                times[k] += result.time
+                iters[k] += result.iterations
+                ok = False
+                if np.all(np.isfinite(result.U)):
+                    Xr, Ur = roll_out(self.model, x0, result.U)
+                    vals_r, collision_r, R_r = self.evaluate(Xr, Ur, others)
+                    ok = collision_r <= FEASIBILITY_TOL and all(
+                        vals_r[j] <= bounds[j] + FEASIBILITY_TOL / scales[j] for j in range(k))
+                if ok and (candidate is None or vals_r[k] < candidate[4][k]):
+                    candidate = (result, prob, Xr, Ur, vals_r, R_r)
+                if ok and result.success:
+                    break
+                tried.append(f"{prob.solver_name} {'failed' if not ok else 'not converged'}: {result.status}")
+            ok = candidate is not None
+            if ok:
+                result, prob, Xr, Ur, vals_r, R_r = candidate
+                if tried and prob is not problem:  # solved by the backup solver
+                    result.status = "; ".join(tried) + f"; {prob.solver_name}: {result.status}"
             if ok:
                 if result.lam_g is not None:
                     self._duals[k] = (result.lam_g, result.lam_x)

@@ -90,7 +90,7 @@ class LexIBR:
         parallel: Jacobi updates, run concurrently in threads.
         collision_margin: kept beyond the scenario's collision radius [m], so that a plan on the
             constraint's boundary is not a collision for the environment.
-        solver, options, rtol, atol, skip_satisfied, warm_duals: see
+        solver, options, rtol, atol, skip_satisfied, warm_duals, backup_solver: see
             :class:`~agents.lexibr.best_response.LexicographicBestResponse`.
     """
 
@@ -109,6 +109,7 @@ class LexIBR:
         skip_satisfied: bool = True,
         warm_duals: bool = False,
         collision_margin: float = 0.2,
+        backup_solver: str | None = None,
     ):
         t0 = time.perf_counter()
         self.scenario, self.T = scenario, int(T)
@@ -128,7 +129,7 @@ class LexIBR:
                 self.model, contexts[p.name], p.preference, self.T, len(self.agents) - 1,
                 scenario.collision_radius + collision_margin,
                 solver=solver, options=options, rtol=rtol, atol=atol, skip_satisfied=skip_satisfied,
-                warm_duals=warm_duals, name=p.name)
+                warm_duals=warm_duals, backup_solver=backup_solver, name=p.name)
             for p in scenario.players if p.name in self.planned
         }
         self._pool = ThreadPoolExecutor(max_workers=len(self.planned)) if self.parallel and len(self.planned) > 1 else None

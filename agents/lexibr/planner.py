@@ -46,7 +46,8 @@ class PlannerConfig:
     iteration per stage to record the L1 distance (Table I); ``rtol``/``atol`` the tolerance
     of the earlier levels' bounds; ``skip_satisfied`` skip levels whose optimum is known to be 0;
     ``warm_duals`` warm-start each level's multipliers from its previous solve;
-    ``collision_margin`` [m] kept beyond the scenario's collision radius."""
+    ``collision_margin`` [m] kept beyond the scenario's collision radius; ``backup_solver`` a
+    second solver tried at a level where ``solver`` fails (e.g. ipopt behind fatrop)."""
 
     T: int | None = None
     T_l: int | None = None
@@ -63,6 +64,7 @@ class PlannerConfig:
     skip_satisfied: bool = True
     warm_duals: bool = False
     collision_margin: float = 0.2
+    backup_solver: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("T", "T_l"):
@@ -81,6 +83,8 @@ class PlannerConfig:
             raise ValueError(f"planner config 'padding' must be one of {PADDINGS}, got {self.padding!r}")
         if self.solver not in SOLVERS:
             raise ValueError(f"planner config 'solver' must be one of {SOLVERS}, got {self.solver!r}")
+        if self.backup_solver is not None and self.backup_solver not in SOLVERS:
+            raise ValueError(f"planner config 'backup_solver' must be one of {SOLVERS} or None, got {self.backup_solver!r}")
         if self.order is not None:
             object.__setattr__(self, "order", tuple(self.order))
 
@@ -123,7 +127,7 @@ class LexIBRPlanner:
             self.scenario, self.controlled, self.T, order=config.order, parallel=config.parallel,
             solver=config.solver, options=config.solver_options, rtol=config.rtol, atol=config.atol,
             skip_satisfied=config.skip_satisfied, warm_duals=config.warm_duals,
-            collision_margin=config.collision_margin)
+            collision_margin=config.collision_margin, backup_solver=config.backup_solver)
         self.build_time = self.ibr.build_time
         self.model = self.ibr.model
         self._index = {a: i for i, a in enumerate(self.agents)}
