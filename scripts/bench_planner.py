@@ -14,7 +14,8 @@ and this script reports, from the planner's own measurements:
 Each row is appended to ``--out`` (JSON lines) as soon as it is measured; rows already in the
 file are skipped, so an interrupted run resumes. ``--quick``: the grid of the speed targets
 (``highway`` and ``overtake``, the scenario's T and T = 20, L = 1 and 3, ipopt and fatrop, plus
-the Jacobi variant at L = 1 on fatrop). Timings are noisy on a shared machine: compare rows of
+the Jacobi variant at L = 1 on fatrop, ipopt with dual warm starts ``+wd`` and fatrop with
+ipopt as backup solver ``+bk``). Timings are noisy on a shared machine: compare rows of
 one run.
 
     python scripts/bench_planner.py --quick
@@ -39,10 +40,11 @@ from agents.lexibr import LexIBRPlanner, PlannerConfig  # noqa: E402
 
 
 def measure(scenario: str, T: int | None, L: int, solver: str, parallel: bool = False, seed: int = 0,
-            perturb: bool = False, warm_duals: bool = False) -> dict:
+            perturb: bool = False, warm_duals: bool = False, backup: str | None = None) -> dict:
     """One closed-loop rollout with every player planned; the statistics of its stages."""
     env = GoopEnv(scenario, perturb=perturb)
-    config = PlannerConfig(T=T, L=L, solver=solver, parallel=parallel, epsilon=1e-3, warm_duals=warm_duals)
+    config = PlannerConfig(T=T, L=L, solver=solver, parallel=parallel, epsilon=1e-3, warm_duals=warm_duals,
+                           backup_solver=backup)
     planner = LexIBRPlanner(env.base_scenario, env.possible_agents, config, env=env)
     record = rollout(env, planner.policies(), seed=seed)
     planner.close()
@@ -62,7 +64,7 @@ def measure(scenario: str, T: int | None, L: int, solver: str, parallel: bool = 
                     solve_times[k].append(t / solved * 1e3)
     return {
         "scenario": scenario, "T": planner.T, "T_l": planner.T_l, "L": L, "solver": solver, "parallel": parallel,
-        "warm_duals": warm_duals, "seed": seed, "build_s": round(planner.build_time, 4),
+        "warm_duals": warm_duals, "backup": backup, "seed": seed, "build_s": round(planner.build_time, 4),
         "stage_median_ms": round(float(np.median(times)), 2), "stage_p90_ms": round(float(np.percentile(times, 90)), 2),
         "level_ms": [round(float(np.mean(v)), 2) if v else None for v in solve_times],
         "skip_fraction": round(n_skipped / max(n_solves, 1), 3),
@@ -73,7 +75,8 @@ def measure(scenario: str, T: int | None, L: int, solver: str, parallel: bool = 
 
 
 def _key(row: dict) -> tuple:
-    return (row["scenario"], row["T"], row["L"], row["solver"], row["parallel"], row.get("warm_duals", False), row["seed"])
+    return (row["scenario"], row["T"], row["L"], row["solver"], row["parallel"], row.get("warm_duals", False),
+            row.get("backup"), row["seed"])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.quick:
                 grid.append(dict(scenario=scenario, T=Tv, L=1, solver="fatrop", seed=0, parallel=True))
                 grid.append(dict(scenario=scenario, T=Tv, L=1, solver="ipopt", seed=0, warm_duals=True))
+                grid.append(dict(scenario=scenario, T=Tv, L=1, solver="fatrop", seed=0, backup="ipopt"))
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     done = set()
@@ -107,19 +111,19 @@ def main(argv: list[str] | None = None) -> int:
                 done.add(_key(json.loads(line)))
             except (json.JSONDecodeError, KeyError):
                 continue
-    header = (f"{'scenario':9} {'T':>3} {'L':>2} {'solver':7} {'par':3} {'build s':>8} {'median ms':>10} "
+    header = (f"{'scenario':9} {'T':>3} {'L':>2} {'solver':9} {'par':3} {'build s':>8} {'median ms':>10} "
               f"{'p90 ms':>8} {'level ms (k=1..K)':24} {'skip':>5} {'iters':>5} {'fb':>3}")
     print(header)
     from tqdm import tqdm
 
     for job in tqdm(grid, desc="bench_planner", unit="run", file=sys.stderr):
         row = measure(job["scenario"], job["T"], job["L"], job["solver"], job.get("parallel", False), job["seed"],
-                      args.perturb, job.get("warm_duals", False))
+                      args.perturb, job.get("warm_duals", False), job.get("backup"))
         if _key(row) not in done:
             with out.open("a") as f:
                 f.write(json.dumps(row) + "\n")
-        solver = row["solver"] + ("+wd" if row["warm_duals"] else "")
-        print(f"{row['scenario']:9} {row['T']:>3} {row['L']:>2} {solver:7} {'yes' if row['parallel'] else 'no':3} "
+        solver = row["solver"] + ("+wd" if row["warm_duals"] else "") + ("+bk" if row["backup"] else "")
+        print(f"{row['scenario']:9} {row['T']:>3} {row['L']:>2} {solver:9} {'yes' if row['parallel'] else 'no':3} "
               f"{row['build_s']:>8.3f} {row['stage_median_ms']:>10.1f} {row['stage_p90_ms']:>8.1f} "
               f"{str(row['level_ms']):24} {row['skip_fraction']:>5.2f} {row['iterations']:>5.2f} "
               f"{row['fallback_stages']:>3}", flush=True)

@@ -118,6 +118,9 @@ class LexicographicBestResponse:
         self.rtol, self.atol, self.skip_satisfied, self.zero_tol = rtol, atol, skip_satisfied, zero_tol
         self.warm_duals = warm_duals
         self.pieces = player_pieces(model, ctx, preference, T, n_others, radius, name=name)
+        if warm_duals and solver == "ipopt":  # IPOPT reads the given multipliers only with these
+            options = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
+                       "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6, **(options or {})}
         self.levels = [LevelProblem(self.pieces, k, solver, options) for k in range(preference.K)]
         self.backup = [LevelProblem(self.pieces, k, backup_solver) for k in range(preference.K)] \
             if backup_solver is not None and backup_solver != solver else []

@@ -396,7 +396,9 @@ class LevelProblem:
         elapsed = time.perf_counter() - t0
         w = np.asarray(sol["x"]).ravel()
         Xs, Us = self.unpack(w)
-        status = str(stats.get("return_status", stats.get("unified_return_status", "")))
+        status = str(stats.get("return_status", ""))
+        if status.lstrip("-").isdigit():  # fatrop reports a number: say what it means
+            status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
         if not check:
             return LevelResult(Xs, Us, np.nan, bool(stats.get("success", False)), status,
                                int(stats.get("iter_count", 0)), elapsed, w, np.asarray(sol["lam_g"]).ravel(),
