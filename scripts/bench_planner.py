@@ -6,7 +6,8 @@ and this script reports, from the planner's own measurements:
 
 - ``build``: the build ("compile") time of all players' and levels' NLPs [s];
 - ``stage median`` / ``stage p90``: wall time per decision stage (all IBR iterations, every
-  player and level; measured around the IBR call) [ms];
+  player and level; measured around the IBR call) [ms]; ``cpu ms``: the median CPU time of the
+  process per stage (all threads), which other jobs on a shared machine inflate much less;
 - ``level [ms]``: the mean solver time per level *solve* (skipped levels excluded), per level
   index k = 1..K over all players; ``skip``: the fraction of level solves skipped;
 - ``iters``: mean IBR iterations per stage; ``fallbacks``: stages with a fallback.
@@ -50,6 +51,7 @@ def measure(scenario: str, T: int | None, L: int, solver: str, parallel: bool = 
     planner.close()
     stages = planner.stats()["stages"]
     times = np.array([s["time"] for s in stages]) * 1e3
+    cpu = np.array([s["cpu_time"] for s in stages]) * 1e3
     K = max(len(v) for s in stages for v in s["level_times"].values())
     solve_times: list[list[float]] = [[] for _ in range(K)]
     n_solves = n_skipped = 0
@@ -66,6 +68,7 @@ def measure(scenario: str, T: int | None, L: int, solver: str, parallel: bool = 
         "scenario": scenario, "T": planner.T, "T_l": planner.T_l, "L": L, "solver": solver, "parallel": parallel,
         "warm_duals": warm_duals, "backup": backup, "seed": seed, "build_s": round(planner.build_time, 4),
         "stage_median_ms": round(float(np.median(times)), 2), "stage_p90_ms": round(float(np.percentile(times, 90)), 2),
+        "stage_cpu_median_ms": round(float(np.median(cpu)), 2),
         "level_ms": [round(float(np.mean(v)), 2) if v else None for v in solve_times],
         "skip_fraction": round(n_skipped / max(n_solves, 1), 3),
         "iterations": round(float(np.mean([s["iterations"] for s in stages])), 2),
@@ -112,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
             except (json.JSONDecodeError, KeyError):
                 continue
     header = (f"{'scenario':9} {'T':>3} {'L':>2} {'solver':9} {'par':3} {'build s':>8} {'median ms':>10} "
-              f"{'p90 ms':>8} {'level ms (k=1..K)':24} {'skip':>5} {'iters':>5} {'fb':>3}")
+              f"{'p90 ms':>8} {'cpu ms':>7} {'level ms (k=1..K)':24} {'skip':>5} {'iters':>5} {'fb':>3}")
     print(header)
     from tqdm import tqdm
 
@@ -125,6 +128,7 @@ def main(argv: list[str] | None = None) -> int:
         solver = row["solver"] + ("+wd" if row["warm_duals"] else "") + ("+bk" if row["backup"] else "")
         print(f"{row['scenario']:9} {row['T']:>3} {row['L']:>2} {solver:9} {'yes' if row['parallel'] else 'no':3} "
               f"{row['build_s']:>8.3f} {row['stage_median_ms']:>10.1f} {row['stage_p90_ms']:>8.1f} "
+              f"{row['stage_cpu_median_ms']:>7.1f} "
               f"{str(row['level_ms']):24} {row['skip_fraction']:>5.2f} {row['iterations']:>5.2f} "
               f"{row['fallback_stages']:>3}", flush=True)
     return 0

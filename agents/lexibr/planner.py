@@ -156,7 +156,7 @@ class LexIBRPlanner:
         """Run one decision stage from the joint state ``(N, n)`` at step ``t``; store and return
         the plans ``{agent: (T + 1, n) states}`` of the controlled agents. ``observed_actions``
         ``(N, m)``: the last applied actions, to predict the agents it does not control."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         x0 = np.asarray(joint_state, float)
         if x0.shape != (len(self.agents), self.model.state_dim) or not np.all(np.isfinite(x0)):
             raise ValueError(f"joint state must be a finite array of shape {(len(self.agents), self.model.state_dim)}, "
@@ -188,6 +188,7 @@ class LexIBRPlanner:
         self._plan_step = int(t)
         stage["fallbacks"] = fallbacks
         stage["time"] = time.perf_counter() - t0
+        stage["cpu_time"] = time.process_time() - c0  # CPU time of this process (all threads) [s]
         self._stages.append(stage)
         predictions = {a: roll_out(self.model, x0[self._index[a]], U_pred[a])[0][:, :2].tolist() for a in self.agents}
         self._overlays = {"plans": {a: X[a][:, :2].tolist() for a in self.controlled}, "predictions": predictions}
