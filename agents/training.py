@@ -12,7 +12,8 @@ separate environment. Written into ``--output-folder``:
 - ``<agent>_<algo>.json``: its config: scenario, agent, algo, others, timesteps, seed, perturb,
   hyperparameters, observation and action spaces, the control bounds the unit actions map to,
   the observation normalisation statistics (``mean``, ``var``, ``clip``, ``epsilon``, which
-  :mod:`agents.learned` applies when acting), the evaluation history, the training wall time,
+  :mod:`agents.learned` applies when acting), the evaluation history (environment reward, no
+  shaping; the last entry, ``"final": true``, evaluates the saved model), the training wall time,
   the goop version and the command line.
 """
 
@@ -138,8 +139,9 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
 
     import torch
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
+    from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize, sync_envs_normalization
     import stable_baselines3
 
     torch.set_num_threads(config.threads)
@@ -191,6 +193,14 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks))
     wall = time.perf_counter() - start
     model.save(str(model_path))
+    # PPO may update once more after the last periodic evaluation: evaluate the saved model too
+    sync_envs_normalization(venv, eval_env)
+    rewards, lengths = evaluate_policy(model, eval_env, n_eval_episodes=config.eval_episodes, deterministic=True,
+                                       return_episode_rewards=True)
+    history.append({"timesteps": int(model.num_timesteps), "mean_reward": _mean(rewards),
+                    "mean_length": _mean(lengths), "final": True})
+    if not config.quiet:
+        _write(f"final model: mean reward {history[-1]['mean_reward']:.2f}, mean length {history[-1]['mean_length']:.1f}")
 
     obs_rms = venv.obs_rms
     data = {

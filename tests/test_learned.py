@@ -33,7 +33,8 @@ def test_train_writes_model_and_config(tiny_model):
     assert config["observation_space"]["shape"] == [18] and config["action_space"]["shape"] == [2]
     assert config["control_low"] == [-4.0, -4.0] and config["control_high"] == [4.0, 4.0]
     assert len(config["obs_normalization"]["mean"]) == 18
-    assert len(config["evaluations"]) == 2  # at 512 and 1024 steps
+    assert [e["timesteps"] for e in config["evaluations"]] == [512, 1024, 1024]  # periodic, then the saved model
+    assert config["evaluations"][-1]["final"] is True
     assert config["command"].startswith("goop train --scenario highway --agent ambulance --algo ppo")
     assert config["goop_version"]
 
