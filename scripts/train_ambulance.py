@@ -22,16 +22,19 @@ ROOT = Path(__file__).resolve().parent.parent
 OTHERS = "car_0=scripted:yield,car_1=scripted:lane"
 TRAIN = ["train", "--scenario", "highway", "--agent", "ambulance", "--algo", "ppo", "--others", OTHERS,
          "--timesteps", "300000", "--seed", "0", "--perturb", "--progress-shaping", "0.2",
-         "--eval-freq", "25000", "--eval-episodes", "5"]
+         "--eval-freq", "50000", "--eval-episodes", "10"]
 
 
 def teams(model: Path, planner: bool = True) -> str:
-    """The compared teams: scripted, ambulance learned with scripted cars and, with the planner,
-    all-planner, ambulance planner with scripted cars, ambulance learned with planner cars."""
-    out = [f"scripted=ambulance=scripted:lane,{OTHERS}", f"learned+scripted=ambulance=sb3:{model},{OTHERS}"]
+    """The compared teams (in the order of models/README.md): scripted; with the planner,
+    all-planner and ambulance planner with scripted cars; ambulance learned with scripted cars;
+    with the planner, ambulance learned with planner cars."""
+    out = [f"scripted=ambulance=scripted:lane,{OTHERS}"]
     if planner:
-        out += ["planner=all=lexibr", f"planner+scripted=ambulance=lexibr,{OTHERS}",
-                f"learned+planner=ambulance=sb3:{model},car_0=lexibr,car_1=lexibr"]
+        out += ["planner=all=lexibr", f"planner+scripted=ambulance=lexibr,{OTHERS}"]
+    out.append(f"learned+scripted=ambulance=sb3:{model},{OTHERS}")
+    if planner:
+        out.append(f"learned+planner=ambulance=sb3:{model},car_0=lexibr,car_1=lexibr")
     return ";".join(out)
 
 
@@ -46,6 +49,7 @@ def run(argv: list[str] | None = None) -> int:
         folder = Path(tempfile.mkdtemp(prefix="goop-train-quick-"))
         train = [a if a != "300000" else "2048" for a in TRAIN] + ["--output-folder", str(folder), "--quiet"]
         train[train.index("--eval-freq") + 1] = "1024"
+        train[train.index("--eval-episodes") + 1] = "2"
         code = goop(train)
         if code:
             return code
