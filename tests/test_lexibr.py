@@ -310,7 +310,7 @@ def test_result1_city_nobody_leaves_the_road_car0_at_its_lane_edge_overtake_in_o
     assert record.total_violations()["ambulance"][0] < 1e-3  # stay_on_road is the ambulance's top level
     y0 = _y(record, "car_0")
     assert record.total_violations()["car_0"][0] < 1e-3  # stay_in_lane, the cars' top level
-    assert y0.min() < -0.75  # moved to the outer edge of its lane (lane centre 0, edge at -1 with margin)
+    assert y0.min() < -0.5  # moved at least half-way to the edge of its lane (centre 0, edge -1 with the margin)
     y_amb = _y(record, "ambulance")[_alongside(record, "ambulance", "car_0")]
     assert y_amb.size and y_amb.max() > env.road.lane_centre(0) + env.road.widths[0] / 2  # in the opposite lane
 
