@@ -21,6 +21,7 @@ A model whose observation or action space does not fit the scenario is refused w
 from __future__ import annotations
 
 import json
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -50,7 +51,10 @@ def load_model(path: str | Path) -> tuple[Any, dict[str, Any]]:
         raise ValueError(f"sb3 model file {str(path)!r} not found (train one with `goop train`)")
     config: dict[str, Any] = {}
     cfg_file = config_path(path)
-    if cfg_file.is_file():
+    if not cfg_file.is_file():
+        warnings.warn(f"sb3 model {str(path)!r} has no config {str(cfg_file)!r}: acting on unnormalised observations",
+                      stacklevel=2)
+    else:
         try:
             config = json.loads(cfg_file.read_text())
         except json.JSONDecodeError as err:

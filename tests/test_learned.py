@@ -74,6 +74,7 @@ def test_mismatching_model_is_refused(tiny_model):
     assert str(tiny_model) in message and "(18,)" in message and "(13,)" in message
 
 
+@pytest.mark.filterwarnings("ignore:.*has no config")
 def test_model_with_another_action_box_is_refused(tmp_path):
     import gymnasium as gym
     from stable_baselines3 import PPO
@@ -133,3 +134,28 @@ def test_train_bad_input_exit_2(tmp_path, capsys):
     for extra in (["--algo", "dqn"], ["--agent", "truck"], ["--timesteps", "0"], ["--others", "nope"]):
         assert main(["train", "--output-folder", str(tmp_path), "--quiet", *extra]) == 2
         assert "goop: error:" in capsys.readouterr().err
+
+
+def test_sac_trains_and_acts(tmp_path):
+    from agents.training import TrainConfig, train
+
+    path, config = train(TrainConfig(algo="sac", timesteps=300, eval_freq=300, eval_episodes=1,
+                                     output_folder=str(tmp_path), quiet=True, others="scripted:lane"))
+    assert path.name == "ambulance_sac.zip" and config["algo"] == "sac" and config["n_envs"] == 1
+    env = GoopEnv("highway")
+    from agents.base import make_policies
+
+    record = rollout(env, make_policies(env, {"ambulance": f"sb3:{path}", "car_0": "scripted:lane", "car_1": "scripted:lane"}), seed=0)
+    assert record.steps > 0 and np.all(np.abs(record.actions_array[:, 0]) <= 4.0)
+
+
+def test_model_without_config_loads_with_a_warning(tiny_model, tmp_path):
+    import shutil
+
+    from agents.learned import make_sb3
+
+    bare = tmp_path / "bare.zip"
+    shutil.copy(tiny_model, bare)
+    with pytest.warns(UserWarning, match="no config"):
+        policy = make_sb3(GoopEnv("highway"), ["ambulance"], str(bare))["ambulance"]
+    assert policy.config == {} and policy.unit_actions
