@@ -12,7 +12,8 @@ Written into ``--output-folder``:
 - ``episodes.csv``: one row per (team, episode) (with ``variation``, a fingerprint of the initial
   joint state, equal for every team on one seed), appended as each episode finishes, so an
   interrupted evaluation keeps them; a rerun with the same folder skips the episodes already
-  there (same team name, assignments, scenario, perturb and seed) unless ``--overwrite``;
+  there (same team name, assignments and planner options, scenario, perturb and seed) unless
+  ``--overwrite``;
 - ``summary.csv`` and ``summary.md``: per team, over its episodes: collision rate, ambulance
   goal reached rate, ambulance time to goal [s] (mean over the episodes that reached it), its
   closest distance to the goal [m], every agent's mean per-level violation (summed over an
@@ -153,8 +154,10 @@ def evaluate(
     if overwrite and path.exists():
         path.unlink()
     seeds = [seed + i for i in range(episodes)]
+    options = {k: v for k, v in dict(policy_options or {}).items() if v is not None}
+    spec = {team.name: team.spec + (" " + json.dumps(options, sort_keys=True) if options else "") for team in teams}
     todo = [(i, s, team) for i, s in enumerate(seeds) for team in teams
-            if _key(team.name, team.spec, label, perturb, s) not in done]
+            if _key(team.name, spec[team.name], label, perturb, s) not in done]
     built: dict[str, tuple[Any, dict[str, Any], _Clock]] = {}
     bar = None
     if progress and todo:
@@ -171,7 +174,7 @@ def evaluate(
             if team.name not in built:
                 env = GoopEnv(scenario, perturb=perturb)
                 clock = _Clock()
-                policies = make_policies(env, team.assignments, **dict(policy_options or {}))
+                policies = make_policies(env, team.assignments, **options)
                 built[team.name] = (env, {a: _Timed(p, clock) for a, p in policies.items()}, clock)
             env, policies, clock = built[team.name]
             clock.reset()
@@ -179,14 +182,15 @@ def evaluate(
             record = rollout(env, policies, seed=s, perturb=perturb, policy_names=team.assignments, on_step=clock.on_step)
             wall = time.perf_counter() - start
             row = _row(env, record, team, label, perturb, i, s, clock, wall)
+            row["policies"] = spec[team.name]  # with the planner options, if any
             writer.writerow(row)
             f.flush()
-            done[_key(team.name, team.spec, label, perturb, s)] = row
+            done[_key(team.name, spec[team.name], label, perturb, s)] = row
             if bar is not None:
                 bar.update(1)
     if bar is not None:
         bar.close()
-    return [done[_key(t.name, t.spec, label, perturb, s)] for s in seeds for t in teams]
+    return [done[_key(t.name, spec[t.name], label, perturb, s)] for s in seeds for t in teams]
 
 
 def summarise(rows: Sequence[Mapping[str, Any]], teams: Sequence[Team], scenario: Any,

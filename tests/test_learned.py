@@ -159,3 +159,16 @@ def test_model_without_config_loads_with_a_warning(tiny_model, tmp_path):
     with pytest.warns(UserWarning, match="no config"):
         policy = make_sb3(GoopEnv("highway"), ["ambulance"], str(bare))["ambulance"]
     assert policy.config == {} and policy.unit_actions
+
+
+def test_evaluate_keys_rows_by_planner_options(tmp_path):
+    from agents.evaluation import evaluate, parse_teams
+
+    scenario = get_scenario("highway")
+    teams = parse_teams("s=all=scripted:lane", scenario.agents)
+    first = evaluate(scenario, teams, episodes=1, folder=tmp_path, progress=False)
+    again = evaluate(scenario, teams, episodes=1, folder=tmp_path, progress=False, policy_options={"L": None})
+    other = evaluate(scenario, teams, episodes=1, folder=tmp_path, progress=False, policy_options={"L": 3})
+    assert first[0]["policies"] == again[0]["policies"] == "ambulance=scripted:lane,car_0=scripted:lane,car_1=scripted:lane"
+    assert other[0]["policies"].endswith('{"L": 3}')
+    assert len(list(csv.DictReader(open(tmp_path / "episodes.csv")))) == 2
