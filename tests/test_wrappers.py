@@ -142,14 +142,27 @@ def test_supersuit_shared_vec_env_steps():
     venv.close()
 
 
-def test_tiny_ppo_learns_on_the_shared_vec_env():
+@pytest.mark.filterwarnings("ignore:.*has no config")
+def test_tiny_ppo_learns_on_the_shared_vec_env_and_drives_any_car(tmp_path):
     from stable_baselines3 import PPO
+
+    from agents.base import make_policies
+    from goop_env.env import GoopEnv
+    from goop_env.rollout import rollout
 
     venv = shared_vec_env("overtake", n_envs=1)
     model = PPO("MlpPolicy", venv, n_steps=32, batch_size=48, n_epochs=1, device="cpu", seed=0)
     model.learn(total_timesteps=96)
     assert model.num_timesteps >= 96
     venv.close()
+    model.save(tmp_path / "shared.zip")
+    env = GoopEnv("overtake")
+    policies = make_policies(env, {"ambulance": "scripted:lane", "car_0": f"sb3:{tmp_path / 'shared.zip'}",
+                                   "car_1": f"sb3:{tmp_path / 'shared.zip'}"})
+    assert not policies["car_0"].unit_actions  # trained in control units: no rescaling
+    assert policies["car_0"].model is policies["car_1"].model  # one shared network
+    record = rollout(env, policies, seed=0)
+    assert record.steps > 0
 
 
 def test_shared_vec_env_seeded_reset_replays():
