@@ -24,7 +24,8 @@ gets, in ``infos[agent]``:
 - ``collision``: whether it is within ``collision_radius`` of another vehicle;
 - ``goal_distance`` [m], ``lane`` (nearest lane), ``on_road``.
 
-Reward: ``Preference.reward(violations)``, i.e. ``-sum_k 2^(K-k) v_k / (v_k + c_k)`` (in
+Reward: ``Preference.reward(violations)``, i.e. ``-sum_k 2^(K-k) h_k / (h_k + c_k)`` with
+``h_k = sqrt(v_k)`` the violation in the objective's unit and ``c_k`` its scale (in
 ``(-2^K, 0]``); an agent in a collision additionally gets ``-2^K * (T_g - t + 1)``, more than any
 sequence of steps could cost, so crashing never pays. A collision terminates every agent; the
 game length ``T_g`` truncates every agent. Everything in ``infos`` is deterministic.

@@ -111,7 +111,7 @@ def _comfort(ctx: Context, x: Any, u: Any, threshold: float) -> list[Any]:
 class _Kind:
     residuals: Callable[..., list[Any]]
     defaults: Mapping[str, Any]
-    scale: float  # violation at which the reward's normalisation reaches one half
+    scale: float  # size of violation (objective's unit) at which the reward's term is one half
     description: str
 
 
@@ -122,7 +122,7 @@ OBJECTIVES: Mapping[str, _Kind] = MappingProxyType(
         "stay_in_lane": _Kind(_stay_in_lane, {"margin": 1.0, "lane": None}, 1.0, "distance outside the lane [m]"),
         "not_brake": _Kind(_not_brake, {"tolerance": 0.0}, 1.0, "deceleration [m/s^2]"),
         "speed_limit": _Kind(_speed_limit, {"v_max": 10.0}, 1.0, "speed above the limit [m/s]"),
-        "comfort": _Kind(_comfort, {"threshold": 0.0}, 10.0, "control effort"),
+        "comfort": _Kind(_comfort, {"threshold": 0.0}, 2.0, "control effort"),
     }
 )
 
@@ -215,15 +215,23 @@ class Preference:
     def reward(self, violations: list[float]) -> float:
         """Lexicographic weighting of per-level violations ``v_k`` (k = 1..K)::
 
-            reward = - sum_k 2^(K-k) * v_k / (v_k + c_k)
+            reward = - sum_k 2^(K-k) * h_k / (h_k + c_k),    h_k = sqrt(v_k)
 
-        with ``c_k`` the objective's scale. Each normalised term lies in [0, 1), so a fully
-        violated level costs more than all lower levels fully violated together."""
+        ``h_k`` is the size of the violation in the objective's own unit (metres beyond the
+        goal tolerance or outside the road/lane, m/s^2 of braking, m/s over the limit, control
+        effort) and ``c_k`` the objective's scale in that unit (the violation that costs half of
+        the level's weight). Each normalised term lies in [0, 1), so a fully violated level
+        costs more than all lower levels fully violated together; with ``c = 100 m`` for
+        ``reach_goal`` the term still falls steadily over a whole road (0.70 at 240 m, 0.22 at
+        30 m), so progress towards the goal pays everywhere. (Only a fully violated level is
+        guaranteed to outweigh the lower ones: no finite weighting is lexicographic for small
+        violations; the per-level vector in ``infos`` is the exact record.)"""
         K = len(self.objectives)
         total = 0.0
         for k, (obj, v) in enumerate(zip(self.objectives, violations)):
             if v > 0.0:
-                total += (1 << (K - 1 - k)) * v / (v + obj.scale)
+                h = math.sqrt(v)
+                total += (1 << (K - 1 - k)) * h / (h + obj.scale)
         return -total
 
     def to_list(self) -> list[dict[str, Any]]:
