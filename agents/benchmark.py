@@ -66,9 +66,9 @@ class StudyConfig:
     """A study: ``K_values`` (2 -> ``overtake-k2``, 3 -> ``overtake``), ``variations`` Monte Carlo
     variations, IBR with each of ``L_values``, the baseline if ``baseline``; horizon ``T``, turn
     length ``T_l`` and game length ``T_g`` [steps] shared by every method; ``seed`` of the
-    variations. The defaults (T = 5, T_l = 3, T_g = 30: ten decision stages) keep the baseline
-    at K = 3 within minutes per run on one core (see the README); the scenarios' own planner
-    defaults (T = 10, T_l = 5) make one K = 3 baseline stage take several minutes."""
+    variations. The defaults (T = 5, T_l = 3, T_g = 15: five decision stages) keep one baseline
+    run at K = 3 within minutes on one core; with the scenarios' own planner defaults (T = 10,
+    T_l = 5, T_g = 50) a single K = 3 baseline stage took about 7 minutes in our measurements."""
 
     K_values: tuple[int, ...] = (2, 3)
     variations: int = 20
@@ -76,7 +76,7 @@ class StudyConfig:
     baseline: bool = True
     T: int = 5
     T_l: int = 3
-    T_g: int = 30
+    T_g: int = 15
     seed: int = 0
     baseline_max_wall_time: float | None = None
 
@@ -262,13 +262,16 @@ def _execute(todo: list[RunSpec], config: StudyConfig, workers: int, backend: st
         for spec in todo:
             yield run_one(spec, config)
         return
+    import functools
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-        futures = [pool.submit(run_one, spec, config) for spec in todo]
-        for future in as_completed(futures):
-            yield future.result()
+    pool = mp.get_context("spawn").Pool(workers)
+    try:
+        yield from pool.imap_unordered(functools.partial(run_one, config=config), todo)
+        pool.close()
+    finally:  # an interrupted study stops its workers too
+        pool.terminate()
+        pool.join()
 
 
 def _execute_ray(todo: list[RunSpec], config: StudyConfig, workers: int, address: str | None) -> Iterable[dict[str, Any]]:
@@ -459,7 +462,7 @@ def write_plot(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> None:
 # -- the command ------------------------------------------------------------------------------------
 
 
-QUICK = {"variations": 2, "L_values": QUICK_L, "T": 5, "T_l": 3, "T_g": 9}
+QUICK = {"variations": 2, "L_values": QUICK_L, "T": 4, "T_l": 2, "T_g": 6}
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
@@ -481,7 +484,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-baseline", action="store_true", help="IBR only")
     p.add_argument("--T", type=int, default=None, help="horizon T [steps] for every method (default 5)")
     p.add_argument("--turn-length", type=int, default=None, dest="T_l", help="turn length T_l [steps] (default 3)")
-    p.add_argument("--game-length", type=int, default=None, dest="T_g", help="game length T_g [steps] (default 30)")
+    p.add_argument("--game-length", type=int, default=None, dest="T_g", help="game length T_g [steps] (default 15)")
     p.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo variations")
     p.add_argument("--baseline-max-wall-time", type=float, default=None,
                    help="cap [s] on each baseline IPOPT call (a capped call counts as failed)")
@@ -490,6 +493,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="local process pool, or a Ray cluster (pip install 'goop[ray]')")
     p.add_argument("--ray-address", default=None, help="Ray cluster address (default: start a local Ray)")
     p.add_argument("--output-folder", default="results/table1", help="where results.csv, table1.md, table1.png go")
+    p.add_argument("--report-only", action="store_true",
+                   help="run nothing: write table1.md and table1.png from the results.csv already there")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
     p.set_defaults(run=run)
     return p
@@ -509,12 +514,33 @@ def config_from_args(args: argparse.Namespace) -> StudyConfig:
                        baseline_max_wall_time=args.baseline_max_wall_time, **base)
 
 
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
 def run(args: argparse.Namespace) -> int:
+    import signal
+
+    previous = signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops the workers and keeps the CSV
+    try:
+        return _run(args)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
     config = config_from_args(args)
     t0 = time.perf_counter()
-    run_study(config, args.output_folder, workers=args.workers, backend=args.backend, ray_address=args.ray_address,
-              progress=not args.quiet)
     folder = Path(args.output_folder)
+    if args.report_only:
+        rows = _read_rows(folder / "results.csv")
+        if not rows:
+            raise ValueError(f"no results to report in {str(folder / 'results.csv')!r}")
+        write_table(rows, folder / "table1.md", config)
+        write_plot(rows, folder / "table1.png")
+    else:
+        run_study(config, folder, workers=args.workers, backend=args.backend, ray_address=args.ray_address,
+                  progress=not args.quiet)
     if not args.quiet:
         print((folder / "table1.md").read_text())
         print(f"study settings: {asdict(config)}; {time.perf_counter() - t0:.1f} s")

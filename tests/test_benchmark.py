@@ -43,6 +43,11 @@ def test_tiny_study_through_the_command_writes_rows_table_and_figure_and_resumes
     before = (out / "results.csv").read_text()
     assert main(["benchmark", *TINY, "--output-folder", str(out), "--quiet"]) == 0
     assert (out / "results.csv").read_text() == before
+    # the report alone, from the CSV
+    (out / "table1.md").unlink()
+    assert main(["benchmark", "--report-only", "--output-folder", str(out), "--quiet"]) == 0
+    assert "| L=2 |" in (out / "table1.md").read_text()
+    assert main(["benchmark", "--report-only", "--output-folder", str(tmp_path / "empty"), "--quiet"]) == 2
     # a larger study over the same folder runs only the missing rows
     assert main(["benchmark", "--K", "2", "--variations", "1", "--L", "1", "2", "3", "--T", "3", "--turn-length",
                  "3", "--game-length", "3", "--no-baseline", "--output-folder", str(out), "--quiet"]) == 0

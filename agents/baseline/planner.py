@@ -6,8 +6,10 @@ Every ``T_l`` steps (a decision stage) the joint state is measured and the coupl
 scenario, with the relaxation schedule of the reference code: ``eps = eps0 * kappa**r`` for
 rounds ``r = 0 .. max_rounds - 1``, each round warm-started from the last successful one; the
 schedule stops early once the exact complementarity residual (the largest ``lam * h``) is below
-``tolerance``. A failed round is skipped (the next ``eps`` starts from the last good point), as
-in the reference code. The first round of a stage starts from the previous stage's solution with
+``tolerance``. A failed round ends the schedule (``stop_on_failure``, the default: on these
+problems a round that fails at one ``eps`` has, in our runs, failed at every smaller one too);
+with ``stop_on_failure=False`` it is skipped and the next ``eps`` starts from the last good point,
+as in the reference code. The first round of a stage starts from the previous stage's solution with
 the trajectories shifted by ``T_l`` (null-padded) and re-rolled from the measured state.
 
 A stage is *converged* when a round succeeded and either met ``tolerance`` or was the last
@@ -43,6 +45,7 @@ class BaselineConfig:
     distance); ``max_iter`` IPOPT iterations per round; ``max_wall_time`` [s] per round (None:
     unlimited); ``warm_duals`` pass IPOPT's multipliers from round to round and stage to stage
     (IPOPT's ``warm_start_init_point``; off by default, as the reference restarts PATH's duals);
+    ``stop_on_failure`` end a stage's schedule at the first failed round (see the module doc);
     ``solver_options`` extra CasADi/IPOPT options."""
 
     T: int | None = None
@@ -56,6 +59,7 @@ class BaselineConfig:
     max_iter: int = 1000
     max_wall_time: float | None = None
     warm_duals: bool = False
+    stop_on_failure: bool = True
     solver_options: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
@@ -165,6 +169,8 @@ class BaselinePlanner:
                 rounds.append({"eps": eps, "status": sol.status, "success": sol.success, "iterations": sol.iterations,
                                "time": sol.time, "complementarity": sol.complementarity})
                 if not sol.success:
+                    if cfg.stop_on_failure:
+                        break
                     continue
                 best, w = sol, sol.w
                 duals = (sol.lam_g, sol.lam_x) if cfg.warm_duals else None
