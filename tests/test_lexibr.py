@@ -223,18 +223,26 @@ def test_mixed_control_planner_ambulance_scripted_cars():
 
 
 def test_infeasible_start_falls_back_and_reports():
-    """Two vehicles on top of each other: no feasible response; the planner brakes (first
-    stage), then executes its shifted previous plan, reports both, and never raises."""
+    """Two vehicles on top of each other: no feasible response. With restoration the planner
+    executes the least-colliding trajectory; without it, it brakes (first stage), then executes
+    its shifted previous plan. Reported every time, never raised."""
     sc = get_scenario("highway")
-    planner = LexIBRPlanner(sc, ["ambulance"], PlannerConfig(T=6, T_l=3))
     x0 = sc.initial_states()
     x0[0, :2] = x0[1, :2]  # the ambulance on car_0
-    plans = planner.plan(x0, 0)
-    assert np.all(np.isfinite(plans["ambulance"]))
-    plans = planner.plan(x0, 3)
-    fallbacks = [s["fallbacks"] for s in planner.stats()["stages"]]
-    assert fallbacks == [["ambulance: braking"], ["ambulance: shifted previous plan"]]
-    assert planner.stats()["stages"][0]["status"]["ambulance"][0].startswith("failed")
+    for restore, expected in ((True, [["ambulance: least-colliding trajectory"]] * 2),
+                              (False, [["ambulance: braking"], ["ambulance: shifted previous plan"]])):
+        planner = LexIBRPlanner(sc, ["ambulance"], PlannerConfig(T=6, T_l=3, restore=restore))
+        plans = planner.plan(x0, 0)
+        assert np.all(np.isfinite(plans["ambulance"]))
+        if restore:
+            restored = plans["ambulance"]
+        planner.plan(x0, 3)
+        stages = planner.stats()["stages"]
+        assert [s["fallbacks"] for s in stages] == expected
+        assert stages[0]["status"]["ambulance"][0].startswith("failed")
+    # the least-colliding trajectory separates the two vehicles as fast as the model allows
+    car_0_end = x0[1, :2] + 6 * 0.1 * x0[1, 2:4]  # car_0 is predicted at constant velocity
+    assert np.linalg.norm(restored[-1, :2] - car_0_end) > np.linalg.norm(plans["ambulance"][-1, :2] - car_0_end)
 
 
 def test_absurd_solver_options_fall_back_without_raising():

@@ -32,7 +32,7 @@ import numpy as np
 from goop_env.dynamics import Model
 from goop_env.preferences import Context, Preference
 
-from agents.lexibr.problem import FEASIBILITY_TOL, LevelProblem, player_pieces
+from agents.lexibr.problem import FEASIBILITY_TOL, LevelProblem, SafetyProblem, player_pieces
 
 __all__ = ["BestResponse", "LexicographicBestResponse", "roll_out"]
 
@@ -58,6 +58,7 @@ class BestResponse:
     feasible: bool
     skipped: list[bool] = field(default_factory=list)
     optima: list[float] = field(default_factory=list)
+    least_violation: bool = False  # infeasible, and (X, U) is the safety problem's least-colliding trajectory
 
     @property
     def solve_time(self) -> float:
@@ -92,6 +93,9 @@ class LexicographicBestResponse:
         backup_solver: a second solver (e.g. ``"ipopt"`` behind ``"fatrop"``, whose missing
             restoration phase makes it fail from infeasible guesses) tried when the first
             fails at a level; its problems are built here too (build time doubles).
+        restore: when level 1 finds no feasible point from an infeasible guess, solve the
+            player's :class:`~agents.lexibr.problem.SafetyProblem` (least collision violation)
+            and, if it is collision-free, level 1 again from it.
     """
 
     def __init__(
@@ -111,6 +115,7 @@ class LexicographicBestResponse:
         zero_tol: float = 1e-10,
         warm_duals: bool = False,
         backup_solver: str | None = None,
+        restore: bool = True,
         name: str = "",
     ):
         t0 = time.perf_counter()
@@ -124,6 +129,7 @@ class LexicographicBestResponse:
         self.levels = [LevelProblem(self.pieces, k, solver, options) for k in range(preference.K)]
         self.backup = [LevelProblem(self.pieces, k, backup_solver) for k in range(preference.K)] \
             if backup_solver is not None and backup_solver != solver else []
+        self.safety = SafetyProblem(self.pieces, backup_solver or solver) if restore and n_others else None
         pieces = self.pieces
         stages = [ca.vertcat(*[pieces.residuals[j][t] for j in range(preference.K)]) for t in range(T)]
         self._residual_fn = ca.Function("residuals", [ca.vertcat(*pieces.x[:T]), ca.vertcat(*pieces.u)],
@@ -140,6 +146,17 @@ class LexicographicBestResponse:
     def reset(self) -> None:
         """Forget the dual warm starts (a new episode)."""
         self._duals = [None] * self.K
+
+    def _restore(self, x0: np.ndarray, others: np.ndarray, X: np.ndarray, U: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, str, float, int]:
+        """The least-colliding trajectory from the guess (re-rolled), the solver's status, its
+        time [s] and iterations."""
+        d2 = np.sum((X[None, 1:, :2] - others) ** 2, axis=-1)  # (n_others, T)
+        result = self.safety.solve(x0, others, X, U, (self.pieces.radius**2 - d2).T)
+        if not np.all(np.isfinite(result.U)):
+            return X, U, result.status, result.time, result.iterations
+        Xs, Us = roll_out(self.model, x0, result.U)
+        return Xs, Us, result.status, result.time, result.iterations
 
     def evaluate(self, X: np.ndarray, U: np.ndarray, others: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
         """Numeric evaluation of a trajectory ``X`` ``(T + 1, n)``, ``U`` ``(T, m)`` against the
@@ -167,12 +184,15 @@ class LexicographicBestResponse:
         status, times, iters, skipped = ["not solved"] * K, [0.0] * K, [0] * K, [False] * K
         ystar: list[float] = []
         feasible = collision <= FEASIBILITY_TOL
-        for k, problem in enumerate(self.levels):
+        k, restored = -1, ""
+        while k + 1 < K:
+            k += 1
+            problem = self.levels[k]
             bounds = [y + self.atol + self.rtol * y for y in ystar]
             guess_feasible = feasible  # the current trajectory satisfies every constraint so far
             guess_value = float(vals[k])
             if self.skip_satisfied and guess_feasible and guess_value <= self.zero_tol:
-                status[k], skipped[k] = "skipped", True
+                status[k], skipped[k] = ((restored if k == 0 else "") + "skipped"), True
                 ystar.append(guess_value)
                 continue
             scales = [1.0 / max(1.0, y) for y in ystar] + [1.0 / max(1.0, guess_value)]
@@ -207,7 +227,7 @@ class LexicographicBestResponse:
                     note += " (guess kept)"
                 else:
                     X, U, vals, R, feasible = Xr, Ur, vals_r, R_r, True
-                status[k] = result.status + note
+                status[k] = (restored if k == 0 else "") + result.status + note
                 ystar.append(float(vals[k]))
                 continue
             self._duals[k] = None
@@ -215,7 +235,24 @@ class LexicographicBestResponse:
                 status[k] = f"failed: {result.status} (previous kept)"
                 ystar.append(guess_value)
                 continue
-            # level 1 without any feasible trajectory: the solver's last point, flagged infeasible
+            # level 1 without any feasible trajectory: restore feasibility (least collision
+            # violation) once and, if that is collision-free, solve level 1 again from it
+            if self.safety is not None and not restored:
+                Xs, Us, note, t_s, it_s = self._restore(x0, others, X, U)
+                times[k] += t_s
+                iters[k] += it_s
+                vals_s, collision_s, R_s = self.evaluate(Xs, Us, others)
+                restored = f"restored by the safety problem ({note}); "
+                if collision_s <= FEASIBILITY_TOL:
+                    X, U, vals, R, feasible = Xs, Us, vals_s, R_s, True
+                    k -= 1  # level 1 again, from a feasible guess
+                    continue
+                X, U, vals = Xs, Us, vals_s  # the least-colliding trajectory found, flagged infeasible
+                status[k] = f"failed: {result.status}; {restored.replace('restored', 'not restored')}"
+                for j in range(k + 1, K):
+                    status[j] = f"not solved: level {k + 1} infeasible"
+                break
+            # the solver's last point, flagged infeasible
             if np.all(np.isfinite(result.U)):
                 X, U, vals = Xr, Ur, vals_r
             status[k] = f"failed: {result.status}"
@@ -223,4 +260,4 @@ class LexicographicBestResponse:
                 status[j] = f"not solved: level {k + 1} infeasible"
             break
         return BestResponse(X, U, [float(v) for v in vals], status, times, iters, bool(feasible), skipped,
-                            [float(y) for y in ystar])
+                            [float(y) for y in ystar], least_violation=bool(restored) and not feasible)

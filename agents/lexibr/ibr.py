@@ -78,6 +78,7 @@ class IBRResult:
     values: dict[str, list[float]] = field(default_factory=dict)
     feasible: dict[str, bool] = field(default_factory=dict)
     skipped: dict[str, list[int]] = field(default_factory=dict)
+    least_violation: dict[str, bool] = field(default_factory=dict)
 
 
 class LexIBR:
@@ -90,7 +91,7 @@ class LexIBR:
         parallel: Jacobi updates, run concurrently in threads.
         collision_margin: kept beyond the scenario's collision radius [m], so that a plan on the
             constraint's boundary is not a collision for the environment.
-        solver, options, rtol, atol, skip_satisfied, warm_duals, backup_solver: see
+        solver, options, rtol, atol, skip_satisfied, warm_duals, backup_solver, restore: see
             :class:`~agents.lexibr.best_response.LexicographicBestResponse`.
     """
 
@@ -110,6 +111,7 @@ class LexIBR:
         warm_duals: bool = False,
         collision_margin: float = 0.2,
         backup_solver: str | None = None,
+        restore: bool = True,
     ):
         t0 = time.perf_counter()
         self.scenario, self.T = scenario, int(T)
@@ -129,7 +131,7 @@ class LexIBR:
                 self.model, contexts[p.name], p.preference, self.T, len(self.agents) - 1,
                 scenario.collision_radius + collision_margin,
                 solver=solver, options=options, rtol=rtol, atol=atol, skip_satisfied=skip_satisfied,
-                warm_duals=warm_duals, backup_solver=backup_solver, name=p.name)
+                warm_duals=warm_duals, backup_solver=backup_solver, restore=restore, name=p.name)
             for p in scenario.players if p.name in self.planned
         }
         self._pool = ThreadPoolExecutor(max_workers=len(self.planned)) if self.parallel and len(self.planned) > 1 else None
@@ -187,11 +189,12 @@ class LexIBR:
         return IBRResult(
             X, U, iterations, converged, float(change), l1_next, elapsed, level_times,
             {a: br.status for a, br in last.items()}, {a: br.values for a, br in last.items()},
-            {a: br.feasible for a, br in last.items()}, skipped)
+            {a: br.feasible for a, br in last.items()}, skipped, {a: br.least_violation for a, br in last.items()})
 
     def _iterate(self, x0: np.ndarray, index: dict[str, int], X: dict, U: dict) -> dict[str, BestResponse]:
         """One IBR iteration, updating ``X``/``U`` in place for the planned players whose
-        response is feasible (an infeasible response keeps the player's current trajectory)."""
+        response is feasible or, failing that, the least-colliding trajectory of its safety
+        problem (so that the players after it see it); otherwise a player keeps its trajectory."""
         responses: dict[str, BestResponse] = {}
         if self.parallel:
             snapshot = dict(X)
@@ -202,13 +205,13 @@ class LexIBR:
             else:
                 responses = {a: self.responders[a].respond(*args) for a, args in jobs.items()}
             for a, br in responses.items():
-                if br.feasible:
+                if br.feasible or br.least_violation:
                     X[a], U[a] = br.X, br.U
             return responses
         for a in self.order:
             br = self.responders[a].respond(x0[index[a]], self.others_positions(X, a), U[a])
             responses[a] = br
-            if br.feasible:
+            if br.feasible or br.least_violation:
                 X[a], U[a] = br.X, br.U
         return responses
 

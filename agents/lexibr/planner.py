@@ -13,8 +13,9 @@ shifted and padded over the whole horizon, i.e. the null action (``padding="null
 action repeated (``padding="repeat"``). They are never best-responded for.
 
 Fallbacks (reported in the stage's ``fallbacks``): a controlled agent without a feasible
-response (or a stage that raised) executes its previous plan shifted by ``T_l`` (re-rolled
-from the measured state); without a previous plan, it brakes.
+response executes the least-colliding trajectory of its safety problem (``restore``; the other
+players responded to it in IBR); without one (or when a stage raised) its previous plan
+shifted by ``T_l`` (re-rolled from the measured state); without a previous plan, it brakes.
 """
 
 from __future__ import annotations
@@ -47,7 +48,9 @@ class PlannerConfig:
     of the earlier levels' bounds; ``skip_satisfied`` skip levels whose optimum is known to be 0;
     ``warm_duals`` warm-start each level's multipliers from its previous solve;
     ``collision_margin`` [m] kept beyond the scenario's collision radius; ``backup_solver`` a
-    second solver tried at a level where ``solver`` fails (e.g. ipopt behind fatrop)."""
+    second solver tried at a level where ``solver`` fails (e.g. ipopt behind fatrop); ``restore``
+    solve a player's least-collision problem when level 1 finds no feasible point (see
+    :class:`~agents.lexibr.best_response.LexicographicBestResponse`)."""
 
     T: int | None = None
     T_l: int | None = None
@@ -65,6 +68,7 @@ class PlannerConfig:
     warm_duals: bool = False
     collision_margin: float = 0.2
     backup_solver: str | None = None
+    restore: bool = True
 
     def __post_init__(self) -> None:
         for name in ("T", "T_l"):
@@ -127,7 +131,7 @@ class LexIBRPlanner:
             self.scenario, self.controlled, self.T, order=config.order, parallel=config.parallel,
             solver=config.solver, options=config.solver_options, rtol=config.rtol, atol=config.atol,
             skip_satisfied=config.skip_satisfied, warm_duals=config.warm_duals,
-            collision_margin=config.collision_margin, backup_solver=config.backup_solver)
+            collision_margin=config.collision_margin, backup_solver=config.backup_solver, restore=config.restore)
         self.build_time = self.ibr.build_time
         self.model = self.ibr.model
         self._index = {a: i for i, a in enumerate(self.agents)}
@@ -174,13 +178,18 @@ class LexIBRPlanner:
                          l1_next=result.l1_next, level_times=result.level_times, status=result.status,
                          values=result.values, skipped=result.skipped)
             failed = [a for a in self.controlled if not result.feasible.get(a, False)]
+            result_least_violation = result.least_violation
         except Exception as err:  # never crash a rollout: report and fall back
             X, U = {}, {}
             stage.update(iterations=0, converged=False, change=float("inf"), l1_next=None,
                          level_times={a: [] for a in self.controlled}, status={a: [f"error: {err!r}"] for a in self.controlled},
                          values={}, skipped={})
             failed = list(self.controlled)
+            result_least_violation = {}
         for a in failed:
+            if a in X and result_least_violation.get(a, False):
+                fallbacks.append(f"{a}: least-colliding trajectory")  # what the others responded to
+                continue
             X[a], U[a], how = self._fallback(a, x0[self._index[a]], t)
             fallbacks.append(f"{a}: {how}")
         for a in self.controlled:

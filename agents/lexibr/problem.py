@@ -409,3 +409,84 @@ class LevelProblem:
             Xs, Us, self.level_value(w, p), success, status, int(stats.get("iter_count", 0)), elapsed, w,
             np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
             objective=float(sol["f"]) / float(scales[self.k]), infeasibility=infeasibility)
+
+
+class SafetyProblem:
+    """The feasibility-restoration NLP of one player: the least collision violation,
+
+    ``min sum_t |s_t|^2  s.t.  dynamics, x_0 = x0, control (and speed) bounds,
+    s_t >= radius^2 - |p(x_{t+1}) - q^j_{t+1}|^2`` [m^2] for every other player ``j``,
+
+    i.e. the collision constraints of :class:`LevelProblem` in slack form and no preference at
+    all. Its optimum is 0 exactly when a collision-free trajectory exists; a lexicographic best
+    response restarts from it when level 1 finds no feasible point. Same parameters
+    ``[x0, others]`` (no scales); built once."""
+
+    def __init__(self, pieces: PlayerPieces, solver: str = "ipopt", options: Mapping[str, Any] | None = None):
+        t0 = time.perf_counter()
+        self.pieces, self.solver_name = pieces, solver
+        model, T, no = pieces.model, pieces.T, pieces.n_others
+        n, m = model.state_dim, model.control_dim
+        s = [ca.SX.sym(f"s{t}", no) for t in range(T)]
+        w, g, lbg, ubg, lbw, ubw = [], [], [], [], [], []
+        u_lo, u_hi = model.control_low.tolist(), model.control_high.tolist()
+        x_lo, x_hi = [-np.inf] * n, [np.inf] * n
+        if model.speed_bounds is not None:
+            x_lo[3], x_hi[3] = model.speed_bounds
+        f = 0
+        for t in range(T):
+            w += [pieces.x[t], pieces.u[t], s[t]]
+            lbw += (x_lo if t > 0 else [-np.inf] * n) + u_lo + [-np.inf] * no
+            ubw += (x_hi if t > 0 else [np.inf] * n) + u_hi + [np.inf] * no
+            g += [pieces.defects[t]]
+            lbg += [0.0] * n
+            ubg += [0.0] * n
+            if t == 0:
+                g += [pieces.x[0] - pieces.x0]
+                lbg += [0.0] * n
+                ubg += [0.0] * n
+            g += [s[t] - pieces.collision[t]]
+            lbg += [0.0] * no
+            ubg += [np.inf] * no
+            f += ca.sumsqr(s[t])
+        w += [pieces.x[T]]
+        lbw += x_lo
+        ubw += x_hi
+        self._lbw, self._ubw = np.array(lbw, float), np.array(ubw, float)
+        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
+        p = ca.vertcat(pieces.x0, ca.vec(pieces.others))
+        opts = default_solver_options(solver)
+        for key, value in (options or {}).items():
+            opts[key] = value
+        if solver == "fatrop":
+            opts.update(structure_detection="manual", N=T, nx=[n] * (T + 1), nu=[m + no] * T + [0],
+                        ng=[n + no] + [no] * (T - 1) + [0])
+        plugin = "sqpmethod" if solver == "sqp" else solver
+        self.solver = ca.nlpsol("safety", plugin, {"x": ca.vertcat(*w), "p": p, "f": f, "g": ca.vertcat(*g)}, opts)
+        stride = n + m + no
+        idx = np.arange(T * stride).reshape(T, stride)
+        self.ix = np.vstack([idx[:, :n], T * stride + np.arange(n)[None, :]])
+        self.iu = idx[:, n:n + m]
+        self.is_ = idx[:, n + m:]
+        self.nw = T * stride + n
+        self.build_time = time.perf_counter() - t0
+
+    def solve(self, x0: np.ndarray, others: np.ndarray, X: np.ndarray, U: np.ndarray, collision: np.ndarray
+              ) -> LevelResult:
+        """From the guess ``(X, U)`` whose collision residuals are ``collision`` ``(T, n_others)``."""
+        o = np.asarray(others, float).reshape(self.pieces.n_others, self.pieces.T, 2)
+        p = np.concatenate([np.asarray(x0, float), o.transpose(1, 0, 2).reshape(-1)])
+        w0 = np.zeros(self.nw)
+        w0[self.ix], w0[self.iu], w0[self.is_] = X, U, np.maximum(collision, 0.0)
+        t0 = time.perf_counter()
+        try:
+            sol = self.solver(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg)
+            stats = self.solver.stats()
+        except RuntimeError as err:
+            return LevelResult(X, U, np.inf, False, f"error: {err}", 0, time.perf_counter() - t0)
+        w = np.asarray(sol["x"]).ravel()
+        status = str(stats.get("return_status", ""))
+        if status.lstrip("-").isdigit():
+            status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
+        return LevelResult(w[self.ix], w[self.iu], float(sol["f"]), bool(stats.get("success", False)), status,
+                           int(stats.get("iter_count", 0)), time.perf_counter() - t0, w)
