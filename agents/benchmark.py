@@ -21,7 +21,8 @@ Per run (one row of ``results.csv``):
   is its mean over the run's decision stages. Empty for the baseline ("--" in the table);
 - ``collision`` (any collision in the episode), ``goals_reached`` (number of players within
   their goal tolerance at some step), ``ambulance_progress`` [m] (distance the ambulance came
-  closer to its goal), ``converged_stages``/``n_stages`` and ``fallbacks``.
+  closer to its goal), ``converged_stages``/``n_stages`` and ``fallbacks`` (the number of
+  decision stages that fell back: the baseline to a relaxed solution, shifted plan or braking).
 
 IBR runs use ``epsilon = 0`` (always exactly ``L`` iterations, as in the paper, where the time
 grows in proportion to ``L``). ``results.csv`` is appended to as each run finishes, and a study
@@ -174,7 +175,7 @@ def run_one(spec: RunSpec, config: StudyConfig) -> dict[str, Any]:
             compile_time=float(stats["build_time"]), solve_time=float(sum(times)),
             stage_time_mean=float(np.mean(times)) if times else "", stage_time_max=float(max(times)) if times else "",
             n_stages=len(stages), l1=l1, converged_stages=sum(bool(s.get("converged")) for s in stages),
-            fallbacks=sum(len(s.get("fallbacks") or []) for s in stages),
+            fallbacks=sum(bool(s.get("fallbacks")) for s in stages),
             iterations=sum(int(s.get("iterations") or 0) for s in stages),
             collision=bool(any(record.collision.values())), goals_reached=sum(record.goal_reached.values()),
             ambulance_progress=float(np.linalg.norm(goal - start) - record.min_goal_distance[amb]),
@@ -313,7 +314,7 @@ def summarize(rows: Sequence[dict[str, Any]]) -> dict[tuple[int, str], dict[str,
     """Means over the runs of each (K, method label) — label ``"baseline"`` or the IBR ``L``:
     ``solve`` [s per run], ``stage`` [s per decision stage], ``compile`` [s], ``l1``, ``n`` runs,
     ``collisions``, ``goals`` (mean players reaching their goal), ``converged`` (fraction of
-    converged stages), ``fallbacks`` (total)."""
+    converged stages), ``fallbacks`` (total stages that fell back)."""
     import numpy as np
 
     groups: dict[tuple[int, Any], list[dict[str, Any]]] = {}
@@ -396,9 +397,14 @@ def write_table(rows: Sequence[dict[str, Any]], path: str | os.PathLike, config:
         if s2 and s3 and s2["solve"] and s3["solve"]:
             paper = PAPER["solve"][3][lab] / PAPER["solve"][2][lab]
             lines.append(f"- {name}: solve time K=3 / K=2 = {s3['solve'] / s2['solve']:.2f} (paper: {paper:.2f})")
+    b_conv = [v for (K, lab), v in summary.items() if lab == "baseline" and v["converged"] is not None]
+    if any(v["converged"] < 1 for v in b_conv):
+        lines += ["", "Baseline stages that did not converge (the relaxation schedule stopped at a failed IPOPT round, "
+                  "see the converged column below) fell back to the last successful, more relaxed solution: their "
+                  "t_solve is a lower bound on the time a converged solve would take."]
     lines += ["", "## Compile time, per-stage time, outcomes", ""]
     lines.append("| Method | K | compile (ours) | compile (paper) | t_solve per stage | converged stages (baseline) | "
-                 "fallbacks | collisions | goals reached (mean players) | ambulance progress [m] | n |")
+                 "stages with fallback | collisions | goals reached (mean players) | ambulance progress [m] | n |")
     lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
     for lab in labels:
         for K in Ks:
