@@ -203,6 +203,13 @@ def test_padding_choices_are_the_planners():
     assert PADDINGS == ibr.PADDINGS
 
 
+def test_solver_choices_are_the_planners():
+    from goop_env.commands.rollout import SOLVERS
+
+    problem = pytest.importorskip("agents.lexibr.problem")
+    assert set(SOLVERS) == set(problem.SOLVERS)
+
+
 def test_python_dash_m_goop_env(in_tmp):
     ok = subprocess.run([sys.executable, "-m", "goop_env", "scenarios", "--show", "highway"],
                         capture_output=True, text=True, timeout=120)

@@ -245,9 +245,15 @@ def test_infeasible_start_falls_back_and_reports():
     assert np.linalg.norm(restored[-1, :2] - car_0_end) > np.linalg.norm(plans["ambulance"][-1, :2] - car_0_end)
 
 
+def test_options_the_solver_does_not_know_are_a_value_error():
+    sc = get_scenario("highway")
+    with pytest.raises(ValueError, match="fatrop"):
+        LexIBRPlanner(sc, sc.agents, PlannerConfig(T=6, T_l=3, solver="fatrop", solver_options={"ipopt.max_iter": 0}))
+
+
 def test_absurd_solver_options_fall_back_without_raising():
     sc = get_scenario("highway")
-    planner = LexIBRPlanner(sc, sc.agents, PlannerConfig(T=6, T_l=3, solver_options={"ipopt.max_iter": 0}))
+    planner = LexIBRPlanner(sc, sc.agents, PlannerConfig(T=6, T_l=3, solver="ipopt", solver_options={"ipopt.max_iter": 0}))
     planner.plan(sc.initial_states(), 0)
     stage = planner.stats()["stages"][0]
     assert any("Maximum_Iterations_Exceeded" in s or s == "skipped" for v in stage["status"].values() for s in v)

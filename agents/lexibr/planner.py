@@ -42,7 +42,8 @@ class PlannerConfig:
     defaults); ``L`` maximum IBR iterations; ``epsilon`` convergence threshold of the change
     (see :mod:`agents.lexibr.ibr`); ``padding`` ``"null"`` or ``"repeat"``; ``order`` the
     Gauss-Seidel update order (None: the controlled agents in scenario order); ``solver``
-    ``"ipopt"``, ``"fatrop"`` or ``"sqp"``; ``solver_options`` extra CasADi options;
+    ``"fatrop"`` (default: it exploits the stage structure and is about 3x faster than IPOPT
+    here, see ``scripts/bench_planner.py``), ``"ipopt"`` or ``"sqp"``; ``solver_options`` extra CasADi options;
     ``parallel`` Jacobi updates in threads; ``extra_iteration`` one more (untimed, unexecuted)
     iteration per stage to record the L1 distance (Table I); ``rtol``/``atol`` the tolerance
     of the earlier levels' bounds; ``skip_satisfied`` skip levels whose optimum is known to be 0;
@@ -58,7 +59,7 @@ class PlannerConfig:
     epsilon: float = 1e-3
     padding: str = "null"
     order: tuple[str, ...] | None = None
-    solver: str = "ipopt"
+    solver: str = "fatrop"
     solver_options: Mapping[str, Any] | None = None
     parallel: bool = False
     extra_iteration: bool = False

@@ -297,7 +297,7 @@ class LevelProblem:
             opts.setdefault("nx", [n + nc] * (T + 1))
             opts.setdefault("nu", [m + ns] * T + [0])
             opts.setdefault("ng", [n + nc + ns + pieces.n_others] + [ns + pieces.n_others] * (T - 1) + [nc])
-        self.solver = ca.nlpsol(f"level{k}", plugin, nlp, opts)
+        self.solver = _nlpsol(f"level{k}", plugin, nlp, opts)
         stride = n + nc + m + ns
         idx = np.arange(T * stride).reshape(T, stride)
         self.ix = np.vstack([idx[:, :n], T * stride + np.arange(n)[None, :]])  # (T+1, n)
@@ -462,7 +462,7 @@ class SafetyProblem:
             opts.update(structure_detection="manual", N=T, nx=[n] * (T + 1), nu=[m + no] * T + [0],
                         ng=[n + no] + [no] * (T - 1) + [0])
         plugin = "sqpmethod" if solver == "sqp" else solver
-        self.solver = ca.nlpsol("safety", plugin, {"x": ca.vertcat(*w), "p": p, "f": f, "g": ca.vertcat(*g)}, opts)
+        self.solver = _nlpsol("safety", plugin, {"x": ca.vertcat(*w), "p": p, "f": f, "g": ca.vertcat(*g)}, opts)
         stride = n + m + no
         idx = np.arange(T * stride).reshape(T, stride)
         self.ix = np.vstack([idx[:, :n], T * stride + np.arange(n)[None, :]])
@@ -490,3 +490,12 @@ class SafetyProblem:
             status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
         return LevelResult(w[self.ix], w[self.iu], float(sol["f"]), bool(stats.get("success", False)), status,
                            int(stats.get("iter_count", 0)), time.perf_counter() - t0, w)
+
+
+def _nlpsol(name: str, plugin: str, nlp: dict[str, Any], opts: dict[str, Any]) -> Any:
+    """``ca.nlpsol``, with options CasADi rejects reported as a ``ValueError`` naming them."""
+    try:
+        return ca.nlpsol(name, plugin, nlp, opts)
+    except RuntimeError as err:
+        first = next((line for line in str(err).splitlines() if "option" in line.lower()), str(err).splitlines()[0])
+        raise ValueError(f"solver {plugin!r} rejected the options {sorted(opts)}: {first.strip()}") from None

@@ -25,6 +25,7 @@ from goop_env.commands.common import (
 __all__ = ["add_parser", "run", "PADDINGS"]
 
 PADDINGS = ("null", "repeat")  # agents.lexibr.ibr.PADDINGS (not imported here: it loads CasADi)
+SOLVERS = ("fatrop", "ipopt", "sqp")  # agents.lexibr.problem.SOLVERS
 
 EXAMPLES = """examples:
   goop rollout --scenario highway --policy all=lexibr --seed 0 \\
@@ -70,6 +71,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     planner.add_argument("--epsilon", type=nonnegative_float, metavar="TOL",
                          help="IBR convergence tolerance on the change between iterations")
     planner.add_argument("--padding", choices=PADDINGS, help="how the shifted predictions are padded: null action or the last action repeated")
+    planner.add_argument("--solver", choices=SOLVERS, help="NLP solver of the planner's levels (default: fatrop)")
     out = p.add_argument_group("outputs")
     out.add_argument("--video", metavar="PATH", help="video file, .mp4 (H.264) or .gif")
     out.add_argument("--plot", metavar="PATH", help="trajectory figure, .png (or .pdf, .svg)")
@@ -168,7 +170,7 @@ def _policies(env: Any, args: argparse.Namespace) -> tuple[dict[str, Any], dict[
             raise UsageError(f"unknown policy {spec!r} for agent {agent!r}; expected one of {sorted(POLICY_KINDS)}"
                              " (with an option as KIND:OPTION, e.g. scripted:yield)")
     policies = make_policies(env, assignments, T=args.T, T_l=args.turn_length, L=args.L, epsilon=args.epsilon,
-                             padding=args.padding)
+                             padding=args.padding, solver=args.solver)
     return policies, dict(assignments)
 
 
