@@ -22,7 +22,9 @@ gets, in ``infos[agent]``:
   first), the squared hinge of the objective's residuals at the new state and applied control
   (see :mod:`goop_env.preferences`);
 - ``collision``: whether it is within ``collision_radius`` of another vehicle;
-- ``goal_distance`` [m], ``lane`` (nearest lane), ``on_road``.
+- ``goal_distance`` [m], ``goal_reached`` (within the ``reach_goal`` tolerance of the goal at
+  some point of this step's straight segment, so a fast vehicle cannot skip over it),
+  ``lane`` (nearest lane), ``on_road``.
 
 Reward: ``Preference.reward(violations)``, i.e. ``-sum_k 2^(K-k) h_k / (h_k + c_k)`` with
 ``h_k = sqrt(v_k)`` the violation in the objective's unit and ``c_k`` its scale (in
@@ -155,7 +157,7 @@ class GoopEnv(ParallelEnv):
                 reward -= float(1 << pref.K) * (self.T_g - self.t + 1)
             rewards[a] = reward
             violations[a] = np.array(v)
-            infos[a] = self._info(a, xs[i], violations[a], collided[i])
+            infos[a] = self._info(a, xs[i], violations[a], collided[i], rows[i])
         self.last_violations = violations
         observations = self._observations()
         terminations = {a: any_collision for a in self.agents}
@@ -284,16 +286,28 @@ class GoopEnv(ParallelEnv):
         flat[-1] = self.t * self.scenario.dt
         return {a: flat[self._obs_index[self._index[a]]] for a in self.agents}
 
-    def _info(self, agent: str, x: list[float], violations: np.ndarray, collision: bool) -> dict[str, Any]:
+    def _info(
+        self, agent: str, x: list[float], violations: np.ndarray, collision: bool, previous: list[float] | None = None
+    ) -> dict[str, Any]:
+        """The info of one agent at state ``x``; ``previous`` is its state before the step, so
+        that a vehicle passing through its goal between two samples counts as reaching it."""
         i = self._index[agent]
         px, py = x[0], x[1]
         gx, gy = self._goal_list[i]
         distance = ((px - gx) ** 2 + (py - gy) ** 2) ** 0.5
+        passed = distance
+        if previous is not None:  # distance from the goal to the segment travelled in this step
+            qx, qy = previous[0], previous[1]
+            sx, sy = px - qx, py - qy
+            length2 = sx * sx + sy * sy
+            if length2 > 0.0:
+                f = min(1.0, max(0.0, ((gx - qx) * sx + (gy - qy) * sy) / length2))
+                passed = ((qx + f * sx - gx) ** 2 + (qy + f * sy - gy) ** 2) ** 0.5
         return {
             "violations": violations,
             "collision": collision,
             "goal_distance": distance,
-            "goal_reached": distance <= self._goal_tol[agent],
+            "goal_reached": passed <= self._goal_tol[agent],
             "lane": self.road.lane_at(px, py),
             "on_road": self.road.y_min <= py <= self.road.y_max,
         }

@@ -344,13 +344,15 @@ _TWO_LANES = RoadSpec(layout="same_direction", length=250.0, lane_width=4.0, n_l
 def _two_way(name: str, description: str, ambulance: Preference, cars: Preference) -> Scenario:
     """The paper's qualitative road: the ambulance behind ``car_0`` in lane 0 (driving +x),
     ``car_1`` coming the other way in lane 1. ``car_1`` starts 55 m ahead so that it meets the
-    ambulance while the ambulance (accelerating towards its goal) overtakes ``car_0``."""
+    ambulance while the ambulance (accelerating towards its goal) overtakes ``car_0``. The
+    ambulance's goal, 200 m down the road, is within reach in the game's 8 s only by speeding up
+    (at a constant 12 m/s it covers 96 m), so "goal reached" and "time to goal" tell teams apart."""
     return Scenario(
         name=name,
         description=description,
         road=_TWO_WAY,
         players=(
-            PlayerSpec("ambulance", "ambulance", (0.0, 0.0), (12.0, 0.0), 0, (240.0, 0.0), ambulance),
+            PlayerSpec("ambulance", "ambulance", (0.0, 0.0), (12.0, 0.0), 0, (200.0, 0.0), ambulance),
             PlayerSpec("car_0", "car", (18.0, 0.0), (8.0, 0.0), 0, (240.0, 0.0), cars),
             PlayerSpec("car_1", "car", (55.0, 4.0), (-8.0, 0.0), 1, (0.0, 4.0), cars),
         ),

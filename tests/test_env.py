@@ -174,3 +174,17 @@ def test_perturbation_varies_with_seed_and_repeats_under_it():
     c = env.joint_state()
     np.testing.assert_array_equal(a, b)
     assert not np.allclose(a, c)
+
+
+def test_goal_reached_when_passing_through_it_between_samples():
+    env = GoopEnv("highway")
+    env.reset(seed=0)
+    goal = np.array(env.scenario.player("ambulance").goal)
+    x = env.x.copy()
+    x[0] = [goal[0] - 2.0, goal[1], 40.0, 0.0]  # 4 m per step: the samples straddle the goal
+    env.x = x
+    _, _, _, _, infos = env.step({a: np.zeros(2) for a in env.agents})
+    assert infos["ambulance"]["goal_distance"] > 1.0
+    assert infos["ambulance"]["goal_reached"]
+    _, _, _, _, infos = env.step({a: np.zeros(2) for a in env.agents})
+    assert not infos["ambulance"]["goal_reached"]
