@@ -4,8 +4,8 @@
     python scripts/train_ambulance.py --quick             # a tiny run into a temporary folder (seconds)
     python scripts/train_ambulance.py --evaluate-only     # only the comparison of models/README.md
 
-It calls ``goop train`` and then ``goop evaluate`` with the exact arguments recorded in
-``models/README.md``.
+It calls ``goop train`` (environment reward only, no progress shaping) and then ``goop evaluate``
+with the exact arguments recorded in ``models/README.md``.
 """
 
 from __future__ import annotations
@@ -21,8 +21,7 @@ from goop_env.cli import main as goop
 ROOT = Path(__file__).resolve().parent.parent
 OTHERS = "car_0=scripted:yield,car_1=scripted:lane"
 TRAIN = ["train", "--scenario", "highway", "--agent", "ambulance", "--algo", "ppo", "--others", OTHERS,
-         "--timesteps", "300000", "--seed", "0", "--perturb", "--progress-shaping", "0.2",
-         "--eval-freq", "50000", "--eval-episodes", "10"]
+         "--timesteps", "300000", "--seed", "0", "--perturb", "--eval-freq", "50000", "--eval-episodes", "10"]
 
 
 def teams(model: Path, planner: bool = True) -> str:
@@ -43,7 +42,7 @@ def run(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="2048 steps, 2 episodes, no planner, temporary folder")
     parser.add_argument("--evaluate-only", action="store_true", help="skip training, evaluate models/ambulance_ppo.zip")
     parser.add_argument("--episodes", type=int, default=20)
-    parser.add_argument("--output-folder", default=str(ROOT / "out" / "eval-ambulance"))
+    parser.add_argument("--output-folder", default=str(ROOT / "out" / "eval-ambulance2"))
     args = parser.parse_args(argv)
     if args.quick:
         folder = Path(tempfile.mkdtemp(prefix="goop-train-quick-"))
