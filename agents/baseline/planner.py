@@ -32,6 +32,8 @@ import numpy as np
 from goop_env.env import joint_state as decode_joint_state
 from goop_env.scenarios import Scenario, get_scenario
 
+from agents.receding import PlannerPolicy, brake, braking_controls
+
 __all__ = ["BaselineConfig", "BaselinePlanner", "BaselinePolicy", "make_baseline"]
 
 
@@ -261,44 +263,15 @@ class BaselinePlanner:
             U = shift_and_pad(self._all_U[agent], t - self._plan_step, "null")
             X, U = roll_out(self.model, x0, U)
             return X, U, "shifted previous plan"
-        U = np.empty((self.T, self.model.control_dim))
-        x = x0
-        for k in range(self.T):
-            U[k] = self._brake(x)
-            x = np.asarray(self.model.step(x, U[k]), float)
-        X, U = roll_out(self.model, x0, U)
+        X, U = roll_out(self.model, x0, braking_controls(self.model, x0, self.T))
         return X, U, "braking"
 
     def _brake(self, x: np.ndarray) -> np.ndarray:
-        """The control that slows the vehicle down as hard as allowed (without reversing)."""
-        model = self.model
-        if model.name == "double_integrator":
-            u = -np.asarray(x[2:4], float) / model.dt
-            norm = np.linalg.norm(u)
-            if norm > model.accel_max:
-                u *= model.accel_max / norm
-        else:
-            u = np.array([-min(model.accel_max, float(x[3]) / model.dt), 0.0])
-        return np.clip(u, model.control_low, model.control_high)
+        return brake(self.model, x)
 
 
-class BaselinePolicy:
-    """The ``Policy`` of one controlled agent; all of a baseline's policies share its plans."""
-
-    def __init__(self, planner: BaselinePlanner, agent: str):
-        self.planner, self.agent = planner, agent
-
-    def reset(self, seed: int | None = None) -> None:
-        self.planner.reset(seed)
-
-    def act(self, observation: np.ndarray) -> np.ndarray:
-        return self.planner.act(self.agent, observation)
-
-    def stats(self) -> dict[str, Any]:
-        return self.planner.stats()
-
-    def overlays(self) -> dict[str, dict[str, list]]:
-        return self.planner.overlays()
+class BaselinePolicy(PlannerPolicy):
+    """The ``Policy`` of one agent controlled by a baseline; all of its policies share its plans."""
 
 
 def make_baseline(env: Any, agents: Sequence[str], option: str | None = None, *, T: int | None = None,

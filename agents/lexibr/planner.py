@@ -29,6 +29,8 @@ import numpy as np
 from goop_env.env import joint_state as decode_joint_state
 from goop_env.scenarios import Scenario, get_scenario
 
+from agents.receding import PlannerPolicy, brake, braking_controls
+
 from agents.lexibr.best_response import roll_out
 from agents.lexibr.ibr import PADDINGS, LexIBR, shift_and_pad
 from agents.lexibr.problem import SOLVERS
@@ -262,45 +264,15 @@ class LexIBRPlanner:
             U = shift_and_pad(self._plan_U[agent], t - self._plan_step, self.config.padding, self._null)
             X, U = roll_out(self.model, x0, U)
             return X, U, "shifted previous plan"
-        U = np.empty((self.T, self.model.control_dim))
-        x = x0
-        for k in range(self.T):
-            U[k] = self._brake(x)
-            x = np.asarray(self.model.step(x, U[k]), float)
-        X, U = roll_out(self.model, x0, U)
+        X, U = roll_out(self.model, x0, braking_controls(self.model, x0, self.T))
         return X, U, "braking"
 
     def _brake(self, x: np.ndarray) -> np.ndarray:
-        """The control that slows the vehicle down as hard as allowed (without reversing)."""
-        model = self.model
-        if model.name == "double_integrator":
-            v = np.asarray(x[2:4], float)
-            u = -v / model.dt
-            norm = np.linalg.norm(u)
-            if norm > model.accel_max:
-                u *= model.accel_max / norm
-        else:
-            u = np.array([-min(model.accel_max, float(x[3]) / model.dt), 0.0])
-        return np.clip(u, model.control_low, model.control_high)
+        return brake(self.model, x)
 
 
-class LexIBRPolicy:
-    """The ``Policy`` of one controlled agent; all of a planner's policies share its plans."""
-
-    def __init__(self, planner: LexIBRPlanner, agent: str):
-        self.planner, self.agent = planner, agent
-
-    def reset(self, seed: int | None = None) -> None:
-        self.planner.reset(seed)
-
-    def act(self, observation: np.ndarray) -> np.ndarray:
-        return self.planner.act(self.agent, observation)
-
-    def stats(self) -> dict[str, Any]:
-        return self.planner.stats()
-
-    def overlays(self) -> dict[str, dict[str, list]]:
-        return self.planner.overlays()
+class LexIBRPolicy(PlannerPolicy):
+    """The ``Policy`` of one agent controlled by a planner; all of its policies share its plans."""
 
 
 def make_lexibr(env: Any, agents: Sequence[str], option: str | None = None, *, T: int | None = None,
