@@ -96,7 +96,7 @@ def test_reward_is_the_env_reward_and_shaping_is_reported():
     _, r_plain, *_ = plain.step(a)
     _, r_shaped, _, _, info = shaped.step(a)
     assert info["env_reward"] == pytest.approx(r_plain)
-    # shaping_gamma = 1: the shaping term is 0.1 * (distance covered towards the goal at x = 240)
+    # shaping_gamma = 1: the shaping term is 0.1 * (distance covered towards the goal, which lies ahead in +x)
     assert r_shaped - r_plain == pytest.approx(0.1 * (shaped.game.x[0, 0] - d0), rel=1e-6)
 
 
