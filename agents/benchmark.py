@@ -59,7 +59,7 @@ PAPER = {
 
 COLUMNS = ["K", "scenario", "method", "L", "variation", "T", "T_l", "T_g", "compile_time", "solve_time",
            "stage_time_mean", "stage_time_max", "n_stages", "l1", "converged_stages", "fallbacks", "iterations",
-           "collision", "goals_reached", "ambulance_progress", "wall_time", "error"]
+           "collision", "goals_reached", "ambulance_progress", "wall_time", "solver", "error"]
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,9 @@ class StudyConfig:
     """A study: ``K_values`` (2 -> ``overtake-k2``, 3 -> ``overtake``), ``variations`` Monte Carlo
     variations, IBR with each of ``L_values``, the baseline if ``baseline``; horizon ``T``, turn
     length ``T_l`` and game length ``T_g`` [steps] shared by every method; ``seed`` of the
-    variations. The defaults (T = 5, T_l = 3, T_g = 15: five decision stages) keep one baseline
+    variations; ``ibr_solver`` the NLP solver of IBR's levels (default IPOPT, the baseline's
+    solver, so that the two formulations are compared on the same solver; fatrop is about 3x
+    faster again, see ``scripts/bench_planner.py``). The defaults (T = 5, T_l = 3, T_g = 15: five decision stages) keep one baseline
     run at K = 3 within minutes on one core; with the scenarios' own planner defaults (T = 10,
     T_l = 5, T_g = 50) a single K = 3 baseline stage took about 7 minutes in our measurements."""
 
@@ -80,6 +82,7 @@ class StudyConfig:
     T_g: int = 15
     seed: int = 0
     baseline_max_wall_time: float | None = None
+    ibr_solver: str = "ipopt"
 
     def __post_init__(self) -> None:
         for K in self.K_values:
@@ -91,6 +94,8 @@ class StudyConfig:
                 raise ValueError(f"study {name!r} must be a positive integer, got {value!r}")
         if self.T_l > self.T:
             raise ValueError(f"study T_l must be <= T = {self.T}, got {self.T_l!r}")
+        if self.ibr_solver not in ("ipopt", "fatrop"):
+            raise ValueError(f"study ibr_solver must be 'ipopt' or 'fatrop', got {self.ibr_solver!r}")
         for L in self.L_values:
             if isinstance(L, bool) or not isinstance(L, int) or L < 1:
                 raise ValueError(f"study L values must be positive integers, got {L!r}")
@@ -151,11 +156,14 @@ def run_one(spec: RunSpec, config: StudyConfig) -> dict[str, Any]:
 
             planner: Any = BaselinePlanner(scenario, scenario.agents, BaselineConfig(
                 T=config.T, T_l=config.T_l, max_wall_time=config.baseline_max_wall_time), env=env)
+            row["solver"] = "ipopt"
         elif spec.method == "ibr":
             from agents.lexibr import LexIBRPlanner, PlannerConfig
 
             planner = LexIBRPlanner(scenario, scenario.agents, PlannerConfig(
-                T=config.T, T_l=config.T_l, L=int(spec.L), epsilon=0.0, extra_iteration=True), env=env)
+                T=config.T, T_l=config.T_l, L=int(spec.L), epsilon=0.0, extra_iteration=True,
+                solver=config.ibr_solver), env=env)
+            row["solver"] = config.ibr_solver
         else:
             raise ValueError(f"unknown study method {spec.method!r}; expected 'baseline' or 'ibr'")
         record = rollout(env, planner.policies(), seed=spec.variation, perturb=False)
@@ -494,6 +502,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo variations")
     p.add_argument("--baseline-max-wall-time", type=float, default=None,
                    help="cap [s] on each baseline IPOPT call (a capped call counts as failed)")
+    p.add_argument("--ibr-solver", choices=("ipopt", "fatrop"), default="ipopt",
+                   help="NLP solver of IBR's levels (ipopt: the baseline's solver)")
     p.add_argument("--workers", type=int, default=1, help="parallel runs (local process pool, or Ray CPUs)")
     p.add_argument("--backend", choices=("process", "ray"), default="process",
                    help="local process pool, or a Ray cluster (pip install 'goop[ray]')")
@@ -517,7 +527,8 @@ def config_from_args(args: argparse.Namespace) -> StudyConfig:
         L_values += (1000,)
     base["L_values"] = L_values
     return StudyConfig(seed=args.seed, baseline=not args.no_baseline,
-                       baseline_max_wall_time=args.baseline_max_wall_time, **base)
+                       baseline_max_wall_time=args.baseline_max_wall_time,
+                       ibr_solver=getattr(args, "ibr_solver", "ipopt"), **base)
 
 
 def _interrupt(signum: int, frame: Any) -> None:
