@@ -42,7 +42,7 @@ from typing import Any, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from agents.lexibr.problem import player_pieces
+from agents.lexibr.problem import call_solver, player_pieces
 from goop_env.preferences import collision_residual
 from goop_env.scenarios import Scenario
 
@@ -277,22 +277,13 @@ class CoupledGame:
               lam_g: np.ndarray | None = None, lam_x: np.ndarray | None = None) -> GameSolution:
         """One relaxed solve at ``eps`` from the primal guess ``w0`` (and dual guesses)."""
         p = self.params(x0, eps, w0)
-        args = dict(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg)
-        if lam_g is not None:
-            args["lam_g0"] = lam_g
-        if lam_x is not None:
-            args["lam_x0"] = lam_x
-        t0 = time.perf_counter()
-        try:
-            sol = self.solver(**args)
-            stats = self.solver.stats()
-        except RuntimeError as err:  # a solver crash is a failure, never an exception
+        call = call_solver(self.solver, w0, p, self._lbw, self._ubw, self._lbg, self._ubg, lam_g, lam_x)
+        if call.sol is None:
             X, U = self.trajectories(w0)
-            return GameSolution(X, U, w0, None, None, False, f"error: {err}", 0, time.perf_counter() - t0, np.inf)
-        elapsed = time.perf_counter() - t0
+            return GameSolution(X, U, w0, None, None, False, call.status, 0, call.time, np.inf)
+        sol, stats, elapsed, status = call.sol, call.stats, call.time, call.status
         w = np.asarray(sol["x"]).ravel()
         X, U = self.trajectories(w)
-        status = str(stats.get("return_status", ""))
         success = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
         return GameSolution(X, U, w, np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
                             success, status, int(stats.get("iter_count", 0)), elapsed,

@@ -55,6 +55,8 @@ __all__ = [
     "PlayerPieces",
     "player_pieces",
     "LevelProblem",
+    "SolverCall",
+    "call_solver",
     "LevelResult",
     "FEASIBILITY_TOL",
     "SOLVERS",
@@ -382,23 +384,12 @@ class LevelProblem:
         if bounds.shape != (self.nc,):
             raise ValueError(f"level {self.k} needs {self.nc} earlier-level bounds, got {bounds!r}")
         ubg[self.ub_rows] = scales[: self.nc] * bounds
-        args = dict(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=ubg)
-        if lam_g is not None:
-            args["lam_g0"] = lam_g
-        if lam_x is not None:
-            args["lam_x0"] = lam_x
-        t0 = time.perf_counter()
-        try:
-            sol = self.solver(**args)
-            stats = self.solver.stats()
-        except RuntimeError as err:  # a solver crash is a failure, never an exception
-            return LevelResult(X, U, np.inf, False, f"error: {err}", 0, time.perf_counter() - t0)
-        elapsed = time.perf_counter() - t0
+        call = call_solver(self.solver, w0, p, self._lbw, self._ubw, self._lbg, ubg, lam_g, lam_x)
+        if call.sol is None:
+            return LevelResult(X, U, np.inf, False, call.status, 0, call.time)
+        sol, stats, elapsed, status = call.sol, call.stats, call.time, call.status
         w = np.asarray(sol["x"]).ravel()
         Xs, Us = self.unpack(w)
-        status = str(stats.get("return_status", ""))
-        if status.lstrip("-").isdigit():  # fatrop reports a number: say what it means
-            status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
         if not check:
             return LevelResult(Xs, Us, np.nan, bool(stats.get("success", False)), status,
                                int(stats.get("iter_count", 0)), elapsed, w, np.asarray(sol["lam_g"]).ravel(),
@@ -478,18 +469,47 @@ class SafetyProblem:
         p = np.concatenate([np.asarray(x0, float), o.transpose(1, 0, 2).reshape(-1)])
         w0 = np.zeros(self.nw)
         w0[self.ix], w0[self.iu], w0[self.is_] = X, U, np.maximum(collision, 0.0)
-        t0 = time.perf_counter()
-        try:
-            sol = self.solver(x0=w0, p=p, lbx=self._lbw, ubx=self._ubw, lbg=self._lbg, ubg=self._ubg)
-            stats = self.solver.stats()
-        except RuntimeError as err:
-            return LevelResult(X, U, np.inf, False, f"error: {err}", 0, time.perf_counter() - t0)
-        w = np.asarray(sol["x"]).ravel()
-        status = str(stats.get("return_status", ""))
-        if status.lstrip("-").isdigit():
-            status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
-        return LevelResult(w[self.ix], w[self.iu], float(sol["f"]), bool(stats.get("success", False)), status,
-                           int(stats.get("iter_count", 0)), time.perf_counter() - t0, w)
+        call = call_solver(self.solver, w0, p, self._lbw, self._ubw, self._lbg, self._ubg)
+        if call.sol is None:
+            return LevelResult(X, U, np.inf, False, call.status, 0, call.time)
+        w = np.asarray(call.sol["x"]).ravel()
+        return LevelResult(w[self.ix], w[self.iu], float(call.sol["f"]), bool(call.stats.get("success", False)),
+                           call.status, int(call.stats.get("iter_count", 0)), call.time, w)
+
+
+@dataclass
+class SolverCall:
+    """One call of a CasADi ``nlpsol``: ``sol`` its outputs (None if the solver raised),
+    ``stats`` its statistics, ``time`` the wall time of the call [s], ``status`` the return
+    status in words (fatrop's numeric codes translated; ``"error: ..."`` if it raised)."""
+
+    sol: dict[str, Any] | None
+    stats: dict[str, Any]
+    time: float
+    status: str
+
+
+def call_solver(solver: Any, w0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+                lbg: np.ndarray, ubg: np.ndarray, lam_g: np.ndarray | None = None,
+                lam_x: np.ndarray | None = None) -> SolverCall:
+    """Call ``solver`` from the primal guess ``w0`` (and dual guesses, if given) with parameters
+    ``p`` and bounds; a solver crash is reported in the result, never raised."""
+    args = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    if lam_g is not None:
+        args["lam_g0"] = lam_g
+    if lam_x is not None:
+        args["lam_x0"] = lam_x
+    t0 = time.perf_counter()
+    try:
+        sol = solver(**args)
+        stats = solver.stats()
+    except RuntimeError as err:  # a solver crash is a failure, never an exception
+        return SolverCall(None, {}, time.perf_counter() - t0, f"error: {err}")
+    elapsed = time.perf_counter() - t0
+    status = str(stats.get("return_status", ""))
+    if status.lstrip("-").isdigit():  # fatrop reports a number: say what it means
+        status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
+    return SolverCall(sol, stats, elapsed, status)
 
 
 def _nlpsol(name: str, plugin: str, nlp: dict[str, Any], opts: dict[str, Any]) -> Any:
