@@ -210,14 +210,7 @@ class Preference:
 
     def stage_violations(self, ctx: Context, x: Any, u: Any) -> list[float]:
         """Per-level violation of one stage, numeric (a list of K floats)."""
-        out = []
-        for o in self.objectives:
-            total = 0.0
-            for r in o._residuals(ctx, x, u):
-                if r > 0.0:
-                    total += float(r) * float(r)
-            out.append(total)
-        return out
+        return [stage_violation(o.residuals(ctx, x, u)) for o in self.objectives]
 
     def reward(self, violations: list[float]) -> float:
         """Lexicographic weighting of per-level violations ``v_k`` (k = 1..K)::

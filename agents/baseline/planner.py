@@ -225,7 +225,7 @@ class BaselinePlanner:
         U = self._plan_U[agent]
         if 0 <= k < U.shape[0]:
             return U[k].copy()
-        return self._brake(x[self._index[agent]])
+        return brake(self.model, x[self._index[agent]])
 
     def stats(self) -> dict[str, Any]:
         """``{"build_time", "config", "controlled", "level_sizes", "stages": [...]}``; each stage has
@@ -265,9 +265,6 @@ class BaselinePlanner:
             return X, U, "shifted previous plan"
         X, U = roll_out(self.model, x0, braking_controls(self.model, x0, self.T))
         return X, U, "braking"
-
-    def _brake(self, x: np.ndarray) -> np.ndarray:
-        return brake(self.model, x)
 
 
 class BaselinePolicy(PlannerPolicy):

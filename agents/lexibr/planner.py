@@ -220,7 +220,7 @@ class LexIBRPlanner:
         U = self._plan_U[agent]
         if 0 <= k < U.shape[0]:
             return U[k].copy()
-        return self._brake(x[self._index[agent]])
+        return brake(self.model, x[self._index[agent]])
 
     def stats(self) -> dict[str, Any]:
         """Statistics of the episode so far (see the module docstring of ``agents.lexibr``)."""
@@ -266,9 +266,6 @@ class LexIBRPlanner:
             return X, U, "shifted previous plan"
         X, U = roll_out(self.model, x0, braking_controls(self.model, x0, self.T))
         return X, U, "braking"
-
-    def _brake(self, x: np.ndarray) -> np.ndarray:
-        return brake(self.model, x)
 
 
 class LexIBRPolicy(PlannerPolicy):
