@@ -10,6 +10,15 @@ Units are SI: metres, seconds, m/s, m/s^2, radians.
 Bounds are part of the model: ``control_low``/``control_high`` bound every control (the
 environment clips to them, the planner constrains to them) and ``speed_bounds`` bound the speed
 where the model has a speed state (the environment clips, the planner constrains).
+
+The model owns the meaning of its states and controls, so that no caller indexes them by hand:
+``speed(x)``, ``state_low``/``state_high`` (the state bounds as arrays, for a planner's variable
+bounds), ``clip_state(x)`` / ``clip_control(u)`` (what the environment applies),
+``braking_control(x)``, ``control_from_acceleration(x, a_forward, a_left, direction)`` and
+``infer_control(x, x_next)``.
+
+CasADi is imported only when a model is evaluated on CasADi symbols (importing this module does
+not load it).
 """
 
 from __future__ import annotations
@@ -17,39 +26,99 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import casadi as ca
+import math
+
 import numpy as np
 
-__all__ = ["DoubleIntegrator", "KinematicBicycle", "Model", "make_model", "MODELS"]
+__all__ = ["DoubleIntegrator", "KinematicBicycle", "Model", "make_model", "MODELS", "is_symbolic"]
 
 
-_SYMBOLIC = (ca.SX, ca.MX, ca.DM)
+def is_symbolic(x: Any, u: Any = None) -> bool:
+    """Whether ``x`` or ``u`` is a CasADi value (SX, MX, DM, or an element of one), without
+    importing CasADi."""
+    return type(x).__module__.startswith("casadi") or type(u).__module__.startswith("casadi")
 
 
-def _is_symbolic(x: Any, u: Any = None) -> bool:
-    return isinstance(x, _SYMBOLIC) or isinstance(u, _SYMBOLIC)
+def _casadi() -> Any:
+    import casadi
+
+    return casadi
 
 
 def _stack(items: list[Any], symbolic: bool, like: Any = None) -> Any:
     """Stack components into a state: a CasADi column, a plain list when the input state was a
     list of floats (the environment's fast path), else a numpy array (components first)."""
     if symbolic:
-        return ca.vertcat(*items)
+        return _casadi().vertcat(*items)
     if isinstance(like, list):
         return items
     return np.array(items)
 
 
 def _cos(v: Any) -> Any:
-    return ca.cos(v) if _is_symbolic(v) else np.cos(v)
+    return _casadi().cos(v) if is_symbolic(v) else np.cos(v)
 
 
 def _sin(v: Any) -> Any:
-    return ca.sin(v) if _is_symbolic(v) else np.sin(v)
+    return _casadi().sin(v) if is_symbolic(v) else np.sin(v)
+
+
+class _Semantics:
+    """What both models answer the same way, from ``control_low``/``control_high``,
+    ``speed_bounds`` and ``speed_index`` (the index of a speed state, or None)."""
+
+    speed_index: int | None = None
+
+    @property
+    def state_low(self) -> np.ndarray:
+        """Lower bounds of the state, shape ``(n,)`` (``-inf`` where unbounded)."""
+        low = np.full(self.state_dim, -np.inf)
+        if self.speed_index is not None:
+            low[self.speed_index] = self.speed_bounds[0]
+        return low
+
+    @property
+    def state_high(self) -> np.ndarray:
+        """Upper bounds of the state, shape ``(n,)`` (``inf`` where unbounded)."""
+        high = np.full(self.state_dim, np.inf)
+        if self.speed_index is not None:
+            high[self.speed_index] = self.speed_bounds[1]
+        return high
+
+    def clip_state(self, x: Any) -> Any:
+        """The state ``x`` (numeric: a list of floats or an array ``(n,)``) with its bounded
+        components clipped to their bounds, as the environment applies them after a step; a list
+        is returned as a new list (the environment's fast path)."""
+        i = self.speed_index
+        if i is None:
+            return x
+        lo, hi = self.speed_bounds
+        if isinstance(x, list):
+            y = list(x)
+            y[i] = min(max(y[i], lo), hi)
+            return y
+        y = np.array(x, dtype=float)
+        y[i] = min(max(float(y[i]), lo), hi)
+        return y
+
+    def clip_control(self, u: Any) -> np.ndarray:
+        """``u`` clipped to ``[control_low, control_high]``, shape ``(m,)`` (or ``(T, m)``)."""
+        return np.clip(np.asarray(u, dtype=float), self.control_low, self.control_high)
+
+    def roll_out(self, x0: Any, U: Any) -> tuple[np.ndarray, np.ndarray]:
+        """States ``(T + 1, n)`` reached from ``x0`` ``(n,)`` under the controls ``U`` ``(T, m)``
+        clipped to their bounds (also returned), exactly as the environment steps a vehicle:
+        ``clip_state(step(x, clip_control(u)))``."""
+        U = self.clip_control(U)
+        X = np.empty((U.shape[0] + 1, self.state_dim))
+        X[0] = x0
+        for t in range(U.shape[0]):
+            X[t + 1] = self.clip_state(np.asarray(self.step(X[t], U[t]), dtype=float))
+        return X, U
 
 
 @dataclass(frozen=True)
-class DoubleIntegrator:
+class DoubleIntegrator(_Semantics):
     """Planar double integrator, the model of the reference Julia code.
 
     state ``x = (px, py, vx, vy)`` [m, m, m/s, m/s]; control ``u = (ax, ay)`` [m/s^2], each in
@@ -90,7 +159,7 @@ class DoubleIntegrator:
             x[2] + dt * u[0],
             x[3] + dt * u[1],
         ]
-        return _stack(items, _is_symbolic(x, u), x)
+        return _stack(items, is_symbolic(x, u), x)
 
     def position(self, x: Any) -> tuple[Any, Any]:
         return x[0], x[1]
@@ -110,9 +179,31 @@ class DoubleIntegrator:
         """Heading of the velocity [rad] (numeric only; used for drawing)."""
         return np.arctan2(x[3], x[2])
 
+    def speed(self, x: Any) -> Any:
+        """Speed ``|v|`` [m/s] (numeric or symbolic)."""
+        return (x[2] * x[2] + x[3] * x[3]) ** 0.5
+
+    def braking_control(self, x: Any) -> np.ndarray:
+        """The control ``(m,)`` that slows the vehicle down as hard as allowed without reversing:
+        the velocity's opposite, capped at ``accel_max`` [m/s^2] in norm."""
+        u = -np.array([float(x[2]), float(x[3])]) / self.dt
+        norm = float(np.hypot(u[0], u[1]))
+        if norm > self.accel_max:
+            u *= self.accel_max / norm
+        return self.clip_control(u)
+
+    def control_from_acceleration(self, x: Any, a_forward: float, a_left: float, direction: float) -> np.ndarray:
+        """The control ``(m,)`` that gives the acceleration ``a_forward`` along the road direction
+        ``direction`` (+1: +x, -1: -x) and ``a_left`` to its left [m/s^2], clipped."""
+        return self.clip_control([direction * a_forward, direction * a_left])
+
+    def infer_control(self, x: Any, x_next: Any) -> np.ndarray:
+        """The control ``(m,)`` that took state ``x`` to ``x_next`` in one step (exact)."""
+        return np.array([float(x_next[2]) - float(x[2]), float(x_next[3]) - float(x[3])]) / self.dt
+
 
 @dataclass(frozen=True)
-class KinematicBicycle:
+class KinematicBicycle(_Semantics):
     """Kinematic bicycle with rear-axle reference and slip angle.
 
     state ``x = (px, py, heading, speed)`` [m, m, rad, m/s]; control ``u = (a, delta)``: acceleration
@@ -132,6 +223,7 @@ class KinematicBicycle:
     lr: float = 1.5
 
     name = "kinematic_bicycle"
+    speed_index = 3
     state_dim = 4
     control_dim = 2
     state_names = ("px", "py", "heading", "speed")
@@ -155,9 +247,9 @@ class KinematicBicycle:
 
     def step(self, x: Any, u: Any) -> Any:
         """Next state from state ``x`` and control ``u`` (numpy or CasADi); speed not clipped here."""
-        symbolic = _is_symbolic(x, u)
-        atan = ca.atan if symbolic else np.arctan
-        tan = ca.tan if symbolic else np.tan
+        symbolic = is_symbolic(x, u)
+        atan = _casadi().atan if symbolic else np.arctan
+        tan = _casadi().tan if symbolic else np.tan
         beta = atan(self.lr / (self.lf + self.lr) * tan(u[1]))
         dt = self.dt
         items = [
@@ -184,6 +276,34 @@ class KinematicBicycle:
 
     def heading(self, x: np.ndarray) -> np.ndarray:
         return x[2]
+
+    def speed(self, x: Any) -> Any:
+        """Speed [m/s], the state ``x[3]``."""
+        return x[3]
+
+    def braking_control(self, x: Any) -> np.ndarray:
+        """Full deceleration (down to standstill in one step at most) and no steering."""
+        return self.clip_control([-min(self.accel_max, float(x[3]) / self.dt), 0.0])
+
+    def control_from_acceleration(self, x: Any, a_forward: float, a_left: float, direction: float) -> np.ndarray:
+        """The control ``(m,)`` for a longitudinal acceleration ``a_forward`` and a lateral one
+        ``a_left`` (to the vehicle's left) [m/s^2]: the acceleration itself and the steering angle
+        of the kinematic turn rate ``a_left / v`` (``v`` at least 1 m/s), clipped. ``direction``
+        is unused (the bicycle's controls are in its own frame)."""
+        v = max(float(x[3]), 1.0)
+        return self.clip_control([a_forward, math.atan2(a_left * (self.lf + self.lr), v * v)])
+
+    def infer_control(self, x: Any, x_next: Any) -> np.ndarray:
+        """The control ``(m,)`` that took ``x`` to ``x_next`` in one step: the speed change per
+        ``dt`` and the steering angle of the heading change (0 at standstill); exact unless the
+        speed was clipped."""
+        v = float(x[3])
+        accel = (float(x_next[3]) - v) / self.dt
+        if abs(v) < 1e-9:
+            return np.array([accel, 0.0])
+        sin_beta = (float(x_next[2]) - float(x[2])) * self.lr / (self.dt * v)
+        beta = math.asin(min(1.0, max(-1.0, sin_beta)))
+        return np.array([accel, math.atan(math.tan(beta) * (self.lf + self.lr) / self.lr)])
 
 
 Model = DoubleIntegrator | KinematicBicycle

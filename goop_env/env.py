@@ -136,11 +136,7 @@ class GoopEnv(ParallelEnv):
     def step(self, actions: Mapping[str, Any]):
         us = self._validated_actions(actions)
         model, rows = self.model, self.x.tolist()
-        xs = [model.step(rows[i], us[i]) for i in range(self._N)]  # python floats: fast for N small
-        if model.speed_bounds is not None:
-            lo, hi = model.speed_bounds
-            for x in xs:
-                x[3] = min(max(x[3], lo), hi)
+        xs = [model.clip_state(model.step(rows[i], us[i])) for i in range(self._N)]  # python floats: fast for N small
         self.x = np.array(xs)
         self.last_actions = np.array(us)
         self.t += 1

@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
+
+from goop_env.files import atomic_write_text
 
 __all__ = ["RolloutRecord", "rollout"]
 
@@ -26,7 +27,10 @@ __all__ = ["RolloutRecord", "rollout"]
 class RolloutRecord:
     """One episode. Shapes: ``states`` (steps + 1, N, n) in ``agents`` order; ``actions``
     (steps, N, m) as applied (clipped); ``rewards[agent]`` (steps,); ``violations[agent]``
-    (steps, K) with level names in ``preferences[agent]``; ``overlays`` one entry per step
+    (steps, K) with level names in ``preferences[agent]``; ``goal_reached[agent]`` whether the
+    environment said so at some step (its ``infos``: the one definition) and ``goal_step[agent]``
+    the first such step (0: at the reset; None: never), so ``goal_step * dt`` is the time to
+    goal [s]; ``overlays`` one entry per step
     (``{"plans": {agent: [[x, y], ...]}, "predictions": {...}}``, possibly empty)."""
 
     scenario: dict[str, Any]
@@ -41,6 +45,7 @@ class RolloutRecord:
     violations: dict[str, list[list[float]]] = field(default_factory=dict)
     collision: dict[str, bool] = field(default_factory=dict)
     goal_reached: dict[str, bool] = field(default_factory=dict)
+    goal_step: dict[str, int | None] = field(default_factory=dict)
     min_goal_distance: dict[str, float] = field(default_factory=dict)
     terminated: bool = False
     steps: int = 0
@@ -65,7 +70,7 @@ class RolloutRecord:
 
     def save(self, path: str | os.PathLike) -> None:
         """Write the record as JSON (through a temporary file, so no half-written file remains)."""
-        _atomic_write_text(Path(path), json.dumps(self.to_dict()))
+        atomic_write_text(path, json.dumps(self.to_dict()))
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "RolloutRecord":
@@ -119,6 +124,7 @@ def rollout(
         violations={a: [] for a in agents},
         collision={a: False for a in agents},
         goal_reached={a: bool(infos[a]["goal_reached"]) for a in agents},
+        goal_step={a: (0 if infos[a]["goal_reached"] else None) for a in agents},
         min_goal_distance={a: float(infos[a]["goal_distance"]) for a in agents},
     )
     record.states.append(env.joint_state().tolist())
@@ -141,6 +147,8 @@ def rollout(
             record.rewards[a].append(float(rewards[a]))
             record.violations[a].append([float(v) for v in infos[a]["violations"]])
             record.collision[a] |= bool(infos[a]["collision"])
+            if infos[a]["goal_reached"] and record.goal_step[a] is None:
+                record.goal_step[a] = record.steps + 1
             record.goal_reached[a] |= bool(infos[a]["goal_reached"])
             record.min_goal_distance[a] = min(record.min_goal_distance[a], float(infos[a]["goal_distance"]))
         record.terminated |= any(terminations.values())
@@ -184,19 +192,3 @@ def _jsonable(value: Any) -> Any:
     if isinstance(value, float) and not np.isfinite(value):
         return None if np.isnan(value) else (1e308 if value > 0 else -1e308)
     return value
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp files are private; give the usual permissions
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise

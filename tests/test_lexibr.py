@@ -15,7 +15,7 @@ from goop_env.rollout import rollout
 from goop_env.scenarios import get_scenario
 
 from agents.base import make_policies
-from agents.lexibr import (LexIBR, LexIBRPlanner, LexicographicBestResponse, PlannerConfig, make_lexibr, roll_out,
+from agents.lexibr import (LexIBR, LexIBRPlanner, LexicographicBestResponse, PlannerConfig, make_lexibr,
                            shift_and_pad)
 from agents.lexibr.problem import LevelProblem, player_pieces
 
@@ -42,13 +42,13 @@ def test_level_value_equals_env_violation(solver):
     x0 = sc.initial_states(MODEL)[1]
     others = np.stack([np.array([[0.0 + 12.0 * 0.1 * (t + 1), 0.0] for t in range(T)]),
                        np.array([[90.0 - 8.0 * 0.1 * (t + 1), 4.0] for t in range(T)])])
-    X, U = roll_out(MODEL, x0, np.zeros((T, 2)))
+    X, U = MODEL.roll_out(x0, np.zeros((T, 2)))
     for k in range(pref.K):
         problem = LevelProblem(pieces, k, solver)
         scale = 1e-4 if pref.objectives[k].name == "reach_goal" else 1.0  # O(1) scaled objective
         result = problem.solve(x0, others, [1.0] * k, X, U, [1.0] * k + [scale])
         assert result.success, result.status
-        Xr, Ur = roll_out(MODEL, x0, result.U)
+        Xr, Ur = MODEL.roll_out(x0, result.U)
         env_value = trajectory_violation(pref.objectives[k], ctx, Xr[1:].T, Ur.T)
         assert result.value == pytest.approx(env_value, rel=1e-6, abs=1e-8)
         assert result.objective == pytest.approx(env_value, rel=1e-4, abs=1e-4)  # within the solver tolerance
@@ -63,7 +63,7 @@ def test_level_one_optimum_kept_with_known_answer():
     T = 10
     br = _single_player(Preference.of({"name": "speed_limit", "v_max": 5.0}, "reach_goal"), T)
     x0 = np.array([0.0, 0.0, 8.0, 0.0])
-    X_brake, _ = roll_out(MODEL, x0, np.tile([-4.0, 0.0], (T, 1)))
+    X_brake, _ = MODEL.roll_out(x0, np.tile([-4.0, 0.0], (T, 1)))
     speeds = np.hypot(X_brake[1:, 2], X_brake[1:, 3])
     expected = float(np.sum(np.maximum(np.sqrt(speeds**2 + 1e-6) - 5.0, 0.0) ** 2))
     result = br.respond(x0, np.zeros((0, T, 2)), np.zeros((T, 2)))
@@ -105,7 +105,7 @@ def test_satisfied_level_is_skipped_and_failure_never_raises():
     # an obstacle sitting on the player at every step: no feasible trajectory exists
     blocked = LexicographicBestResponse(MODEL, Context(MODEL, ROAD, 0, (100.0, 0.0)),
                                         Preference.of("reach_goal"), T, 1, 2.5, solver="ipopt")
-    X_guess, _ = roll_out(MODEL, x0, np.zeros((T, 2)))
+    X_guess, _ = MODEL.roll_out(x0, np.zeros((T, 2)))
     result = blocked.respond(x0, X_guess[None, 1:, :2], np.zeros((T, 2)))
     assert not result.feasible
     assert result.status[0].startswith("failed")

@@ -32,7 +32,7 @@ import numpy as np
 from goop_env.env import joint_state as decode_joint_state
 from goop_env.scenarios import Scenario, get_scenario
 
-from agents.receding import PlannerPolicy, brake, braking_controls
+from agents.receding import PlannerPolicy, braking_controls, shift_and_pad
 
 __all__ = ["BaselineConfig", "BaselinePlanner", "BaselinePolicy", "make_baseline"]
 
@@ -152,8 +152,6 @@ class BaselinePlanner:
     def plan(self, joint_state: np.ndarray, t: int) -> dict[str, np.ndarray]:
         """Run one decision stage from the joint state ``(N, n)`` at step ``t``; store and return
         the plans ``{agent: (T + 1, n) states}`` of the controlled agents."""
-        from agents.lexibr.best_response import roll_out
-
         t0 = time.perf_counter()
         x0 = np.asarray(joint_state, float)
         if x0.shape != (len(self.agents), self.model.state_dim) or not np.all(np.isfinite(x0)):
@@ -192,7 +190,7 @@ class BaselinePlanner:
         else:
             X, U = {}, {}
             for a in self.agents:
-                X[a], U[a], how = self._fallback(a, x0[self._index[a]], t, roll_out)
+                X[a], U[a], how = self._fallback(a, x0[self._index[a]], t)
                 if a in self.controlled:
                     fallbacks.append(f"{a}: {how}")
             self._w, self._duals = None, None
@@ -225,7 +223,7 @@ class BaselinePlanner:
         U = self._plan_U[agent]
         if 0 <= k < U.shape[0]:
             return U[k].copy()
-        return brake(self.model, x[self._index[agent]])
+        return self.model.braking_control(x[self._index[agent]])
 
     def stats(self) -> dict[str, Any]:
         """``{"build_time", "config", "controlled", "level_sizes", "stages": [...]}``; each stage has
@@ -244,8 +242,6 @@ class BaselinePlanner:
     def _warm_start(self, x0: np.ndarray, t: int) -> np.ndarray:
         """The previous stage's solution with its trajectories shifted to step ``t`` and re-rolled
         from ``x0``; the first stage: zero controls, zero multipliers."""
-        from agents.lexibr.ibr import shift_and_pad
-
         if self._w is None or self._plan_step is None:
             return self.game.initial_guess(x0)
         shifted = {a: shift_and_pad(self._all_U[a], t - self._plan_step, "null") for a in self.agents}
@@ -256,14 +252,12 @@ class BaselinePlanner:
             w[self.game.iu[a]] = rolled[self.game.iu[a]]
         return w
 
-    def _fallback(self, agent: str, x0: np.ndarray, t: int, roll_out: Any) -> tuple[np.ndarray, np.ndarray, str]:
-        from agents.lexibr.ibr import shift_and_pad
-
+    def _fallback(self, agent: str, x0: np.ndarray, t: int) -> tuple[np.ndarray, np.ndarray, str]:
         if self._plan_step is not None and agent in self._all_U:
             U = shift_and_pad(self._all_U[agent], t - self._plan_step, "null")
-            X, U = roll_out(self.model, x0, U)
+            X, U = self.model.roll_out(x0, U)
             return X, U, "shifted previous plan"
-        X, U = roll_out(self.model, x0, braking_controls(self.model, x0, self.T))
+        X, U = self.model.roll_out(x0, braking_controls(self.model, x0, self.T))
         return X, U, "braking"
 
 

@@ -13,13 +13,14 @@ per level, summed over iterations [s]), ``status`` (per level: the solver's stat
 (levels skipped, counted over iterations), and ``fallbacks`` (``"agent: what it executed"``).
 """
 
-from agents.lexibr.best_response import BestResponse, LexicographicBestResponse, roll_out
-from agents.lexibr.ibr import PADDINGS, IBRResult, LexIBR, shift_and_pad
+from agents.lexibr.best_response import BestResponse, LexicographicBestResponse
+from agents.lexibr.ibr import IBRResult, LexIBR
 from agents.lexibr.planner import LexIBRPlanner, LexIBRPolicy, PlannerConfig, make_lexibr
-from agents.lexibr.problem import SOLVERS, LevelProblem, player_pieces
+from agents.lexibr.problem import LevelProblem, player_pieces
+from agents.receding import PADDINGS, SOLVERS, shift_and_pad
 
 __all__ = [
     "BestResponse", "IBRResult", "LevelProblem", "LexIBR", "LexIBRPlanner", "LexIBRPolicy",
     "LexicographicBestResponse", "PADDINGS", "PlannerConfig", "SOLVERS", "make_lexibr", "player_pieces",
-    "roll_out", "shift_and_pad",
+    "shift_and_pad",
 ]

@@ -34,7 +34,7 @@ from goop_env.preferences import Context, Preference
 
 from agents.lexibr.problem import FEASIBILITY_TOL, LevelProblem, SafetyProblem, player_pieces
 
-__all__ = ["BestResponse", "LexicographicBestResponse", "roll_out"]
+__all__ = ["BestResponse", "LexicographicBestResponse"]
 
 
 @dataclass
@@ -63,21 +63,6 @@ class BestResponse:
     @property
     def solve_time(self) -> float:
         return float(sum(self.times))
-
-
-def roll_out(model: Model, x0: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """States ``(T + 1, n)`` reached from ``x0`` ``(n,)`` under controls ``U`` ``(T, m)`` clipped
-    to the model's bounds (also returned), exactly as the environment steps (speed clipped)."""
-    U = np.clip(np.asarray(U, float), model.control_low, model.control_high)
-    X = np.empty((U.shape[0] + 1, model.state_dim))
-    X[0] = x0
-    bounds = model.speed_bounds
-    for t in range(U.shape[0]):
-        x = np.asarray(model.step(X[t], U[t]), float)
-        if bounds is not None:
-            x[3] = min(max(x[3], bounds[0]), bounds[1])
-        X[t + 1] = x
-    return X, U
 
 
 class LexicographicBestResponse:
@@ -155,7 +140,7 @@ class LexicographicBestResponse:
         result = self.safety.solve(x0, others, X, U, (self.pieces.radius**2 - d2).T)
         if not np.all(np.isfinite(result.U)):
             return X, U, result.status, result.time, result.iterations
-        Xs, Us = roll_out(self.model, x0, result.U)
+        Xs, Us = self.model.roll_out(x0, result.U)
         return Xs, Us, result.status, result.time, result.iterations
 
     def evaluate(self, X: np.ndarray, U: np.ndarray, others: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
@@ -179,7 +164,7 @@ class LexicographicBestResponse:
         ``U_guess`` ``(T, m)`` (rolled out from ``x0``)."""
         K = self.K
         others = np.asarray(others, float)
-        X, U = roll_out(self.model, x0, U_guess)
+        X, U = self.model.roll_out(x0, U_guess)
         vals, collision, R = self.evaluate(X, U, others)
         status, times, iters, skipped = ["not solved"] * K, [0.0] * K, [0] * K, [False] * K
         ystar: list[float] = []
@@ -205,7 +190,7 @@ class LexicographicBestResponse:
                 iters[k] += result.iterations
                 ok = False
                 if np.all(np.isfinite(result.U)):
-                    Xr, Ur = roll_out(self.model, x0, result.U)
+                    Xr, Ur = self.model.roll_out(x0, result.U)
                     vals_r, collision_r, R_r = self.evaluate(Xr, Ur, others)
                     ok = collision_r <= FEASIBILITY_TOL and all(
                         vals_r[j] <= bounds[j] + FEASIBILITY_TOL / scales[j] for j in range(k))

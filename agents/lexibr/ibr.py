@@ -33,29 +33,10 @@ import numpy as np
 
 from goop_env.scenarios import Scenario
 
-from agents.lexibr.best_response import BestResponse, LexicographicBestResponse, roll_out
+from agents.lexibr.best_response import BestResponse, LexicographicBestResponse
+from agents.receding import PADDINGS, shift_and_pad
 
 __all__ = ["IBRResult", "LexIBR", "shift_and_pad", "PADDINGS"]
-
-PADDINGS = ("null", "repeat")
-
-
-def shift_and_pad(U: np.ndarray, shift: int, padding: str, null_action: np.ndarray | None = None) -> np.ndarray:
-    """Controls ``U`` ``(T, m)`` shifted by ``shift`` steps (``U[shift:]``) and padded back to
-    ``T`` rows with the null action (``padding="null"``; zeros unless ``null_action`` is given)
-    or the last action ``U[-1]`` (``padding="repeat"``)."""
-    U = np.asarray(U, float)
-    if U.ndim != 2 or U.shape[0] < 1:
-        raise ValueError(f"controls to shift must have shape (T, m) with T >= 1, got {U.shape}")
-    if padding not in PADDINGS:
-        raise ValueError(f"padding must be one of {PADDINGS}, got {padding!r}")
-    if not (isinstance(shift, (int, np.integer)) and shift >= 0):
-        raise ValueError(f"shift must be a non-negative integer, got {shift!r}")
-    T, m = U.shape
-    pad_row = U[-1] if padding == "repeat" else (np.zeros(m) if null_action is None else np.asarray(null_action, float))
-    kept = U[min(shift, T):]
-    return np.vstack([kept, np.tile(pad_row, (T - kept.shape[0], 1))])
-
 
 @dataclass
 class IBRResult:
@@ -159,7 +140,7 @@ class LexIBR:
         x0 = np.asarray(x0, float)
         X, U = {}, {}
         for i, a in enumerate(self.agents):
-            X[a], U[a] = roll_out(self.model, x0[i], U_pred[a])
+            X[a], U[a] = self.model.roll_out(x0[i], U_pred[a])
         index = {a: i for i, a in enumerate(self.agents)}
         level_times = {a: [0.0] * r.K for a, r in self.responders.items()}
         skipped = {a: [0] * r.K for a, r in self.responders.items()}

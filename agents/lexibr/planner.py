@@ -29,11 +29,10 @@ import numpy as np
 from goop_env.env import joint_state as decode_joint_state
 from goop_env.scenarios import Scenario, get_scenario
 
-from agents.receding import PlannerPolicy, brake, braking_controls
+from agents.receding import PlannerPolicy, braking_controls, shift_and_pad
 
-from agents.lexibr.best_response import roll_out
-from agents.lexibr.ibr import PADDINGS, LexIBR, shift_and_pad
-from agents.lexibr.problem import SOLVERS
+from agents.lexibr.ibr import LexIBR
+from agents.receding import PADDINGS, SOLVERS
 
 __all__ = ["PlannerConfig", "LexIBRPlanner", "LexIBRPolicy", "make_lexibr"]
 
@@ -202,7 +201,7 @@ class LexIBRPlanner:
         stage["time"] = time.perf_counter() - t0
         stage["cpu_time"] = time.process_time() - c0  # CPU time of this process (all threads) [s]
         self._stages.append(stage)
-        predictions = {a: roll_out(self.model, x0[self._index[a]], U_pred[a])[0][:, :2].tolist() for a in self.agents}
+        predictions = {a: self.model.roll_out(x0[self._index[a]], U_pred[a])[0][:, :2].tolist() for a in self.agents}
         self._overlays = {"plans": {a: X[a][:, :2].tolist() for a in self.controlled}, "predictions": predictions}
         return {a: X[a].copy() for a in self.controlled}
 
@@ -220,7 +219,7 @@ class LexIBRPlanner:
         U = self._plan_U[agent]
         if 0 <= k < U.shape[0]:
             return U[k].copy()
-        return brake(self.model, x[self._index[agent]])
+        return self.model.braking_control(x[self._index[agent]])
 
     def stats(self) -> dict[str, Any]:
         """Statistics of the episode so far (see the module docstring of ``agents.lexibr``)."""
@@ -262,9 +261,9 @@ class LexIBRPlanner:
     def _fallback(self, agent: str, x0: np.ndarray, t: int) -> tuple[np.ndarray, np.ndarray, str]:
         if agent in self._plan_U and self._plan_step is not None:
             U = shift_and_pad(self._plan_U[agent], t - self._plan_step, self.config.padding, self._null)
-            X, U = roll_out(self.model, x0, U)
+            X, U = self.model.roll_out(x0, U)
             return X, U, "shifted previous plan"
-        X, U = roll_out(self.model, x0, braking_controls(self.model, x0, self.T))
+        X, U = self.model.roll_out(x0, braking_controls(self.model, x0, self.T))
         return X, U, "braking"
 
 

@@ -51,6 +51,8 @@ import numpy as np
 from goop_env.dynamics import Model
 from goop_env.preferences import Context, Objective, Preference, collision_residual
 
+from agents.receding import SOLVERS
+
 __all__ = [
     "PlayerPieces",
     "player_pieces",
@@ -63,7 +65,6 @@ __all__ = [
     "default_solver_options",
 ]
 
-SOLVERS = ("ipopt", "fatrop", "sqp")
 FEASIBILITY_TOL = 1e-4  # largest constraint violation accepted as feasible (scaled units)
 
 
