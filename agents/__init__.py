@@ -2,6 +2,6 @@
 IBR-over-time planner (``agents.lexibr``), the coupled baseline (``agents.baseline``) and
 Stable-Baselines3 policies (``agents.learned``)."""
 
-from agents.base import POLICY_KINDS, Policy, make_policies, parse_assignments, register_kind
+from agents.base import POLICY_KINDS, Policy, make_policies, others_from, parse_assignments, register_kind
 
-__all__ = ["Policy", "POLICY_KINDS", "make_policies", "parse_assignments", "register_kind"]
+__all__ = ["Policy", "POLICY_KINDS", "make_policies", "others_from", "parse_assignments", "register_kind"]

@@ -1,40 +1,25 @@
-"""The ``Policy`` protocol every agent (scripted, planner, learned) acts through, and the
-resolution of policy names (``"scripted:yield"``, ``"lexibr"``, ``"sb3:PATH"``, ...) into policies.
-
-A policy drives one agent of one environment::
-
-    policy.reset(seed)              # at the start of every episode
-    action = policy.act(obs)        # every step: obs is that agent's observation
-
-Optional hooks a policy may define (the rollout loop records / draws them when present):
-
-- ``stats() -> dict``: JSON-serialisable statistics of the episode so far (planner timings ...);
-- ``overlays() -> dict``: ``{"plans": {agent: (T, 2) positions}, "predictions": {...}}`` to draw.
+"""The resolution of policy names (``"scripted:yield"``, ``"lexibr"``, ``"sb3:PATH"``, ...) into
+policies that follow the :class:`~goop_env.policy.Policy` protocol (``reset(seed)``,
+``act(observation)``; optional ``stats()`` and ``overlays()``).
 
 A *policy kind* is a factory ``make(env, agents, option, **options) -> dict[agent, Policy]`` that
 builds the policies of every agent assigned to it in one call, so that a planner serving several
-agents can share one computation between them. Kinds register in :data:`POLICY_KINDS`.
+agents can share one computation between them. Kinds register in :data:`POLICY_KINDS`. A factory
+states the keyword options it takes in an ``options`` attribute (a set of names; else its
+keyword parameters are taken): :func:`make_policies` gives each factory only its own options and
+refuses an option no kind takes (a typo) with a ``ValueError`` naming it and the valid ones.
 """
 
 from __future__ import annotations
 
 import importlib
-from typing import Any, Callable, Mapping, Protocol, runtime_checkable
+import inspect
+from typing import Any, Callable, Mapping
 
-import numpy as np
+from goop_env.policy import Policy
 
-__all__ = ["Policy", "POLICY_KINDS", "register_kind", "make_policies", "parse_assignments"]
-
-
-@runtime_checkable
-class Policy(Protocol):
-    """Chooses the controls of one agent from its observations."""
-
-    def reset(self, seed: int | None = None) -> None:
-        """Start a new episode (``seed`` seeds any randomness of the policy)."""
-
-    def act(self, observation: np.ndarray) -> np.ndarray:
-        """The control for this step, shape ``(m,)``, from the agent's observation."""
+__all__ = ["Policy", "POLICY_KINDS", "register_kind", "make_policies", "parse_assignments", "others_from",
+           "kind_options"]
 
 
 PolicyKind = Callable[..., dict[str, Policy]]
@@ -94,8 +79,15 @@ def make_policies(env: Any, assignments: Mapping[str, str], **options: Any) -> d
     """Build ``{agent: Policy}`` for ``env`` from ``{agent: "kind[:option]"}``.
 
     Agents assigned the same ``kind:option`` are built together by that kind's factory (one
-    shared planner for all of them). ``options`` (e.g. planner settings) go to every factory,
-    which ignores those that are not its own."""
+    shared planner for all of them). ``options`` (e.g. planner settings; None values mean "the
+    default" and are dropped) go to the factories that take them; an option that no registered
+    kind takes raises ``ValueError``."""
+    options = {k: v for k, v in options.items() if v is not None}
+    if options:
+        valid = set().union(*(kind_options(kind) for kind in POLICY_KINDS))
+        unknown = sorted(set(options) - valid)
+        if unknown:
+            raise ValueError(f"unknown policy option(s) {unknown}; the policy kinds take {sorted(valid)}")
     groups: dict[str, list[str]] = {}
     for agent, spec in assignments.items():
         if agent not in env.possible_agents:
@@ -106,5 +98,30 @@ def make_policies(env: Any, assignments: Mapping[str, str], **options: Any) -> d
     policies: dict[str, Policy] = {}
     for spec, agents in groups.items():
         kind, _, option = spec.partition(":")
-        policies.update(_factory(kind)(env, agents, option or None, **options))
+        own = kind_options(kind)
+        policies.update(_factory(kind)(env, agents, option or None, **{k: v for k, v in options.items() if k in own}))
     return policies
+
+
+def kind_options(kind: str) -> frozenset[str]:
+    """The keyword options the factory of policy kind ``kind`` takes."""
+    factory = _factory(kind)
+    declared = getattr(factory, "options", None)
+    if declared is not None:
+        return frozenset(declared)
+    parameters = list(inspect.signature(factory).parameters.values())[3:]  # after env, agents, option
+    return frozenset(p.name for p in parameters if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD))
+
+
+def others_from(spec: str, learner: str, **options: Any) -> Callable[[Any], dict[str, Policy]]:
+    """A builder of the policies of every agent but ``learner``, from policy names: ``spec`` is
+    one policy for all of them (``"scripted:yield"``) or assignments
+    (``"car_0=scripted:yield,car_1=lexibr"``). It is what
+    :class:`~goop_env.wrappers.SingleAgentEnv` takes as ``others``."""
+    text = spec if "=" in spec else f"all={spec}"
+
+    def build(game: Any) -> dict[str, Policy]:
+        agents = [a for a in game.possible_agents if a != learner]
+        return make_policies(game, parse_assignments(text, agents), **options)
+
+    return build

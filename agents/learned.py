@@ -110,7 +110,7 @@ class SB3Policy:
         return {"model": self.path, "algo": self.config.get("algo"), "decisions": self.decisions}
 
 
-def make_sb3(env: Any, agents: list[str], option: str | None = None, **ignored: Any) -> dict[str, SB3Policy]:
+def make_sb3(env: Any, agents: list[str], option: str | None = None) -> dict[str, SB3Policy]:
     """Policy kind ``sb3``: ``option`` is the model path (``sb3:models/ambulance_ppo.zip``); the
     agents assigned to it share one loaded model."""
     if not option:

@@ -17,8 +17,7 @@ longitudinal acceleration and lateral correction are turned into the model's con
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -83,8 +82,7 @@ class ScriptedDriver:
             target_speed = min(target_speed, self.config.yield_speed)
             target_offset = self._edge_offset(lane)
         offset = float(self.road.lateral_offset(me[0], me[1], lane))
-        lat = self.road.lanes[lane].direction_lateral
-        lateral_speed = vx * float(lat[0]) + vy * float(lat[1])
+        lateral_speed = vy * self.road.left_y(lane)
         c = self.config
         a_long = c.speed_gain * (target_speed - speed)
         gap, lead_speed = self._leader(x, me, lane, direction)
@@ -92,7 +90,7 @@ class ScriptedDriver:
             desired = c.min_gap + c.headway * max(speed, 0.0)
             a_long = min(a_long, c.speed_gain * (gap - desired) + (lead_speed - speed))
         a_lat = c.lateral_gain * (target_offset - offset) - c.lateral_damping * lateral_speed
-        return self._controls(me, direction, a_long, a_lat)
+        return self.model.control_from_acceleration(me, a_long, a_lat, direction)
 
     def stats(self) -> dict[str, Any]:
         return {"behaviour": self.behaviour, "yielding_steps": self.yielding_steps}
@@ -127,25 +125,14 @@ class ScriptedDriver:
         from the lane centre towards the nearest road edge."""
         centre = self.road.lane_centre(lane)
         towards_y = -1.0 if centre - self.road.y_min <= self.road.y_max - centre else 1.0
-        return towards_y * self.config.edge_offset * float(self.road.lanes[lane].direction_lateral[1])
-
-    def _controls(self, me: np.ndarray, direction: float, a_long: float, a_lat: float) -> np.ndarray:
-        """Turn a desired acceleration along the lane and across it (positive to the lane's left,
-        in the lane's lateral coordinate) into the model's control, clipped to its bounds."""
-        if self.model.name == "double_integrator":
-            lat_y = float(self.road.lanes[self.env.scenario.player(self.agent).lane].direction_lateral[1])
-            u = np.array([direction * a_long, lat_y * a_lat])
-        else:  # kinematic bicycle: steer towards the lateral correction
-            speed = max(float(me[3]), 1.0)
-            steer = math.atan2(a_lat * (self.model.lf + self.model.lr), speed * speed)
-            u = np.array([a_long, steer])
-        return np.clip(u, self.model.control_low, self.model.control_high)
+        return towards_y * self.config.edge_offset * self.road.left_y(lane)
 
 
 def make_scripted(env: Any, agents: list[str], option: str | None = None, **options: Any) -> dict[str, ScriptedDriver]:
     """Policy kind ``scripted``: ``option`` is the behaviour (default ``lane``); keyword options
-    that are :class:`DriverConfig` fields set them, others are ignored."""
-    behaviour = option or "lane"
-    fields = {k: v for k, v in options.items() if k in DriverConfig.__dataclass_fields__ and v is not None}
-    config = DriverConfig(**fields)
-    return {a: ScriptedDriver(env, a, behaviour, config) for a in agents}
+    are :class:`DriverConfig` fields."""
+    config = DriverConfig(**options)  # an unknown field is a TypeError naming it
+    return {a: ScriptedDriver(env, a, option or "lane", config) for a in agents}
+
+
+make_scripted.options = frozenset(f.name for f in fields(DriverConfig))

@@ -48,6 +48,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
+from goop_env.preferences import colliding
 from goop_env.scenarios import Scenario, get_scenario
 
 __all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state"]
@@ -140,7 +141,7 @@ class GoopEnv(ParallelEnv):
         self.x = np.array(xs)
         self.last_actions = np.array(us)
         self.t += 1
-        collided = self._collisions(xs)
+        collided = colliding([model.position(x) for x in xs], self.scenario.collision_radius)
         any_collision = any(collided)
         truncate = self.t >= self.T_g
         rewards, infos, violations = {}, {}, {}
@@ -263,17 +264,6 @@ class GoopEnv(ParallelEnv):
             us[self._index[agent]] = a
         low, high = self._low_list, self._high_list
         return [[hi if v > hi else lo if v < lo else v for v, lo, hi in zip(u, low, high)] for u in us]
-
-    def _collisions(self, xs: list[list[float]]) -> list[bool]:
-        """Whether each vehicle is closer than the collision radius to another (xs: N state rows)."""
-        r2 = self.scenario.collision_radius**2
-        out = [False] * len(xs)
-        for i in range(len(xs)):
-            for j in range(i + 1, len(xs)):
-                dx, dy = xs[i][0] - xs[j][0], xs[i][1] - xs[j][1]
-                if dx * dx + dy * dy < r2:
-                    out[i] = out[j] = True
-        return out
 
     def _observations(self) -> dict[str, np.ndarray]:
         flat = self._obs_buffer

@@ -44,6 +44,7 @@ __all__ = [
     "Preference",
     "OBJECTIVES",
     "collision_residual",
+    "colliding",
     "stage_violation",
     "trajectory_violation",
 ]
@@ -257,3 +258,19 @@ def collision_residual(p_i: tuple[Any, Any], p_j: tuple[Any, Any], radius: float
     """``radius^2 - |p_i - p_j|^2``: the shared collision constraint holds when ``<= 0``."""
     dx, dy = p_i[0] - p_j[0], p_i[1] - p_j[1]
     return radius * radius - (dx * dx + dy * dy)
+
+
+def colliding(positions: Any, radius: float) -> list[bool]:
+    """Whether each vehicle is in a collision: closer than ``radius`` [m] to another one.
+    ``positions``: N pairs ``(px, py)`` [m] (a list, or an array of shape ``(N, 2)``). The one
+    collision test of the environment, the renderer and the figures."""
+    pts = [(float(p[0]), float(p[1])) for p in positions]
+    r2 = radius * radius
+    out = [False] * len(pts)
+    for i in range(len(pts)):
+        for j in range(i + 1, len(pts)):
+            dx, dy = pts[i][0] - pts[j][0], pts[i][1] - pts[j][1]
+            if dx * dx + dy * dy < r2:
+                out[i] = out[j] = True
+    return out
+

@@ -31,6 +31,8 @@ from highway_env.road.road import Road as HighwayRoad  # noqa: E402
 from highway_env.vehicle.graphics import VehicleGraphics  # noqa: E402
 from highway_env.vehicle.kinematics import Vehicle  # noqa: E402
 
+from goop_env.preferences import colliding  # noqa: E402
+
 __all__ = ["Renderer", "agent_colors", "violated_levels", "AMBULANCE_COLOR", "CAR_COLORS", "VIOLATION_THRESHOLD"]
 
 AMBULANCE_COLOR = (235, 50, 50)
@@ -134,7 +136,7 @@ class Renderer:
             self._headings.clear()
         colors = agent_colors(scenario)
         positions = states[:, :2]
-        collided = _collisions(positions, scenario.collision_radius)
+        collided = colliding(positions, scenario.collision_radius)
         world = self._world
         world.move_display_window_to(self._camera_centre(positions))
         self._draw_road()
@@ -293,12 +295,6 @@ class Renderer:
         self._window.blit(self._frame, (0, 0))
         pygame.display.flip()
         self._clock.tick(self.env.metadata["render_fps"])  # play at the real time rate
-
-
-def _collisions(positions: np.ndarray, radius: float) -> list[bool]:
-    d = np.linalg.norm(positions[:, None, :] - positions[None, :, :], axis=-1)
-    np.fill_diagonal(d, np.inf)
-    return list(np.any(d < radius, axis=1))
 
 
 def _dashes(points: np.ndarray, dash: float, gap: float) -> list[tuple[tuple[float, float], tuple[float, float]]]:

@@ -1,10 +1,12 @@
 """Road geometry on highway-env lanes.
 
-A :class:`Road` holds a highway-env ``RoadNetwork`` of ``StraightLane`` objects (real lanes with
-widths, line types and directions; the renderer draws exactly these) and answers geometric
-questions for a position given numerically (floats or numpy arrays) or symbolically (CasADi):
-the lateral offset from a lane's centre, which lane a point is in, and the distance to the road
-edges. All lanes of a road run parallel to the x axis, forwards (+x) or backwards (-x).
+A :class:`Road` answers geometric questions for a position given numerically (floats or numpy
+arrays) or symbolically (CasADi): the lateral offset from a lane's centre, which lane a point is
+in, and the distance to the road edges. All lanes of a road run parallel to the x axis, forwards
+(+x) or backwards (-x). ``Road.network`` / ``Road.lanes`` are the same lanes as a highway-env
+``RoadNetwork`` of ``StraightLane`` objects (widths, line types, directions), which the renderer
+draws; they are built on first use, so that importing or stepping the environment does not load
+highway-env (and with it matplotlib and pygame). A test holds the two geometries equal.
 
 Layouts:
 
@@ -22,8 +24,6 @@ import math
 from typing import Any
 
 import numpy as np
-from highway_env.road.lane import LineType, StraightLane
-from highway_env.road.road import RoadNetwork
 
 __all__ = ["Road", "RoadSpec", "LAYOUTS"]
 
@@ -54,40 +54,63 @@ class RoadSpec:
 
 
 class Road:
-    """Straight lanes along x, built on highway-env's ``RoadNetwork``.
+    """Straight lanes along x (see the module docstring).
 
-    ``lanes[i]`` is lane ``i`` (a ``StraightLane``); ``directions[i]`` is +1 (drives +x) or -1.
+    ``directions[i]`` is +1 if lane ``i`` drives +x, -1 if it drives -x; ``centres_y[i]`` and
+    ``widths[i]`` [m] its centre line and width; ``y_min``/``y_max`` [m] the road edges.
     """
 
     def __init__(self, spec: RoadSpec):
         self.spec = spec
-        self.network = RoadNetwork()
-        self.lanes: list[StraightLane] = []
-        self.lane_indices: list[tuple[str, str, int]] = []
-        length, width = float(spec.length), float(spec.lane_width)
-        c, s, n = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
+        width = float(spec.lane_width)
         if spec.layout == "two_way":
-            self._add("a", "b", StraightLane([0.0, 0.0], [length, 0.0], width=width, line_types=(c, s)))
-            self._add("b", "a", StraightLane([length, width], [0.0, width], width=width, line_types=(c, n)))
+            centres, directions = [0.0, width], [1.0, -1.0]
         else:
-            for i in range(spec.n_lanes):
-                types = (c if i == 0 else s, c if i == spec.n_lanes - 1 else n)
-                self._add("a", "b", StraightLane([0.0, i * width], [length, i * width], width=width, line_types=types))
-        self.directions = np.array([1.0 if lane.direction[0] > 0 else -1.0 for lane in self.lanes])
-        self.centres_y = np.array([float(lane.start[1]) for lane in self.lanes])
-        self.widths = np.array([float(lane.width) for lane in self.lanes])
+            centres, directions = [i * width for i in range(spec.n_lanes)], [1.0] * spec.n_lanes
+        self.directions = np.array(directions)
+        self.centres_y = np.array(centres)
+        self.widths = np.full(len(centres), width)
         self._centres = self.centres_y.tolist()
         self.y_min = float(np.min(self.centres_y - self.widths / 2))
         self.y_max = float(np.max(self.centres_y + self.widths / 2))
+        self._network: Any = None
+        self._lanes: list[Any] = []
 
-    def _add(self, start: str, end: str, lane: StraightLane) -> None:
-        self.lane_indices.append((start, end, len(self.network.graph.get(start, {}).get(end, []))))
-        self.network.add_lane(start, end, lane)
-        self.lanes.append(lane)
+    @property
+    def network(self) -> Any:
+        """The lanes as a highway-env ``RoadNetwork`` (built on first use)."""
+        if self._network is None:
+            self._build_highway_lanes()
+        return self._network
+
+    @property
+    def lanes(self) -> list[Any]:
+        """``lanes[i]``: lane ``i`` as a highway-env ``StraightLane`` (built on first use)."""
+        if self._network is None:
+            self._build_highway_lanes()
+        return self._lanes
+
+    def _build_highway_lanes(self) -> None:
+        from highway_env.road.lane import LineType, StraightLane
+        from highway_env.road.road import RoadNetwork
+
+        network, lanes = RoadNetwork(), []
+        length, n = self.length, self.n_lanes
+        c, s, none = LineType.CONTINUOUS_LINE, LineType.STRIPED, LineType.NONE
+        for i, (y, d, w) in enumerate(zip(self._centres, self.directions, self.widths)):
+            if self.spec.layout == "two_way":
+                types = (c, s) if d > 0 else (c, none)
+            else:
+                types = (c if i == 0 else s, c if i == n - 1 else none)
+            start, end = ([0.0, y], [length, y]) if d > 0 else ([length, y], [0.0, y])
+            lane = StraightLane(start, end, width=float(w), line_types=types)
+            network.add_lane("a" if d > 0 else "b", "b" if d > 0 else "a", lane)
+            lanes.append(lane)
+        self._network, self._lanes = network, lanes
 
     @property
     def n_lanes(self) -> int:
-        return len(self.lanes)
+        return len(self._centres)
 
     @property
     def length(self) -> float:
@@ -101,9 +124,12 @@ class Road:
     def lateral_offset(self, px: Any, py: Any, lane: int) -> Any:
         """Signed offset [m] of ``(px, py)`` from the centre of ``lane``, positive to the lane's
         left in its direction of travel (highway-env's lateral coordinate). Numeric or symbolic."""
-        lat = self.lanes[lane].direction_lateral
-        start = self.lanes[lane].start
-        return (px - float(start[0])) * float(lat[0]) + (py - float(start[1])) * float(lat[1])
+        return (py - self._centres[lane]) * self.left_y(lane)
+
+    def left_y(self, lane: int) -> float:
+        """The y component (+1 or -1) of the unit vector pointing to ``lane``'s left in its
+        direction of travel: +1 for a lane driving +x."""
+        return float(self.directions[lane])
 
     def lane_at(self, px: float, py: float) -> int:
         """Index of the lane whose centre is nearest to ``(px, py)`` (numeric)."""

@@ -1,8 +1,11 @@
 """A single-agent Gymnasium view of the game, and SuperSuit parameter sharing over all agents.
 
-``SingleAgentEnv(scenario, agent="ambulance", others="scripted:yield")``: one agent (the
-*learner*) acts through ``step(action)``; every other agent follows a fixed policy (scripted, a
-planner, or a trained model) chosen when the wrapper is built.
+``SingleAgentEnv(scenario, agent="ambulance", others=...)``: one agent (the *learner*) acts
+through ``step(action)``; every other agent follows a fixed, already-built policy (scripted, a
+planner, or a trained model: anything with ``reset(seed)`` and ``act(observation)``), given as a
+mapping ``{agent: policy}`` or as a callable ``others(game) -> {agent: policy}`` that builds them
+for the wrapped :class:`~goop_env.env.GoopEnv` (``agents.base.others_from("scripted:yield",
+learner)`` builds one from policy names).
 
 Spaces:
 
@@ -17,11 +20,12 @@ Spaces:
   ``(N * (n + 1) + 3,)``), as ``float32``. SB3 casts observations to ``float32`` tensors anyway
   and recommends ``float32`` spaces; positions up to a few hundred metres keep ~1e-5 m precision.
   No scaling happens here: training normalises observations with ``VecNormalize`` and ships its
-  statistics beside the model (see :mod:`agents.training`).
+  statistics beside the model (see ``goop train``).
 
-Reward: the learner's environment reward unchanged: ``-sum_k 2^(K-k) v_k / (v_k + c_k)`` per step
-(its per-level violations ``v_k``, highest priority weighted most), plus the environment's
-collision penalty ``-2^K * (T_g - t + 1)``. Termination and truncation are the game's: a
+Reward: the learner's environment reward unchanged (:meth:`~goop_env.preferences.Preference.reward`):
+``-sum_k 2^(K-k) h_k / (h_k + c_k)`` per step, with ``h_k = sqrt(v_k)`` the size of its level-k
+violation in the objective's unit and ``c_k`` the objective's scale (highest priority weighted
+most), plus the environment's collision penalty ``-2^K * (T_g - t + 1)``. Termination and truncation are the game's: a
 collision terminates, the game length ``T_g`` truncates. ``info`` is the learner's ``infos``
 entry (per-level ``violations``, ``collision``, ``goal_distance``, ...).
 
@@ -52,14 +56,13 @@ import numpy as np
 from gymnasium import spaces
 
 from goop_env.env import GoopEnv
+from goop_env.policy import Policy
 from goop_env.scenarios import Scenario
 
 __all__ = ["SingleAgentEnv", "Others", "shared_vec_env", "to_unit_action", "from_unit_action"]
 
-# the other agents' policies: an assignment string ("scripted:yield", applied to all of them,
-# or "car_0=scripted:yield,car_1=lexibr"), a mapping agent -> policy name or Policy, or a
-# callable building {agent: Policy} from the GoopEnv
-Others = str | Mapping[str, Any] | Callable[[GoopEnv], Mapping[str, Any]]
+# the other agents' policies: a mapping agent -> Policy, or a callable building it from the GoopEnv
+Others = Mapping[str, Policy] | Callable[[GoopEnv], Mapping[str, Policy]]
 
 
 def from_unit_action(a: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -79,8 +82,7 @@ class SingleAgentEnv(gym.Env):
     Args:
         scenario: a built-in scenario name or a :class:`Scenario`.
         agent: the learner's agent id.
-        others: the other agents' policies (see :data:`Others`); policy names are resolved with
-            :func:`agents.base.make_policies` (imported at run time) with ``policy_options``.
+        others: the other agents' policies (see :data:`Others`), one for every other agent.
         perturb: sample a Monte Carlo variation of the initial states at every reset.
         max_cycles: overrides the game length ``T_g`` [steps].
         render_mode: ``None`` or ``"rgb_array"``.
@@ -90,14 +92,13 @@ class SingleAgentEnv(gym.Env):
 
     def __init__(
         self,
-        scenario: str | Scenario = "highway",
-        agent: str = "ambulance",
-        others: Others = "scripted:lane",
+        scenario: str | Scenario,
+        agent: str,
+        others: Others,
         *,
         perturb: bool = False,
         max_cycles: int | None = None,
         render_mode: str | None = None,
-        policy_options: Mapping[str, Any] | None = None,
         progress_shaping: float = 0.0,
         shaping_gamma: float = 1.0,
     ):
@@ -113,7 +114,7 @@ class SingleAgentEnv(gym.Env):
         self.render_mode = render_mode
         self.metadata = {**SingleAgentEnv.metadata, "render_fps": self.game.metadata["render_fps"]}
         self.other_agents = [a for a in self.game.possible_agents if a != agent]
-        self.others = self._build_others(others, dict(policy_options or {}))
+        self.others = self._build_others(others)
         self.low = np.asarray(self.game.model.control_low, dtype=float)
         self.high = np.asarray(self.game.model.control_high, dtype=float)
         m = self.game.model.control_dim
@@ -174,20 +175,13 @@ class SingleAgentEnv(gym.Env):
     def _obs(self, observation: np.ndarray) -> np.ndarray:
         return np.asarray(observation, dtype=np.float32)
 
-    def _build_others(self, others: Others, options: dict[str, Any]) -> dict[str, Any]:
-        from agents.base import make_policies, parse_assignments  # goop_env must not import agents at import time
-
-        if callable(others) and not isinstance(others, (str, Mapping)):
+    def _build_others(self, others: Others) -> dict[str, Policy]:
+        if callable(others) and not isinstance(others, Mapping):
             built = dict(others(self.game))
-        elif isinstance(others, str):
-            text = others if "=" in others else f"all={others}"
-            built = make_policies(self.game, parse_assignments(text, self.other_agents), **options)
         elif isinstance(others, Mapping):
-            names = {a: p for a, p in others.items() if isinstance(p, str)}
-            built = {a: p for a, p in others.items() if not isinstance(p, str)}
-            built.update(make_policies(self.game, names, **options) if names else {})
+            built = dict(others)
         else:
-            raise ValueError(f"others must be a policy string, a mapping or a callable, got {others!r}")
+            raise ValueError(f"others must be a mapping agent -> policy or a callable building one, got {others!r}")
         unknown = sorted(set(built) - set(self.other_agents))
         if unknown:
             raise ValueError(f"policies given for agent(s) {unknown}, which are not other agents of learner {self.agent!r}")
@@ -195,7 +189,7 @@ class SingleAgentEnv(gym.Env):
         if missing:
             raise ValueError(f"no policy for other agent(s) {missing} of learner {self.agent!r}")
         for a, p in built.items():
-            if not (hasattr(p, "act") and hasattr(p, "reset")):
+            if not isinstance(p, Policy):
                 raise ValueError(f"policy for agent {a!r} must have act() and reset(), got {p!r}")
         return {a: built[a] for a in self.other_agents}
 

@@ -1,4 +1,4 @@
-"""Shared fixtures: every test runs with a fixed numpy seed and in a temporary folder."""
+"""Shared fixtures: `rng`, a numpy generator with a fixed seed."""
 
 import numpy as np
 import pytest

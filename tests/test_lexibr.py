@@ -192,7 +192,7 @@ def test_model_agreement_planned_next_state_is_env_next_state():
 def test_policies_share_one_plan_and_stats_contract():
     env = GoopEnv("overtake")
     policies = make_policies(env, {a: "lexibr" for a in env.possible_agents}, T=8, T_l=4, L=2, epsilon=None,
-                             padding=None, unrelated_option=3)
+                             padding=None)
     record = rollout(env, policies, seed=1)
     assert record.steps == env.T_g
     stats = record.policy_stats["ambulance"]

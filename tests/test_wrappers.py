@@ -7,6 +7,9 @@ import pytest
 
 from goop_env.wrappers import SingleAgentEnv, from_unit_action, shared_vec_env, to_unit_action
 
+from agents.base import others_from
+from agents.scripted import make_scripted
+
 
 def _quiet_check(check, env):
     with warnings.catch_warnings():
@@ -18,17 +21,17 @@ def _quiet_check(check, env):
 def test_gymnasium_check_env_passes():
     from gymnasium.utils.env_checker import check_env
 
-    _quiet_check(check_env, SingleAgentEnv("highway", "ambulance", "scripted:yield", perturb=True))
+    _quiet_check(check_env, SingleAgentEnv("highway", "ambulance", others_from("scripted:yield", "ambulance"), perturb=True))
 
 
 def test_sb3_check_env_passes():
     from stable_baselines3.common.env_checker import check_env
 
-    _quiet_check(check_env, SingleAgentEnv("overtake", "car_0", "scripted:lane"))
+    _quiet_check(check_env, SingleAgentEnv("overtake", "car_0", others_from("scripted:lane", "car_0")))
 
 
 def test_spaces_are_float32_and_unit_box():
-    env = SingleAgentEnv("highway", "ambulance", "scripted:lane")
+    env = SingleAgentEnv("highway", "ambulance", others_from("scripted:lane", "ambulance"))
     assert env.action_space.dtype == np.float32 and env.observation_space.dtype == np.float32
     assert np.all(env.action_space.low == -1) and np.all(env.action_space.high == 1)
     assert env.observation_space.shape == env.game.observation_space("ambulance").shape
@@ -39,7 +42,7 @@ def test_spaces_are_float32_and_unit_box():
 
 @pytest.mark.parametrize("unit, expected", [(-1.0, "low"), (1.0, "high"), (0.0, "mid"), (3.0, "high")])
 def test_actions_are_rescaled_to_control_bounds(unit, expected):
-    env = SingleAgentEnv("highway", "ambulance", "scripted:constant")
+    env = SingleAgentEnv("highway", "ambulance", others_from("scripted:constant", "ambulance"))
     env.reset(seed=0)
     env.step(np.array([unit, unit], dtype=np.float32))
     low, high = env.game.model.control_low, env.game.model.control_high
@@ -55,7 +58,7 @@ def test_unit_action_round_trip():
 
 def test_seeded_reset_replays_the_episode():
     def play(seed):
-        env = SingleAgentEnv("highway", "ambulance", "scripted:yield", perturb=True)
+        env = SingleAgentEnv("highway", "ambulance", others_from("scripted:yield", "ambulance"), perturb=True)
         obs, _ = env.reset(seed=seed)
         trace = [obs]
         for _ in range(30):
@@ -70,7 +73,7 @@ def test_seeded_reset_replays_the_episode():
 
 
 def test_episode_ends_as_the_game_does():
-    env = SingleAgentEnv("highway", "ambulance", "scripted:constant")
+    env = SingleAgentEnv("highway", "ambulance", others_from("scripted:constant", "ambulance"))
     env.reset(seed=0)
     steps, terminated, truncated = 0, False, False
     while not (terminated or truncated):
@@ -87,8 +90,8 @@ def test_episode_ends_as_the_game_does():
 
 
 def test_reward_is_the_env_reward_and_shaping_is_reported():
-    plain = SingleAgentEnv("highway", "ambulance", "scripted:lane")
-    shaped = SingleAgentEnv("highway", "ambulance", "scripted:lane", progress_shaping=0.1)
+    plain = SingleAgentEnv("highway", "ambulance", others_from("scripted:lane", "ambulance"))
+    shaped = SingleAgentEnv("highway", "ambulance", others_from("scripted:lane", "ambulance"), progress_shaping=0.1)
     plain.reset(seed=1)
     shaped.reset(seed=1)
     a = np.array([1.0, 0.0], dtype=np.float32)
@@ -101,24 +104,22 @@ def test_reward_is_the_env_reward_and_shaping_is_reported():
 
 
 def test_bad_input_is_refused():
-    env = SingleAgentEnv("highway", "ambulance", "scripted:lane")
+    env = SingleAgentEnv("highway", "ambulance", others_from("scripted:lane", "ambulance"))
     env.reset(seed=0)
     with pytest.raises(ValueError, match="ambulance.*shape"):
         env.step(np.zeros(3))
     with pytest.raises(ValueError, match="ambulance.*finite"):
         env.step(np.array([np.nan, 0.0]))
     with pytest.raises(ValueError, match="unknown learner agent 'truck'"):
-        SingleAgentEnv("highway", "truck", "scripted:lane")
+        SingleAgentEnv("highway", "truck", others_from("scripted:lane", "truck"))
     with pytest.raises(ValueError, match="unknown policy 'nope'"):
-        SingleAgentEnv("highway", "ambulance", "nope")
+        SingleAgentEnv("highway", "ambulance", others_from("nope", "ambulance"))
     with pytest.raises(ValueError, match="no policy for other agent"):
-        SingleAgentEnv("highway", "ambulance", {"car_0": "scripted:lane"})
+        SingleAgentEnv("highway", "ambulance", lambda game: make_scripted(game, ["car_0"], "lane"))
 
 
 def test_others_from_policies_and_from_a_callable():
-    from agents.scripted import make_scripted
-
-    by_name = SingleAgentEnv("highway", "ambulance", "car_0=scripted:yield,car_1=scripted:lane")
+    by_name = SingleAgentEnv("highway", "ambulance", others_from("car_0=scripted:yield,car_1=scripted:lane", "ambulance"))
     by_callable = SingleAgentEnv("highway", "ambulance",
                                  lambda game: {**make_scripted(game, ["car_0"], "yield"), **make_scripted(game, ["car_1"], "lane")})
     a = np.array([0.5, 0.1], dtype=np.float32)

@@ -6,9 +6,9 @@ tightening relaxation schedule, in receding horizon (policy kind ``baseline``).
 - :mod:`agents.baseline.planner`: the receding-horizon agent and its policies.
 """
 
-from agents.baseline.planner import BaselineConfig, BaselinePlanner, BaselinePolicy, make_baseline
+from agents.baseline.planner import BaselineConfig, BaselinePlanner, make_baseline
 
-__all__ = ["BaselineConfig", "BaselinePlanner", "BaselinePolicy", "make_baseline", "CoupledGame", "flatten_player"]
+__all__ = ["BaselineConfig", "BaselinePlanner", "make_baseline", "CoupledGame", "flatten_player"]
 
 
 def __getattr__(name: str):  # the CasADi part on first use
