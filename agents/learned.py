@@ -3,7 +3,7 @@
 ``goop rollout --policy ambulance=sb3:models/ambulance_ppo.zip,car_0=scripted:yield,...`` loads
 the model at ``PATH`` (written by ``goop train``) and acts with its deterministic action.
 
-A model file ``X.zip`` comes with ``X.json`` (its training config, see :mod:`agents.training`):
+A model file ``X.zip`` comes with ``X.json`` (its training config, written by ``goop train``, see :mod:`goop.training`):
 the algorithm, the observation normalisation statistics of training (``VecNormalize``; the
 policy applies ``clip((obs - mean) / sqrt(var + eps), -clip, clip)``) and the control bounds
 the unit actions were rescaled to. Without the JSON file the algorithm is read from the zip and

@@ -1,41 +1,7 @@
-"""The PettingZoo parallel environment of a game of ordered preference on the road.
-
-``GoopEnv(scenario)`` plays one :class:`~goop_env.scenarios.Scenario`: every agent (the
-scenario's players, e.g. ``ambulance``, ``car_0``, ``car_1``) drives one vehicle with the
-scenario's dynamics model.
-
-Spaces (identical for every agent, so parameter sharing needs no padding):
-
-- **action**: the model's control, ``Box(control_low, control_high, (m,), float64)``. For the
-  double integrator ``(ax, ay)`` [m/s^2] each in ``[-accel_max, accel_max]``; for the kinematic
-  bicycle ``(accel [m/s^2], steer [rad])``. Finite actions outside the box are clipped to it.
-- **observation**: ``Box(-inf, inf, (N * (n + 1) + 3,), float64)``: for every vehicle, ego first
-  and then the others in ``possible_agents`` order, its state (``n`` values, see the model) and a
-  role flag (1.0 for the ambulance, 0.0 for a car); then the ego goal ``(gx, gy)`` [m] and the
-  time [s]. The game is one of complete information: the observation holds the full joint
-  state. :func:`joint_state` decodes it.
-
-Step: controls are clipped, all vehicles advance one step ``dt`` with the model, and each agent
-gets, in ``infos[agent]``:
-
-- ``violations``: the per-level violation of the step (``numpy`` array of length K, level 1
-  first), the squared hinge of the objective's residuals at the new state and applied control
-  (see :mod:`goop_env.preferences`);
-- ``collision``: whether it is within ``collision_radius`` of another vehicle;
-- ``goal_distance`` [m], ``goal_reached`` (within the ``reach_goal`` tolerance of the goal at
-  some point of this step's straight segment, so a fast vehicle cannot skip over it),
-  ``lane`` (nearest lane), ``on_road``.
-
-Reward: ``Preference.reward(violations)``, i.e. ``-sum_k 2^(K-k) h_k / (h_k + c_k)`` with
-``h_k = sqrt(v_k)`` the violation in the objective's unit and ``c_k`` its scale (in
-``(-2^K, 0]``); an agent in a collision additionally gets ``-2^K * (T_g - t + 1)``, more than any
-sequence of steps could cost, so crashing never pays. A collision terminates every agent; the
-game length ``T_g`` truncates every agent. Everything in ``infos`` is deterministic.
-
-Bad input (a wrong action shape, NaN or infinite values, an action for an unknown or finished
-agent, a missing action) raises ``ValueError`` naming the agent and the value, before anything
-changes: the environment stays usable.
-"""
+"""The PettingZoo parallel environment of a game of ordered preference on the road:
+:class:`GoopEnv` (its docstring states the spaces, the step, the reward and the termination),
+the constructors PettingZoo expects (:func:`parallel_env`, :func:`env`, :func:`raw_env`) and
+:func:`joint_state`, which decodes an observation."""
 
 from __future__ import annotations
 
@@ -55,7 +21,46 @@ __all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state"]
 
 
 class GoopEnv(ParallelEnv):
-    """A game of ordered preference as a PettingZoo ``ParallelEnv`` (see the module docstring).
+    """A game of ordered preference as a PettingZoo ``ParallelEnv``.
+
+    ``GoopEnv(scenario)`` plays one :class:`~goop_env.scenarios.Scenario`: every agent (the
+    scenario's players, e.g. ``ambulance``, ``car_0``, ``car_1``) drives one vehicle with the
+    scenario's dynamics model.
+
+    Spaces (identical for every agent, so parameter sharing needs no padding):
+
+    - **action**: the model's control, ``Box(control_low, control_high, (m,), float64)``. For the
+      double integrator ``(ax, ay)`` [m/s^2] each in ``[-accel_max, accel_max]``; for the kinematic
+      bicycle ``(accel [m/s^2], steer [rad])``. Finite actions outside the box are clipped to it.
+    - **observation**: ``Box(-inf, inf, (N * (n + 1) + 3,), float64)``: for every vehicle, ego first
+      and then the others in ``possible_agents`` order, its state (``n`` values, see the model) and a
+      role flag (1.0 for the ambulance, 0.0 for a car); then the ego goal ``(gx, gy)`` [m] and the
+      time [s]. The game is one of complete information: the observation holds the full joint
+      state. :func:`joint_state` decodes it.
+
+    Step: controls are clipped, all vehicles advance one step ``dt`` with the model, and each agent
+    gets, in ``infos[agent]``:
+
+    - ``violations``: the per-level violation of the step (``numpy`` array of length K, level 1
+      first), the squared hinge of the objective's residuals at the new state and applied control
+      (see :mod:`goop_env.preferences`);
+    - ``collision``: whether it is within ``collision_radius`` of another vehicle;
+    - ``goal_distance`` [m], ``goal_reached`` (within the ``reach_goal`` tolerance of the goal at
+      some point of this step's straight segment, so a fast vehicle cannot skip over it),
+      ``lane`` (nearest lane), ``on_road``.
+
+    Reward: ``Preference.reward(violations)``, i.e. ``-sum_k 2^(K-k) h_k / (h_k + c_k)`` with
+    ``h_k = sqrt(v_k)`` the violation in the objective's unit and ``c_k`` its scale (in
+    ``(-2^K, 0]``); an agent in a collision additionally gets ``-2^K * (T_g - t + 1)``, more than any
+    sequence of steps could cost, so crashing never pays. Everything in ``infos`` is deterministic.
+
+    Termination: a collision terminates every agent. Truncation: the game length ``T_g`` [steps]
+    (the scenario's, or ``max_cycles``) truncates every agent. Either ends the episode
+    (``agents`` becomes empty).
+
+    Bad input (a wrong action shape, NaN or infinite values, an action for an unknown or finished
+    agent, a missing action) raises ``ValueError`` naming the agent and the value, before anything
+    changes: the environment stays usable.
 
     Args:
         scenario: a built-in scenario name or a :class:`Scenario`.

@@ -245,31 +245,9 @@ class Scenario:
 
     def to_toml(self) -> str:
         """The scenario as TOML text that :func:`load_scenario` reads back."""
-        d = self.to_dict()
-        lines = [f"# goop scenario {self.name!r}"]
-        for key in ("name", "description", "dt", "T_g", "collision_radius", "dynamics"):
-            lines.append(f"{key} = {_toml_value(d[key])}")
-        for table in ("dynamics_params", "road", "planner", "perturbation"):
-            lines += ["", f"[{table}]"] + [f"{k} = {_toml_value(v)}" for k, v in d[table].items()]
-        for player in d["players"]:
-            lines += ["", "[[players]]"] + [f"{k} = {_toml_value(v)}" for k, v in player.items()]
-        return "\n".join(lines) + "\n"
+        import tomli_w
 
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, Mapping):
-        return "{" + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + "}"
-    raise ValueError(f"cannot write {value!r} as TOML")
+        return f"# goop scenario {self.name!r}\n" + tomli_w.dumps(self.to_dict(), multiline_strings=False)
 
 
 _TOP_KEYS = {"name", "description", "dt", "T_g", "collision_radius", "dynamics", "dynamics_params", "road",

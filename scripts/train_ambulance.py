@@ -16,7 +16,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from goop_env.cli import main as goop
+from goop.cli import main as goop
 
 ROOT = Path(__file__).resolve().parent.parent
 OTHERS = "car_0=scripted:yield,car_1=scripted:lane"

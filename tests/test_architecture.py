@@ -170,30 +170,22 @@ def test_an_unknown_policy_option_is_a_value_error_naming_it():
     assert set(policies) == set(env.possible_agents)
 
 
-def test_a_programming_error_in_a_stage_solve_propagates():
+def _broken(*args, **kwargs):
+    raise TypeError("a bug, not a solver failure")
+
+
+@pytest.mark.parametrize("kind", ["lexibr", "baseline"])
+def test_a_programming_error_in_a_stage_solve_propagates(kind):
+    from agents.baseline import BaselineConfig, BaselinePlanner
     from agents.lexibr import LexIBRPlanner, PlannerConfig
 
-    sc = GoopEnv("highway").base_scenario
-    planner = LexIBRPlanner(sc, sc.agents, PlannerConfig(T=4, T_l=2))
-
-    def broken(*args, **kwargs):
-        raise TypeError("a bug, not a solver failure")
-
-    planner.ibr.solve = broken
-    with pytest.raises(TypeError, match="a bug"):
-        planner.plan(sc.initial_states(), 0)
-
-
-def test_a_programming_error_in_the_baseline_propagates():
-    from agents.baseline import BaselineConfig, BaselinePlanner
-
     sc = GoopEnv("overtake-k2").base_scenario
-    planner = BaselinePlanner(sc, sc.agents, BaselineConfig(T=2, T_l=1, max_rounds=1))
-
-    def broken(*args, **kwargs):
-        raise TypeError("a bug, not a solver failure")
-
-    planner.game.solve = broken
+    if kind == "lexibr":
+        planner = LexIBRPlanner(sc, sc.agents, PlannerConfig(T=4, T_l=2))
+        planner.ibr.solve = _broken
+    else:
+        planner = BaselinePlanner(sc, sc.agents, BaselineConfig(T=2, T_l=1, max_rounds=1))
+        planner.game.solve = _broken
     with pytest.raises(TypeError, match="a bug"):
         planner.plan(sc.initial_states(), 0)
 

@@ -10,8 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from agents.benchmark import PAPER, RunSpec, StudyConfig, plan_runs, run_one, run_study, write_table
-from goop_env.cli import main
+from goop.benchmark import RunSpec, StudyConfig, plan_runs, run_one, run_study
+from goop.cli import main
+from goop.table1 import PAPER, write_table
 
 TINY = ["--K", "2", "--variations", "1", "--L", "1", "2", "--T", "3", "--turn-length", "3", "--game-length", "3"]
 

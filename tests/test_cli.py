@@ -1,4 +1,4 @@
-"""The ``goop`` CLI, invoked in-process through ``goop_env.cli.main`` (and via ``python -m goop_env``):
+"""The ``goop`` CLI, invoked in-process through ``goop.cli.main`` (and via ``python -m goop``):
 rollouts write videos, figures and records that ``replay`` renders again; bad input is one line
 on stderr, exit status 2 and no files."""
 
@@ -12,7 +12,7 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from goop_env.cli import main
+from goop.cli import main
 from goop_env.env import GoopEnv
 from goop_env.scenarios import SCENARIOS, load_scenario
 
@@ -197,24 +197,24 @@ def test_lexibr_rollout_records_and_draws_plans_and_predictions(in_tmp, capsys):
 
 
 def test_padding_choices_are_the_planners():
-    from goop_env.commands.rollout import PADDINGS
+    from goop.commands.common import PADDINGS
 
     ibr = pytest.importorskip("agents.lexibr.ibr")
     assert PADDINGS == ibr.PADDINGS
 
 
 def test_solver_choices_are_the_planners():
-    from goop_env.commands.rollout import SOLVERS
+    from goop.commands.common import SOLVERS
 
     problem = pytest.importorskip("agents.lexibr.problem")
     assert set(SOLVERS) == set(problem.SOLVERS)
 
 
-def test_python_dash_m_goop_env(in_tmp):
-    ok = subprocess.run([sys.executable, "-m", "goop_env", "scenarios", "--show", "highway"],
+def test_python_dash_m_goop(in_tmp):
+    ok = subprocess.run([sys.executable, "-m", "goop", "scenarios", "--show", "highway"],
                         capture_output=True, text=True, timeout=120)
     assert ok.returncode == 0 and 'name = "highway"' in ok.stdout
-    bad = subprocess.run([sys.executable, "-m", "goop_env", "rollout", "--policy", "all=scripted", "--video", "x.mkv"],
+    bad = subprocess.run([sys.executable, "-m", "goop", "rollout", "--policy", "all=scripted", "--video", "x.mkv"],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2
     assert bad.stderr.strip().splitlines() == [

@@ -7,7 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from goop_env.cli import main
+from goop.cli import main
 from goop_env.env import GoopEnv
 from goop_env.rollout import rollout
 from goop_env.scenarios import get_scenario
@@ -137,7 +137,7 @@ def test_train_bad_input_exit_2(tmp_path, capsys):
 
 
 def test_sac_trains_and_acts(tmp_path):
-    from agents.training import TrainConfig, train
+    from goop.training import TrainConfig, train
 
     path, config = train(TrainConfig(algo="sac", timesteps=300, eval_freq=300, eval_episodes=1,
                                      output_folder=str(tmp_path), quiet=True, others="scripted:lane"))
@@ -162,7 +162,7 @@ def test_model_without_config_loads_with_a_warning(tiny_model, tmp_path):
 
 
 def test_evaluate_keys_rows_by_planner_options(tmp_path):
-    from agents.evaluation import evaluate, parse_teams
+    from goop.evaluation import evaluate, parse_teams
 
     scenario = get_scenario("highway")
     teams = parse_teams("s=all=scripted:lane", scenario.agents)

@@ -7,7 +7,7 @@ import pytest
 from goop_env.env import GoopEnv
 from goop_env.rendering import AMBULANCE_COLOR, Renderer, _dashes, violated_levels
 from goop_env.rollout import rollout
-from goop_env.video import VideoWriter, record_frames, write_video
+from goop.video import VideoWriter, record_frames, write_video
 
 
 def _count_color(frame: np.ndarray, color) -> int:
@@ -120,7 +120,7 @@ def test_odd_frames_are_padded_for_h264(tmp_path):
 
 def test_trajectory_figure_draws_paths_predictions_and_preferences(tmp_path):
     from agents.base import make_policies, parse_assignments
-    from goop_env.figures import save_trajectory_figure, trajectory_figure
+    from goop.figures import save_trajectory_figure, trajectory_figure
 
     env = GoopEnv("city", max_cycles=10)
     policies = make_policies(env, parse_assignments("all=scripted:lane", env.possible_agents))

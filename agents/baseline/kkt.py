@@ -7,7 +7,7 @@ CLeARoboticsLab/ordered-preferences, ``parametric_ordered_preferences_MPCC_game.
 ``i`` minimises ``f_k = sum_t |s_{k,t}|^2`` (the smooth squared hinge of its residuals, as in
 :mod:`agents.lexibr.problem`) over the primal ``z_k`` subject to ``g_k(z_k) = 0`` and
 ``h_k(z_k) >= 0``. Level 0 has ``z_0 = [X, U, s_0]``, ``g_0`` = initial state and dynamics
-defects, ``h_0`` = control (and speed) bounds, the collision constraints against the other
+defects, ``h_0`` = control and (finite) state bounds, the collision constraints against the other
 players' positions and ``s_0 - r_0 >= 0``. Level ``k + 1`` inherits everything and adds the KKT
 conditions of level ``k`` (derived symbolically, ``ca.gradient``)::
 
@@ -37,23 +37,30 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping
 
 import casadi as ca
 import numpy as np
 
-from agents.lexibr.problem import call_solver, player_pieces
 from goop_env.preferences import collision_residual
 from goop_env.scenarios import Scenario
 
+from agents.lexibr.problem import player_pieces
+from agents.nlp import StageNLP, merge_options
+
 __all__ = ["FlatPlayer", "flatten_player", "CoupledGame", "GameSolution"]
+
+# the level problems' IPOPT defaults (agents.nlp.default_solver_options), but more iterations
+# and IPOPT's own acceptable constraint violation: the KKT system is larger and harder
+_GAME_OPTIONS = {"ipopt.max_iter": 1000, "ipopt.acceptable_constr_viol_tol": 1e-2}
 
 
 @dataclass
 class FlatPlayer:
     """One player's flattened lexicographic problem (its outermost level), CasADi SX.
 
-    ``z`` the outermost primal (trajectory, slacks and the induced primals), ``f`` the
+    ``z`` the outermost primal (the trajectory ``[x_0 .. x_T, u_0 .. u_{T-1}]`` first, then
+    slacks and the induced primals), ``f`` the
     outermost objective, ``g`` equalities ``= 0``, ``h`` private inequalities ``>= 0`` (the
     player's own collision rows removed: they are the game's shared constraints), ``h_collision``
     those rows (used when the player is solved alone), ``products`` the exact complementarity
@@ -98,12 +105,15 @@ def flatten_player(
     traj = ca.vertcat(*pieces.x, *pieces.u)
     g = ca.vertcat(pieces.x[0] - pieces.x0, *pieces.defects)
     lo, hi = model.control_low, model.control_high
+    x_lo, x_hi = model.state_low, model.state_high
     bounds = []
     for t in range(T):
         bounds += [pieces.u[t] - lo, hi - pieces.u[t]]
-        if model.speed_bounds is not None:
-            vlo, vhi = model.speed_bounds
-            bounds += [pieces.x[t + 1][3] - vlo, vhi - pieces.x[t + 1][3]]
+        for i in range(model.state_dim):  # rows only for finite state bounds (e.g. the bicycle's speed)
+            if np.isfinite(x_lo[i]):
+                bounds.append(pieces.x[t + 1][i] - float(x_lo[i]))
+            if np.isfinite(x_hi[i]):
+                bounds.append(float(x_hi[i]) - pieces.x[t + 1][i])
     h_bounds = ca.vertcat(*bounds)
     h_col = ca.vertcat(*[-c for c in pieces.collision]) if n_others else ca.SX(0, 1)
     n_bounds, n_col = int(h_bounds.numel()), int(h_col.numel())
@@ -189,63 +199,40 @@ class CoupledGame:
                                                       self.radius))
         h_s = ca.vertcat(*shared) if shared else ca.SX(0, 1)
         lam_s = ca.SX.sym("lam_s", h_s.numel())
-        w_blocks, g_rows, lbg, ubg, lbw, ubw = [], [], [], [], [], []
+        nlp = StageNLP()  # one stage: the KKT system has no stage structure
         products = []
-        self._blocks: list[dict[str, Any]] = []
-        offset = 0
         for p in players:
             g = ca.substitute(p.g, sub_from, sub_to)
             h = ca.substitute(p.h, sub_from, sub_to)
             lam_o = ca.SX.sym(f"{p.name}_lamo", h.numel())
             mu_o = ca.SX.sym(f"{p.name}_muo", g.numel())
             lagrangian = p.f - ca.dot(lam_o, h) - ca.dot(mu_o, g) - ca.dot(lam_s, h_s)
-            stationarity = ca.gradient(lagrangian, p.z)
-            relaxed = eps - ca.sum1(lam_o * h)
-            nz, ng, nh = int(p.z.numel()), int(g.numel()), int(h.numel())
-            w_blocks += [p.z, lam_o, mu_o]
-            lbw += [-np.inf] * nz + [0.0] * nh + [-np.inf] * ng
-            ubw += [np.inf] * (nz + nh + ng)
-            g_rows += [stationarity, g, h, relaxed]
-            lbg += [0.0] * (nz + ng) + [0.0] * nh + [0.0]
-            ubg += [0.0] * (nz + ng) + [np.inf] * nh + [np.inf]
+            n_traj = (T + 1) * n + T * self.m  # z starts with the trajectory (see FlatPlayer)
+            nlp.state(f"{p.name}.x", ca.vertcat(*p.x))
+            nlp.state(f"{p.name}.u", ca.vertcat(*p.u))
+            nlp.state(f"{p.name}.z", p.z[n_traj:])
+            nlp.state(f"{p.name}.lam", lam_o, 0.0)
+            nlp.state(f"{p.name}.mu", mu_o)
+            nlp.constraint(ca.gradient(lagrangian, p.z))  # stationarity
+            nlp.constraint(g)
+            nlp.constraint(h, 0.0, np.inf)
+            nlp.constraint(eps - ca.sum1(lam_o * h), 0.0, np.inf)  # relaxed complementarity
             products += [ca.substitute(p.products, sub_from, sub_to), lam_o * h]
-            self._blocks.append({"offset": offset, "z": p.z, "x": p.x, "u": p.u, "sizes": p.sizes,
-                                 "n_z": nz, "n_g": ng, "n_h": nh})
-            offset += nz + nh + ng
         if h_s.numel():
-            w_blocks.append(lam_s)
-            lbw += [0.0] * int(h_s.numel())
-            ubw += [np.inf] * int(h_s.numel())
-            g_rows += [h_s, eps - ca.sum1(lam_s * h_s)]
-            lbg += [0.0] * (int(h_s.numel()) + 1)
-            ubg += [np.inf] * (int(h_s.numel()) + 1)
+            nlp.state("shared.lam", lam_s, 0.0)
+            nlp.constraint(h_s, 0.0, np.inf)
+            nlp.constraint(eps - ca.sum1(lam_s * h_s), 0.0, np.inf)
             products.append(lam_s * h_s)
-        w = ca.vertcat(*w_blocks)
-        self.nw = int(w.numel())
-        x0 = ca.vertcat(*[p.x0 for p in players])
-        w_ref = ca.SX.sym("w_ref", self.nw)
-        params = ca.vertcat(x0, eps, w_ref)
-        constraints = ca.vertcat(*g_rows)
-        self.ng = int(constraints.numel())
-        objective = 0.5 * self.rho * ca.sumsqr(w - w_ref)
-        opts = {
-            "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
-            "ipopt.max_iter": 1000, "ipopt.tol": 1e-6, "ipopt.acceptable_tol": 1e-4,
-            "ipopt.acceptable_iter": 5, "ipopt.mu_strategy": "adaptive",
-        }
-        opts.update(options or {})
-        self.solver = ca.nlpsol("coupled_goop", "ipopt",
-                                {"x": w, "p": params, "f": objective, "g": constraints}, opts)
-        self._lbw, self._ubw = np.array(lbw, float), np.array(ubw, float)
-        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
-        self._products = ca.Function("products", [w, params], [ca.vertcat(*products)])
-        # index maps of the trajectories inside w
-        index = ca.Function("index", [w], [ca.vertcat(*[ca.vertcat(*b["x"], *b["u"]) for b in self._blocks])])
-        probe = np.asarray(index(np.arange(self.nw, dtype=float))).ravel().astype(int)
-        per = (T + 1) * n + T * self.m
-        self.ix = {a: probe[i * per:i * per + (T + 1) * n].reshape(T + 1, n) for i, a in enumerate(self.agents)}
-        self.iu = {a: probe[i * per + (T + 1) * n:(i + 1) * per].reshape(T, self.m) for i, a in enumerate(self.agents)}
-        self.level_sizes = {a: b["sizes"] for a, b in zip(self.agents, self._blocks)}
+        w = nlp.variables
+        w_ref = ca.SX.sym("w_ref", w.numel())
+        params = ca.vertcat(*[p.x0 for p in players], eps, w_ref)
+        self.nlp = nlp.build("coupled_goop", "ipopt", 0.5 * self.rho * ca.sumsqr(w - w_ref), params,
+                             merge_options(_GAME_OPTIONS, options))
+        self.solver, self.nw, self.ng = self.nlp.solver, self.nlp.nw, self.nlp.ng
+        self._products = self.nlp.function("products", ca.vertcat(*products))
+        self.ix = {a: self.nlp.index[f"{a}.x"].reshape(T + 1, n) for a in self.agents}
+        self.iu = {a: self.nlp.index[f"{a}.u"].reshape(T, self.m) for a in self.agents}
+        self.level_sizes = {a: p.sizes for a, p in zip(self.agents, players)}
         self.build_time = time.perf_counter() - t0
 
     def params(self, x0: np.ndarray, eps: float, w_ref: np.ndarray) -> np.ndarray:
@@ -276,15 +263,14 @@ class CoupledGame:
     def solve(self, x0: np.ndarray, eps: float, w0: np.ndarray,
               lam_g: np.ndarray | None = None, lam_x: np.ndarray | None = None) -> GameSolution:
         """One relaxed solve at ``eps`` from the primal guess ``w0`` (and dual guesses)."""
-        p = self.params(x0, eps, w0)
-        call = call_solver(self.solver, w0, p, self._lbw, self._ubw, self._lbg, self._ubg, lam_g, lam_x)
+        call = self.nlp.call(w0, self.params(x0, eps, w0), lam_g=lam_g, lam_x=lam_x)
         if call.sol is None:
             X, U = self.trajectories(w0)
             return GameSolution(X, U, w0, None, None, False, call.status, 0, call.time, np.inf)
-        sol, stats, elapsed, status = call.sol, call.stats, call.time, call.status
+        sol, stats = call.sol, call.stats
         w = np.asarray(sol["x"]).ravel()
         X, U = self.trajectories(w)
-        success = bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level"
+        success = bool(stats.get("success", False)) or call.status == "Solved_To_Acceptable_Level"
         return GameSolution(X, U, w, np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
-                            success, status, int(stats.get("iter_count", 0)), elapsed,
+                            success, call.status, int(stats.get("iter_count", 0)), call.time,
                             self.complementarity(w, x0))

@@ -12,8 +12,15 @@ Shortcut: when the guess already satisfies every constraint and has zero violati
 A failure never raises: if level ``k``'s solver fails or returns an infeasible point, the best
 feasible trajectory found so far (the previous level's, or the guess) is kept, reported in the
 level's status, and the later levels go on from it. If no feasible trajectory exists at all
-(level 1 failed and the guess is infeasible), the remaining levels are not solved, ``feasible``
-is False and the caller falls back.
+(level 1 failed and the guess is infeasible), feasibility is restored once: the player's safety
+problem (least collision violation) is solved and, if its trajectory is collision-free, level 1
+is solved again from it. Otherwise the remaining levels are not solved, ``feasible`` is False
+and the caller falls back (``least_violation`` says whether the returned trajectory is the
+safety problem's least-colliding one).
+
+Each level's outcome is a :class:`LevelOutcome`: a :class:`LevelStatus`, the solver's own
+status words and the time spent; its :attr:`~LevelOutcome.text` is the status string the
+planner records (the solver's words, ``"skipped"``, ``"failed: ..."``, ``"not solved: ..."``).
 
 Trajectories are always returned *re-rolled*: the states are recomputed from the controls with
 the environment's own model (controls clipped to the bounds, speed clipped like the
@@ -23,7 +30,8 @@ environment), so a plan's predicted states are exactly what the environment will
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from enum import Enum
 from typing import Any, Mapping
 
 import casadi as ca
@@ -32,9 +40,60 @@ import numpy as np
 from goop_env.dynamics import Model
 from goop_env.preferences import Context, Preference
 
-from agents.lexibr.problem import FEASIBILITY_TOL, LevelProblem, SafetyProblem, player_pieces
+from agents.lexibr.problem import FEASIBILITY_TOL, LevelProblem, LevelResult, SafetyProblem, player_pieces
 
-__all__ = ["BestResponse", "LexicographicBestResponse"]
+__all__ = ["BestResponse", "LexicographicBestResponse", "LevelOutcome", "LevelStatus"]
+
+
+class LevelStatus(Enum):
+    """What became of one level of a best response."""
+
+    SOLVED = "solved"  # the solver converged to a feasible point, now the trajectory
+    FEASIBLE_ITERATE = "feasible iterate"  # not converged, but its last point is feasible and taken
+    GUESS_KEPT = "guess kept"  # a feasible point no better than the (feasible) guess: the guess is kept
+    SKIPPED = "skipped"  # the guess is feasible with zero violation: not solved
+    FAILED_PREVIOUS_KEPT = "failed, previous kept"  # no feasible point; the feasible guess is kept
+    FAILED = "failed"  # no feasible point and no feasible guess: the solver's last point, infeasible
+    NOT_RESTORED = "not restored"  # failed, and the safety problem found no collision-free trajectory
+    NOT_SOLVED = "not solved"  # an earlier level found no feasible trajectory
+
+
+@dataclass
+class LevelOutcome:
+    """One level of a best response: ``status``; ``solver_status`` the solver's own words (with
+    the failed attempts when the backup solver took over); ``converged`` whether the accepted
+    point is the solver's converged one; ``time`` the solver wall time [s] and ``iterations``
+    (every attempt, with the restoration); ``optimum`` the recorded ``y_k*`` (None when not
+    solved); ``restored`` the safety problem's status when feasibility was restored before
+    this level (None otherwise); ``blocked_by`` the level (0-based) that stopped a NOT_SOLVED one."""
+
+    status: LevelStatus
+    solver_status: str = ""
+    converged: bool = True
+    time: float = 0.0
+    iterations: int = 0
+    optimum: float | None = None
+    restored: str | None = None
+    blocked_by: int | None = None
+
+    @property
+    def text(self) -> str:
+        """The status in words, as recorded in the planner's statistics (JSON)."""
+        s = self.status
+        if s is LevelStatus.SKIPPED:
+            words = "skipped"
+        elif s in (LevelStatus.SOLVED, LevelStatus.FEASIBLE_ITERATE, LevelStatus.GUESS_KEPT):
+            words = self.solver_status + ("" if self.converged else " (feasible iterate)")
+            words += " (guess kept)" if s is LevelStatus.GUESS_KEPT else ""
+        elif s is LevelStatus.FAILED_PREVIOUS_KEPT:
+            words = f"failed: {self.solver_status} (previous kept)"
+        elif s is LevelStatus.FAILED:
+            words = f"failed: {self.solver_status}"
+        elif s is LevelStatus.NOT_RESTORED:
+            return f"failed: {self.solver_status}; not restored by the safety problem ({self.restored})"
+        else:
+            return f"not solved: level {(self.blocked_by or 0) + 1} infeasible"
+        return words if self.restored is None else f"restored by the safety problem ({self.restored}); {words}"
 
 
 @dataclass
@@ -42,23 +101,40 @@ class BestResponse:
     """One player's lexicographic best response.
 
     ``X`` ``(T + 1, n)`` states (``X[0]`` the measured state), ``U`` ``(T, m)`` controls;
-    per level (K entries): ``values`` the violations of the returned trajectory (what the
-    environment will score), ``optima`` the recorded optima ``y_k*`` (each level's value when it
-    was solved; later levels keep ``values[k] <= y_k* + atol + rtol y_k*``),
-    ``status`` (the solver's status, ``"skipped"`` or ``"not solved: ..."``), ``times`` the
-    solver wall time [s] (0 when skipped), ``iterations``; ``feasible`` whether the returned
-    trajectory satisfies every hard constraint (collision, bounds)."""
+    ``values`` per level (K entries) the violations of the returned trajectory (what the
+    environment will score); ``feasible`` whether the returned trajectory satisfies every hard
+    constraint (collision, bounds); ``levels`` the K :class:`LevelOutcome`; ``least_violation``:
+    infeasible, and ``(X, U)`` is the safety problem's least-colliding trajectory. Derived per
+    level: ``status`` (words, see :attr:`LevelOutcome.text`), ``times`` [s] (0 when skipped),
+    ``iterations``, ``skipped``; ``optima`` the recorded optima ``y_k*`` of the levels solved (later
+    levels keep ``values[k] <= y_k* + atol + rtol y_k*``)."""
 
     X: np.ndarray
     U: np.ndarray
     values: list[float]
-    status: list[str]
-    times: list[float]
-    iterations: list[int]
     feasible: bool
-    skipped: list[bool] = field(default_factory=list)
-    optima: list[float] = field(default_factory=list)
-    least_violation: bool = False  # infeasible, and (X, U) is the safety problem's least-colliding trajectory
+    levels: list[LevelOutcome]
+    least_violation: bool = False
+
+    @property
+    def status(self) -> list[str]:
+        return [o.text for o in self.levels]
+
+    @property
+    def times(self) -> list[float]:
+        return [o.time for o in self.levels]
+
+    @property
+    def iterations(self) -> list[int]:
+        return [o.iterations for o in self.levels]
+
+    @property
+    def skipped(self) -> list[bool]:
+        return [o.status is LevelStatus.SKIPPED for o in self.levels]
+
+    @property
+    def optima(self) -> list[float]:
+        return [o.optimum for o in self.levels if o.optimum is not None]
 
     @property
     def solve_time(self) -> float:
@@ -132,17 +208,6 @@ class LexicographicBestResponse:
         """Forget the dual warm starts (a new episode)."""
         self._duals = [None] * self.K
 
-    def _restore(self, x0: np.ndarray, others: np.ndarray, X: np.ndarray, U: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, str, float, int]:
-        """The least-colliding trajectory from the guess (re-rolled), the solver's status, its
-        time [s] and iterations."""
-        d2 = np.sum((X[None, 1:, :2] - others) ** 2, axis=-1)  # (n_others, T)
-        result = self.safety.solve(x0, others, X, U, (self.pieces.radius**2 - d2).T)
-        if not np.all(np.isfinite(result.U)):
-            return X, U, result.status, result.time, result.iterations
-        Xs, Us = self.model.roll_out(x0, result.U)
-        return Xs, Us, result.status, result.time, result.iterations
-
     def evaluate(self, X: np.ndarray, U: np.ndarray, others: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
         """Numeric evaluation of a trajectory ``X`` ``(T + 1, n)``, ``U`` ``(T, m)`` against the
         others' positions ``(n_others, T, 2)``: the K level values (squared hinges, exactly the
@@ -162,87 +227,107 @@ class LexicographicBestResponse:
         """Best response from the measured state ``x0`` ``(n,)`` to the others' positions
         ``others`` ``(n_others, T, 2)`` [m] at steps ``1 .. T``, starting from the controls
         ``U_guess`` ``(T, m)`` (rolled out from ``x0``)."""
-        K = self.K
         others = np.asarray(others, float)
-        X, U = self.model.roll_out(x0, U_guess)
-        vals, collision, R = self.evaluate(X, U, others)
-        status, times, iters, skipped = ["not solved"] * K, [0.0] * K, [0] * K, [False] * K
-        ystar: list[float] = []
-        feasible = collision <= FEASIBILITY_TOL
-        k, restored = -1, ""
-        while k + 1 < K:
-            k += 1
-            problem = self.levels[k]
-            bounds = [y + self.atol + self.rtol * y for y in ystar]
-            guess_feasible = feasible  # the current trajectory satisfies every constraint so far
-            guess_value = float(vals[k])
-            if self.skip_satisfied and guess_feasible and guess_value <= self.zero_tol:
-                status[k], skipped[k] = ((restored if k == 0 else "") + "skipped"), True
-                ystar.append(guess_value)
-                continue
-            scales = [1.0 / max(1.0, y) for y in ystar] + [1.0 / max(1.0, guess_value)]
-            duals = self._duals[k] if self.warm_duals else None
-            ok, tried, candidate = False, [], None
-            for attempt, prob in enumerate([problem] + ([self.backup[k]] if self.backup else [])):
-                result = prob.solve(x0, others, bounds, X, U, scales, *((duals or (None, None)) if attempt == 0
-                                    else (None, None)), residuals=R, check=False)
-                times[k] += result.time
-                iters[k] += result.iterations
-                ok = False
-                if np.all(np.isfinite(result.U)):
-                    Xr, Ur = self.model.roll_out(x0, result.U)
-                    vals_r, collision_r, R_r = self.evaluate(Xr, Ur, others)
-                    ok = collision_r <= FEASIBILITY_TOL and all(
-                        vals_r[j] <= bounds[j] + FEASIBILITY_TOL / scales[j] for j in range(k))
-                if ok and (candidate is None or vals_r[k] < candidate[4][k]):
-                    candidate = (result, prob, Xr, Ur, vals_r, R_r)
-                if ok and result.success:
-                    break
-                tried.append(f"{prob.solver_name} {'failed' if not ok else 'not converged'}: {result.status}")
-            ok = candidate is not None
-            if ok:
-                result, prob, Xr, Ur, vals_r, R_r = candidate
-                if tried and prob is not problem:  # solved by the backup solver
-                    result.status = "; ".join(tried) + f"; {prob.solver_name}: {result.status}"
-            if ok:
-                if result.lam_g is not None:
-                    self._duals[k] = (result.lam_g, result.lam_x)
-                note = "" if result.success else " (feasible iterate)"
-                if guess_feasible and vals_r[k] > guess_value:  # the solver did not improve: keep the guess
-                    note += " (guess kept)"
-                else:
-                    X, U, vals, R, feasible = Xr, Ur, vals_r, R_r, True
-                status[k] = (restored if k == 0 else "") + result.status + note
-                ystar.append(float(vals[k]))
-                continue
-            self._duals[k] = None
-            if guess_feasible:  # keep the best feasible trajectory so far and go on
-                status[k] = f"failed: {result.status} (previous kept)"
-                ystar.append(guess_value)
-                continue
-            # level 1 without any feasible trajectory: restore feasibility (least collision
-            # violation) once and, if that is collision-free, solve level 1 again from it
-            if self.safety is not None and not restored:
-                Xs, Us, note, t_s, it_s = self._restore(x0, others, X, U)
-                times[k] += t_s
-                iters[k] += it_s
-                vals_s, collision_s, R_s = self.evaluate(Xs, Us, others)
-                restored = f"restored by the safety problem ({note}); "
-                if collision_s <= FEASIBILITY_TOL:
-                    X, U, vals, R, feasible = Xs, Us, vals_s, R_s, True
-                    k -= 1  # level 1 again, from a feasible guess
-                    continue
-                X, U, vals = Xs, Us, vals_s  # the least-colliding trajectory found, flagged infeasible
-                status[k] = f"failed: {result.status}; {restored.replace('restored', 'not restored')}"
-                for j in range(k + 1, K):
-                    status[j] = f"not solved: level {k + 1} infeasible"
+        current = self._plan(x0, U_guess, others)
+        outcomes: list[LevelOutcome] = []
+        restorable = self.safety is not None  # feasibility is restored once at most
+        for k in range(self.K):
+            optima = [o.optimum for o in outcomes]
+            outcome, solved = self._solve_level(k, x0, others, current, optima)
+            if outcome.status is LevelStatus.FAILED and restorable:  # from the guess, not the failed point
+                outcome, solved = self._restore_and_resolve(k, x0, others, current, optima, outcome)
+                restorable = False
+            current = solved
+            outcomes.append(outcome)
+            if outcome.status in (LevelStatus.FAILED, LevelStatus.NOT_RESTORED):
+                outcomes += [LevelOutcome(LevelStatus.NOT_SOLVED, blocked_by=k) for _ in range(k + 1, self.K)]
                 break
-            # the solver's last point, flagged infeasible
-            if np.all(np.isfinite(result.U)):
-                X, U, vals = Xr, Ur, vals_r
-            status[k] = f"failed: {result.status}"
-            for j in range(k + 1, K):
-                status[j] = f"not solved: level {k + 1} infeasible"
-            break
-        return BestResponse(X, U, [float(v) for v in vals], status, times, iters, bool(feasible), skipped,
-                            [float(y) for y in ystar], least_violation=bool(restored) and not feasible)
+        least_violation = any(o.status is LevelStatus.NOT_RESTORED for o in outcomes)
+        return BestResponse(current.X, current.U, [float(v) for v in current.values], current.feasible, outcomes,
+                            least_violation)
+
+    def _solve_level(self, k: int, x0: np.ndarray, others: np.ndarray, guess: _Plan, optima: list[float]
+                    ) -> tuple[LevelOutcome, _Plan]:
+        """Level ``k`` from the trajectory ``guess`` under the earlier levels' optima ``optima``
+        ``(k,)``: its outcome and the trajectory after it (the solution, or the guess kept, or
+        the solver's last point when no feasible one exists). The first solver is tried, then
+        the backup (if any) unless the first converged to a feasible point; the feasible point
+        with the lowest level value is taken."""
+        bounds = [y + self.atol + self.rtol * y for y in optima]
+        guess_value = float(guess.values[k])
+        if self.skip_satisfied and guess.feasible and guess_value <= self.zero_tol:
+            return LevelOutcome(LevelStatus.SKIPPED, optimum=guess_value), guess
+        scales = [1.0 / max(1.0, y) for y in optima] + [1.0 / max(1.0, guess_value)]
+        duals = (self._duals[k] if self.warm_duals else None) or (None, None)
+        elapsed, iterations, tried = 0.0, 0, []
+        best: tuple[LevelResult, LevelProblem, _Plan] | None = None
+        for problem in [self.levels[k]] + self.backup[k:k + 1]:
+            result = problem.solve(x0, others, bounds, guess.X, guess.U, scales, *duals, residuals=guess.residuals,
+                                   check=False)
+            duals = (None, None)  # the backup starts without the first solver's multipliers
+            elapsed, iterations = elapsed + result.time, iterations + result.iterations
+            trial = self._plan(x0, result.U, others) if np.all(np.isfinite(result.U)) else None
+            ok = trial is not None and trial.feasible and all(
+                trial.values[j] <= bounds[j] + FEASIBILITY_TOL / scales[j] for j in range(k))
+            if ok and (best is None or trial.values[k] < best[2].values[k]):
+                best = (result, problem, trial)
+            if ok and result.success:
+                break
+            tried.append(f"{problem.solver_name} {'not converged' if ok else 'failed'}: {result.status}")
+        if best is None:
+            self._duals[k] = None
+            if guess.feasible:  # keep the best feasible trajectory so far and go on
+                return LevelOutcome(LevelStatus.FAILED_PREVIOUS_KEPT, result.status, False, elapsed, iterations,
+                                    guess_value), guess
+            return LevelOutcome(LevelStatus.FAILED, result.status, False, elapsed, iterations), trial or guess
+        result, problem, trial = best
+        words = result.status
+        if tried and problem is not self.levels[k]:  # solved by the backup solver
+            words = "; ".join(tried) + f"; {problem.solver_name}: {result.status}"
+        if result.lam_g is not None:
+            self._duals[k] = (result.lam_g, result.lam_x)
+        if guess.feasible and trial.values[k] > guess_value:  # the solver did not improve: keep the guess
+            return LevelOutcome(LevelStatus.GUESS_KEPT, words, result.success, elapsed, iterations, guess_value), guess
+        status = LevelStatus.SOLVED if result.success else LevelStatus.FEASIBLE_ITERATE
+        return LevelOutcome(status, words, result.success, elapsed, iterations, float(trial.values[k])), trial
+
+    def _restore_and_resolve(self, k: int, x0: np.ndarray, others: np.ndarray, guess: _Plan, optima: list[float],
+                             failed: LevelOutcome) -> tuple[LevelOutcome, _Plan]:
+        """Feasibility restoration after level ``k`` ``failed`` from the infeasible ``guess``: the
+        safety problem's least-colliding trajectory and, if it is collision-free, level ``k``
+        solved again from it (times and iterations of all three solves summed); otherwise the
+        NOT_RESTORED outcome and the least-colliding trajectory."""
+        d2 = np.sum((guess.X[None, 1:, :2] - others) ** 2, axis=-1)  # (n_others, T)
+        safety = self.safety.solve(x0, others, guess.X, guess.U, (self.pieces.radius**2 - d2).T)
+        restored = self._plan(x0, safety.U if np.all(np.isfinite(safety.U)) else guess.U, others)
+        elapsed, iterations = failed.time + safety.time, failed.iterations + safety.iterations
+        if not restored.feasible:
+            return LevelOutcome(LevelStatus.NOT_RESTORED, failed.solver_status, False, elapsed, iterations,
+                                restored=safety.status), restored
+        outcome, plan = self._solve_level(k, x0, others, restored, optima)
+        outcome.time, outcome.iterations = outcome.time + elapsed, outcome.iterations + iterations
+        outcome.restored = safety.status
+        return outcome, plan
+
+    def _plan(self, x0: np.ndarray, U: np.ndarray, others: np.ndarray) -> _Plan:
+        """The trajectory of the controls ``U`` re-rolled from ``x0``, evaluated (see :meth:`evaluate`)."""
+        X, U = self.model.roll_out(x0, U)
+        values, collision, residuals = self.evaluate(X, U, others)
+        return _Plan(X, U, values, collision, residuals)
+
+
+@dataclass
+class _Plan:
+    """A re-rolled trajectory ``X`` ``(T + 1, n)``, ``U`` ``(T, m)`` with its K level ``values``,
+    largest ``collision`` residual [m^2] and stage ``residuals`` ``(T, sum_k R_k)``."""
+
+    X: np.ndarray
+    U: np.ndarray
+    values: np.ndarray
+    collision: float
+    residuals: np.ndarray
+
+    @property
+    def feasible(self) -> bool:
+        """Every hard constraint holds (collision; bounds hold by the re-roll)."""
+        return self.collision <= FEASIBILITY_TOL

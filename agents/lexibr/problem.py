@@ -35,34 +35,39 @@ Two layers:
   the other players' positions at steps ``1 .. T`` [m] and the scales; the bounds ``y_j* + tol_j`` enter as the
   constraint bounds ``ubg``, so a level problem is built once and solved with any of them.
 
-Variable layout (stage-major, as fatrop expects): for ``t = 0 .. T-1`` the block
-``[x_t (n), c_t (k), u_t (m), s_t (ns)]``, then ``[x_T (n), c_T (k)]``.
+Variable layout (stage-major, as fatrop expects; assembled by :class:`agents.nlp.StageNLP`): for
+``t = 0 .. T-1`` the block ``[x_t (n), c_t (k), u_t (m), s_t (ns)]``, then ``[x_T (n), c_T (k)]``.
+The state bounds ``x_low``/``x_high`` are the model's ``state_low``/``state_high`` (e.g. the
+bicycle's speed).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import casadi as ca
 import numpy as np
 
 from goop_env.dynamics import Model
-from goop_env.preferences import Context, Objective, Preference, collision_residual
+from goop_env.preferences import Context, Preference, collision_residual
 
+from agents.nlp import SolverCall, StageNLP, call_solver, default_solver_options
 from agents.receding import SOLVERS
 
 __all__ = [
     "PlayerPieces",
     "player_pieces",
     "LevelProblem",
-    "SolverCall",
-    "call_solver",
+    "SafetyProblem",
     "LevelResult",
     "FEASIBILITY_TOL",
-    "SOLVERS",
+    # re-exported from agents.nlp, where they live
+    "SolverCall",
+    "call_solver",
     "default_solver_options",
+    "SOLVERS",
 ]
 
 FEASIBILITY_TOL = 1e-4  # largest constraint violation accepted as feasible (scaled units)
@@ -163,42 +168,6 @@ def player_pieces(
 # -- one level's NLP ---------------------------------------------------------------------------
 
 
-def default_solver_options(solver: str) -> dict[str, Any]:
-    """Options tuned for these small, warm-started problems. Every level is scaled to O(1)
-    (see :class:`LevelProblem`); fatrop stops at 1e-4 (below the lexicographic tolerance, 1e-3
-    relative; feasibility is checked numerically afterwards anyway), ~10 % faster than 1e-6.
-    IPOPT keeps 1e-6: at 1e-4 the closed-loop city rollout of Result 1 changes qualitatively."""
-    if solver == "ipopt":
-        return {
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "print_time": False,
-            "ipopt.max_iter": 200,
-            "ipopt.tol": 1e-6,
-            "ipopt.acceptable_tol": 1e-4,
-            "ipopt.acceptable_iter": 5,
-            "ipopt.acceptable_constr_viol_tol": 1e-6,
-            "ipopt.mu_strategy": "adaptive",
-        }
-    if solver == "fatrop":
-        return {
-            "print_time": False,
-            "fatrop": {"print_level": 0, "max_iter": 200, "tol": 1e-4},
-        }
-    if solver == "sqp":
-        return {
-            "print_time": False,
-            "print_header": False,
-            "print_iteration": False,
-            "print_status": False,
-            "qpsol": "qrqp",
-            "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
-            "max_iter": 50,
-            "convexify_strategy": "regularize",
-        }
-    raise ValueError(f"unknown solver {solver!r}; expected one of {SOLVERS}")
-
-
 @dataclass
 class LevelResult:
     """The outcome of one level solve.
@@ -220,7 +189,6 @@ class LevelResult:
     w: np.ndarray | None = None
     lam_g: np.ndarray | None = None
     lam_x: np.ndarray | None = None
-    skipped: bool = False
     objective: float = float("nan")
     infeasibility: float = float("nan")
 
@@ -244,73 +212,35 @@ class LevelProblem:
         n, m, nc = model.state_dim, model.control_dim, k
         self.n, self.m, self.nc, self.T = n, m, nc, T
         self.ns_levels = [pieces.n_residuals(j) for j in range(k + 1)]
-        ns = sum(self.ns_levels)
-        self.ns = ns
+        self.ns = ns = sum(self.ns_levels)
         scale = ca.SX.sym("w", k + 1)
         c = [ca.SX.sym(f"c{t}", nc) for t in range(T + 1)]
         s = [ca.SX.sym(f"s{t}", ns) for t in range(T)]
-        w, g, lbg, ubg, lbw, ubw = [], [], [], [], [], []
-        u_lo, u_hi = model.control_low.tolist(), model.control_high.tolist()
-        x_lo, x_hi = [-np.inf] * n, [np.inf] * n
-        if model.speed_bounds is not None:  # the bicycle's speed state
-            x_lo[3], x_hi[3] = model.speed_bounds
+        nlp = StageNLP(T)
         f = 0
         for t in range(T):
-            w += [pieces.x[t], c[t], pieces.u[t], s[t]]
-            lbw += (x_lo if t > 0 else [-np.inf] * n) + [-np.inf] * nc + u_lo + [-np.inf] * ns
-            ubw += (x_hi if t > 0 else [np.inf] * n) + [np.inf] * nc + u_hi + [np.inf] * ns
-            # gap-closing constraints first (fatrop's stage layout)
+            _trajectory_stage(nlp, pieces, t)
+            nlp.state("c", c[t], stage=t)
+            nlp.control("s", s[t], stage=t)
             sq = [scale[j] * ca.sumsqr(s[t][self._slice(j)]) for j in range(nc)]
-            g += [pieces.defects[t], c[t + 1] - c[t] - ca.vertcat(*sq) if nc else ca.SX(0, 1)]
-            lbg += [0.0] * (n + nc)
-            ubg += [0.0] * (n + nc)
+            nlp.gap(c[t + 1] - c[t] - ca.vertcat(*sq) if nc else ca.SX(0, 1), stage=t)
             if t == 0:
-                g += [pieces.x[0] - pieces.x0, c[0]]
-                lbg += [0.0] * (n + nc)
-                ubg += [0.0] * (n + nc)
+                nlp.constraint(c[0], stage=0)
             res = ca.vertcat(*[pieces.residuals[j][t] for j in range(k + 1)])
-            g += [s[t] - res, -pieces.collision[t]]
-            lbg += [0.0] * (ns + pieces.n_others)
-            ubg += [np.inf] * (ns + pieces.n_others)
+            nlp.constraint(s[t] - res, 0.0, np.inf, stage=t)
+            nlp.constraint(-pieces.collision[t], 0.0, np.inf, stage=t)
             f += ca.sumsqr(s[t][self._slice(k)])
-        f = scale[k] * f
-        w += [pieces.x[T], c[T]]
-        lbw += x_lo + [-np.inf] * nc
-        ubw += x_hi + [np.inf] * nc
-        g += [c[T]]
-        lbg += [-np.inf] * nc
-        ubg += [np.inf] * nc  # replaced by the scaled bounds at solve time
-        self._w = ca.vertcat(*w)
-        self._g = ca.vertcat(*g)
-        self.nw, self.ng = int(self._w.shape[0]), int(self._g.shape[0])
-        self._lbw, self._ubw = np.array(lbw, float), np.array(ubw, float)
-        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
+        nlp.state("x", pieces.x[T], model.state_low, model.state_high, stage=T)
+        nlp.state("c", c[T], stage=T)
+        nlp.constraint(c[T], -np.inf, np.inf, stage=T, name="bounds")  # upper bounds given at solve time
         self._p = ca.vertcat(pieces.x0, ca.vec(pieces.others), scale)
-        nlp = {"x": self._w, "p": self._p, "f": f, "g": self._g}
-        opts = default_solver_options(solver)
-        for key, value in (options or {}).items():
-            if isinstance(value, Mapping) and isinstance(opts.get(key), Mapping):
-                opts[key] = {**opts[key], **value}
-            else:
-                opts[key] = value
-        plugin = "sqpmethod" if solver == "sqp" else solver
-        if solver == "fatrop":
-            opts.setdefault("structure_detection", "manual")
-            opts.setdefault("N", T)
-            opts.setdefault("nx", [n + nc] * (T + 1))
-            opts.setdefault("nu", [m + ns] * T + [0])
-            opts.setdefault("ng", [n + nc + ns + pieces.n_others] + [ns + pieces.n_others] * (T - 1) + [nc])
-        self.solver = _nlpsol(f"level{k}", plugin, nlp, opts)
-        stride = n + nc + m + ns
-        idx = np.arange(T * stride).reshape(T, stride)
-        self.ix = np.vstack([idx[:, :n], T * stride + np.arange(n)[None, :]])  # (T+1, n)
-        self.ic = np.vstack([idx[:, n:n + nc], T * stride + n + np.arange(nc)[None, :]])  # (T+1, nc)
-        self.iu = idx[:, n + nc:n + nc + m]  # (T, m)
-        self.is_ = idx[:, n + nc + m:]  # (T, ns)
-        self.ub_rows = np.arange(self.ng - nc, self.ng)  # rows of c_T <= bounds
+        self.nlp = nlp.build(f"level{k}", solver, scale[k] * f, self._p, options)
+        self.solver, self.nw, self.ng = self.nlp.solver, self.nlp.nw, self.nlp.ng
+        self.ix, self.ic = self.nlp.index["x"], self.nlp.index["c"]  # (T+1, n), (T+1, nc)
+        self.iu, self.is_ = self.nlp.index["u"], self.nlp.index["s"]  # (T, m), (T, ns)
+        self.ub_rows = self.nlp.rows["bounds"][0]  # rows of c_T <= bounds
         residuals = ca.horzcat(*[ca.vertcat(*[pieces.residuals[j][t] for j in range(k + 1)]) for t in range(T)])
-        self._residual_fn = ca.Function("res", [self._w, self._p], [residuals])
-        self._g_fn = ca.Function("g", [self._w, self._p], [self._g])
+        self._residual_fn = self.nlp.function("res", residuals)
         self.build_time = time.perf_counter() - t0
 
     def _slice(self, j: int) -> slice:
@@ -321,11 +251,10 @@ class LevelProblem:
 
     def params(self, x0: np.ndarray, others: np.ndarray, scales: Sequence[float]) -> np.ndarray:
         """Pack ``x0`` ``(n,)``, ``others`` ``(n_others, T, 2)`` and ``scales`` ``(k + 1,)`` into ``p``."""
-        o = np.asarray(others, float).reshape(self.pieces.n_others, self.T, 2)
         scales = np.asarray(scales, float).reshape(-1)
         if scales.shape != (self.k + 1,) or not np.all(scales > 0):
             raise ValueError(f"level {self.k} needs {self.k + 1} positive scales, got {scales!r}")
-        return np.concatenate([np.asarray(x0, float), o.transpose(1, 0, 2).reshape(-1), scales])
+        return np.concatenate([_state_and_others(self.pieces, x0, others), scales])
 
     def pack(self, X: np.ndarray, U: np.ndarray, p: np.ndarray, residuals: np.ndarray | None = None) -> np.ndarray:
         """A full primal guess from states ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``:
@@ -354,10 +283,7 @@ class LevelProblem:
 
     def infeasibility(self, w: np.ndarray, p: np.ndarray, ubg: np.ndarray) -> float:
         """Largest violation of the constraints and variable bounds at ``w``."""
-        g = np.asarray(self._g_fn(w, p)).ravel()
-        viol = max(float(np.max(self._lbg - g, initial=0.0)), float(np.max(g - ubg, initial=0.0)))
-        viol = max(viol, float(np.max(self._lbw - w, initial=0.0)), float(np.max(w - self._ubw, initial=0.0)))
-        return viol
+        return self.nlp.infeasibility(w, p, ubg)
 
     def solve(
         self,
@@ -380,97 +306,66 @@ class LevelProblem:
         scales = np.ones(self.k + 1) if scales is None else np.asarray(scales, float)
         p = self.params(x0, others, scales)
         w0 = self.pack(X, U, p, residuals)
-        ubg = self._ubg.copy()
         bounds = np.asarray(bounds, float).reshape(-1)
         if bounds.shape != (self.nc,):
             raise ValueError(f"level {self.k} needs {self.nc} earlier-level bounds, got {bounds!r}")
+        ubg = self.nlp.ubg.copy()
         ubg[self.ub_rows] = scales[: self.nc] * bounds
-        call = call_solver(self.solver, w0, p, self._lbw, self._ubw, self._lbg, ubg, lam_g, lam_x)
+        call = self.nlp.call(w0, p, ubg=ubg, lam_g=lam_g, lam_x=lam_x)
         if call.sol is None:
             return LevelResult(X, U, np.inf, False, call.status, 0, call.time)
-        sol, stats, elapsed, status = call.sol, call.stats, call.time, call.status
+        sol, stats = call.sol, call.stats
         w = np.asarray(sol["x"]).ravel()
         Xs, Us = self.unpack(w)
-        if not check:
-            return LevelResult(Xs, Us, np.nan, bool(stats.get("success", False)), status,
-                               int(stats.get("iter_count", 0)), elapsed, w, np.asarray(sol["lam_g"]).ravel(),
-                               np.asarray(sol["lam_x"]).ravel(), objective=float(sol["f"]) / float(scales[self.k]))
-        infeasibility = self.infeasibility(w, p, ubg) if np.all(np.isfinite(w)) else np.inf
-        success = bool(stats.get("success", False)) and infeasibility <= FEASIBILITY_TOL
-        return LevelResult(
-            Xs, Us, self.level_value(w, p), success, status, int(stats.get("iter_count", 0)), elapsed, w,
-            np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
-            objective=float(sol["f"]) / float(scales[self.k]), infeasibility=infeasibility)
+        success = bool(stats.get("success", False))
+        value = infeasibility = np.nan
+        if check:
+            infeasibility = self.infeasibility(w, p, ubg) if np.all(np.isfinite(w)) else np.inf
+            success = success and infeasibility <= FEASIBILITY_TOL
+            value = self.level_value(w, p)
+        return LevelResult(Xs, Us, value, success, call.status, int(stats.get("iter_count", 0)), call.time, w,
+                           np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
+                           objective=float(sol["f"]) / float(scales[self.k]), infeasibility=infeasibility)
 
 
 class SafetyProblem:
     """The feasibility-restoration NLP of one player: the least collision violation,
 
-    ``min sum_t |s_t|^2  s.t.  dynamics, x_0 = x0, control (and speed) bounds,
+    ``min sum_t |s_t|^2  s.t.  dynamics, x_0 = x0, control and state bounds,
     s_t >= radius^2 - |p(x_{t+1}) - q^j_{t+1}|^2`` [m^2] for every other player ``j``,
 
     i.e. the collision constraints of :class:`LevelProblem` in slack form and no preference at
     all. Its optimum is 0 exactly when a collision-free trajectory exists; a lexicographic best
     response restarts from it when level 1 finds no feasible point. Same parameters
-    ``[x0, others]`` (no scales); built once."""
+    ``[x0, others]`` (no scales); built once. Variable layout: for ``t = 0 .. T-1`` the block
+    ``[x_t (n), u_t (m), s_t (n_others)]``, then ``x_T (n)``."""
 
     def __init__(self, pieces: PlayerPieces, solver: str = "ipopt", options: Mapping[str, Any] | None = None):
         t0 = time.perf_counter()
         self.pieces, self.solver_name = pieces, solver
-        model, T, no = pieces.model, pieces.T, pieces.n_others
-        n, m = model.state_dim, model.control_dim
+        T, no = pieces.T, pieces.n_others
         s = [ca.SX.sym(f"s{t}", no) for t in range(T)]
-        w, g, lbg, ubg, lbw, ubw = [], [], [], [], [], []
-        u_lo, u_hi = model.control_low.tolist(), model.control_high.tolist()
-        x_lo, x_hi = [-np.inf] * n, [np.inf] * n
-        if model.speed_bounds is not None:
-            x_lo[3], x_hi[3] = model.speed_bounds
+        nlp = StageNLP(T)
         f = 0
         for t in range(T):
-            w += [pieces.x[t], pieces.u[t], s[t]]
-            lbw += (x_lo if t > 0 else [-np.inf] * n) + u_lo + [-np.inf] * no
-            ubw += (x_hi if t > 0 else [np.inf] * n) + u_hi + [np.inf] * no
-            g += [pieces.defects[t]]
-            lbg += [0.0] * n
-            ubg += [0.0] * n
-            if t == 0:
-                g += [pieces.x[0] - pieces.x0]
-                lbg += [0.0] * n
-                ubg += [0.0] * n
-            g += [s[t] - pieces.collision[t]]
-            lbg += [0.0] * no
-            ubg += [np.inf] * no
+            _trajectory_stage(nlp, pieces, t)
+            nlp.control("s", s[t], stage=t)
+            nlp.constraint(s[t] - pieces.collision[t], 0.0, np.inf, stage=t)
             f += ca.sumsqr(s[t])
-        w += [pieces.x[T]]
-        lbw += x_lo
-        ubw += x_hi
-        self._lbw, self._ubw = np.array(lbw, float), np.array(ubw, float)
-        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
+        nlp.state("x", pieces.x[T], pieces.model.state_low, pieces.model.state_high, stage=T)
         p = ca.vertcat(pieces.x0, ca.vec(pieces.others))
-        opts = default_solver_options(solver)
-        for key, value in (options or {}).items():
-            opts[key] = value
-        if solver == "fatrop":
-            opts.update(structure_detection="manual", N=T, nx=[n] * (T + 1), nu=[m + no] * T + [0],
-                        ng=[n + no] + [no] * (T - 1) + [0])
-        plugin = "sqpmethod" if solver == "sqp" else solver
-        self.solver = _nlpsol("safety", plugin, {"x": ca.vertcat(*w), "p": p, "f": f, "g": ca.vertcat(*g)}, opts)
-        stride = n + m + no
-        idx = np.arange(T * stride).reshape(T, stride)
-        self.ix = np.vstack([idx[:, :n], T * stride + np.arange(n)[None, :]])
-        self.iu = idx[:, n:n + m]
-        self.is_ = idx[:, n + m:]
-        self.nw = T * stride + n
+        self.nlp = nlp.build("safety", solver, f, p, options)
+        self.solver, self.nw = self.nlp.solver, self.nlp.nw
+        self.ix, self.iu, self.is_ = self.nlp.index["x"], self.nlp.index["u"], self.nlp.index["s"]
         self.build_time = time.perf_counter() - t0
 
     def solve(self, x0: np.ndarray, others: np.ndarray, X: np.ndarray, U: np.ndarray, collision: np.ndarray
               ) -> LevelResult:
         """From the guess ``(X, U)`` whose collision residuals are ``collision`` ``(T, n_others)``."""
-        o = np.asarray(others, float).reshape(self.pieces.n_others, self.pieces.T, 2)
-        p = np.concatenate([np.asarray(x0, float), o.transpose(1, 0, 2).reshape(-1)])
+        p = _state_and_others(self.pieces, x0, others)
         w0 = np.zeros(self.nw)
         w0[self.ix], w0[self.iu], w0[self.is_] = X, U, np.maximum(collision, 0.0)
-        call = call_solver(self.solver, w0, p, self._lbw, self._ubw, self._lbg, self._ubg)
+        call = self.nlp.call(w0, p)
         if call.sol is None:
             return LevelResult(X, U, np.inf, False, call.status, 0, call.time)
         w = np.asarray(call.sol["x"]).ravel()
@@ -478,45 +373,23 @@ class SafetyProblem:
                            call.status, int(call.stats.get("iter_count", 0)), call.time, w)
 
 
-@dataclass
-class SolverCall:
-    """One call of a CasADi ``nlpsol``: ``sol`` its outputs (None if the solver raised),
-    ``stats`` its statistics, ``time`` the wall time of the call [s], ``status`` the return
-    status in words (fatrop's numeric codes translated; ``"error: ..."`` if it raised)."""
-
-    sol: dict[str, Any] | None
-    stats: dict[str, Any]
-    time: float
-    status: str
+# -- helpers -----------------------------------------------------------------------------------
 
 
-def call_solver(solver: Any, w0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
-                lbg: np.ndarray, ubg: np.ndarray, lam_g: np.ndarray | None = None,
-                lam_x: np.ndarray | None = None) -> SolverCall:
-    """Call ``solver`` from the primal guess ``w0`` (and dual guesses, if given) with parameters
-    ``p`` and bounds; a solver crash is reported in the result, never raised."""
-    args = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-    if lam_g is not None:
-        args["lam_g0"] = lam_g
-    if lam_x is not None:
-        args["lam_x0"] = lam_x
-    t0 = time.perf_counter()
-    try:
-        sol = solver(**args)
-        stats = solver.stats()
-    except RuntimeError as err:  # a solver crash is a failure, never an exception
-        return SolverCall(None, {}, time.perf_counter() - t0, f"error: {err}")
-    elapsed = time.perf_counter() - t0
-    status = str(stats.get("return_status", ""))
-    if status.lstrip("-").isdigit():  # fatrop reports a number: say what it means
-        status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
-    return SolverCall(sol, stats, elapsed, status)
+def _trajectory_stage(nlp: StageNLP, pieces: PlayerPieces, t: int) -> None:
+    """The player's own part of stage ``t`` (``t < T``): ``x_t`` (state bounds, ``x_0`` pinned to
+    the parameter ``x0`` instead), ``u_t`` (control bounds) and the dynamics defect as gap rows."""
+    model = pieces.model
+    low, high = (model.state_low, model.state_high) if t > 0 else (-np.inf, np.inf)
+    nlp.state("x", pieces.x[t], low, high, stage=t)
+    nlp.control("u", pieces.u[t], model.control_low, model.control_high, stage=t)
+    nlp.gap(pieces.defects[t], stage=t)
+    if t == 0:
+        nlp.constraint(pieces.x[0] - pieces.x0, stage=0)
 
 
-def _nlpsol(name: str, plugin: str, nlp: dict[str, Any], opts: dict[str, Any]) -> Any:
-    """``ca.nlpsol``, with options CasADi rejects reported as a ``ValueError`` naming them."""
-    try:
-        return ca.nlpsol(name, plugin, nlp, opts)
-    except RuntimeError as err:
-        first = next((line for line in str(err).splitlines() if "option" in line.lower()), str(err).splitlines()[0])
-        raise ValueError(f"solver {plugin!r} rejected the options {sorted(opts)}: {first.strip()}") from None
+def _state_and_others(pieces: PlayerPieces, x0: np.ndarray, others: np.ndarray) -> np.ndarray:
+    """The parameters ``[x0 (n), vec(others) (2 n_others T)]`` from ``x0`` ``(n,)`` and the others'
+    positions ``(n_others, T, 2)`` [m] (column ``t`` of the symbol: every other's position at ``t + 1``)."""
+    o = np.asarray(others, float).reshape(pieces.n_others, pieces.T, 2)
+    return np.concatenate([np.asarray(x0, float), o.transpose(1, 0, 2).reshape(-1)])

@@ -1,9 +1,10 @@
 """Videos of goop episodes: MP4 (H.264 through imageio-ffmpeg) or GIF, chosen by the suffix.
 
 Videos play at the environment's real time rate, ``fps = 1 / dt`` (10 frames/s for dt = 0.1 s,
-``env.metadata["render_fps"]``). Files are written atomically: frames go to a temporary file in
-the same folder, renamed to the target when complete; on any failure the temporary file is
-removed and nothing is left behind.
+``env.metadata["render_fps"]``). Files are written atomically through
+:func:`goop_env.files.atomic_output`: frames go to a temporary file in the same folder, renamed
+to the target when complete; on any failure the temporary file is removed and nothing is left
+behind.
 
 - :class:`VideoWriter`: append frames one by one (MP4 streams to ffmpeg; GIF keeps them in
   memory, so keep GIFs short).
@@ -17,60 +18,22 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
 import numpy as np
 
+from goop_env.files import atomic_output, check_suffix
+
 __all__ = [
     "VIDEO_SUFFIXES",
     "VideoWriter",
-    "atomic_output",
-    "check_video_suffix",
-    "publish",
     "record_frames",
     "render_record_video",
     "write_video",
 ]
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
-
-
-def check_video_suffix(path: str | os.PathLike) -> str:
-    """The lower-case suffix of ``path`` if it is a supported video format, else ``ValueError``."""
-    suffix = Path(path).suffix.lower()
-    if suffix not in VIDEO_SUFFIXES:
-        raise ValueError(
-            f"unsupported video format {suffix or '(no suffix)'!r} in {str(path)!r}; expected one of {list(VIDEO_SUFFIXES)}"
-        )
-    return suffix
-
-
-@contextlib.contextmanager
-def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary path next to ``path`` (same suffix); rename it to ``path`` when the block
-    succeeds, remove it when the block raises. Creates missing parent folders."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        publish(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-
-
-def publish(tmp: str | os.PathLike, path: str | os.PathLike) -> None:
-    """Rename the finished temporary file ``tmp`` to ``path``, with the permissions a plain
-    ``open(path, "w")`` would have given it (``mkstemp`` makes files private)."""
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
-    os.replace(tmp, path)
 
 
 class VideoWriter:
@@ -81,21 +44,20 @@ class VideoWriter:
     """
 
     def __init__(self, path: str | os.PathLike, fps: float):
-        self.suffix = check_video_suffix(path)
+        self.suffix = check_suffix(path, "video", VIDEO_SUFFIXES)
         if not (isinstance(fps, (int, float)) and np.isfinite(fps) and fps > 0):
             raise ValueError(f"video fps must be a positive number, got {fps!r}")
         self.path, self.fps = Path(path), float(fps)
         self.frames = 0
         self._tmp: Path | None = None
+        self._output: contextlib.ExitStack | None = None
         self._writer: Any = None
         self._gif_frames: list[np.ndarray] = []
         self._shape: tuple[int, ...] | None = None
 
     def __enter__(self) -> "VideoWriter":
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{self.path.stem}.", suffix=f".tmp{self.suffix}", dir=self.path.parent)
-        os.close(fd)
-        self._tmp = Path(tmp)
+        self._output = contextlib.ExitStack()
+        self._tmp = self._output.enter_context(atomic_output(self.path))
         return self
 
     def append(self, frame: np.ndarray) -> None:
@@ -122,24 +84,20 @@ class VideoWriter:
         self.frames += 1
 
     def __exit__(self, exc_type, exc, tb) -> bool:
-        tmp, self._tmp = self._tmp, None
+        output, tmp = self._output, self._tmp
+        self._output = self._tmp = None
         if exc_type is not None:  # the caller failed: drop the partial video, re-raise
-            self._discard(tmp)
-            return False
-        try:
-            if self.frames == 0:
-                raise ValueError(f"no frames to write to {str(self.path)!r}")
-            self._finish(tmp)
-            publish(tmp, self.path)
-        except BaseException:
-            self._discard(tmp)
-            raise
+            self._close_writer()
+            return bool(output.__exit__(exc_type, exc, tb))
+        with output:  # publishes the video on a clean exit, removes the temporary file otherwise
+            try:
+                if self.frames == 0:
+                    raise ValueError(f"no frames to write to {str(self.path)!r}")
+                self._finish(tmp)
+            except BaseException:
+                self._close_writer()
+                raise
         return False
-
-    def _discard(self, tmp: Path) -> None:
-        self._close_writer()
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
 
     def _finish(self, tmp: Path) -> None:
         if self.suffix == ".gif":
@@ -194,7 +152,7 @@ def record_frames(record: Any, width: int = 960) -> Iterator[np.ndarray]:
 def render_record_video(record: Any, path: str | os.PathLike, progress: bool = False) -> int:
     """Render a video of ``record`` to ``path`` at ``1 / record.dt`` frames/s; returns the frame
     count."""
-    check_video_suffix(path)
+    check_suffix(path, "video", VIDEO_SUFFIXES)
     frames: Iterable[np.ndarray] = record_frames(record)
     if progress:
         from tqdm import tqdm

@@ -22,20 +22,13 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["FIGURE_SUFFIXES", "check_figure_suffix", "trajectory_figure", "save_trajectory_figure"]
+from goop_env.files import atomic_output, check_suffix
+from goop_env.preferences import colliding
+
+__all__ = ["FIGURE_SUFFIXES", "trajectory_figure", "save_trajectory_figure"]
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 MAX_PREDICTION_STAGES = 20  # predictions drawn per agent (evenly spread over the episode)
-
-
-def check_figure_suffix(path: str | os.PathLike) -> str:
-    """The lower-case suffix of ``path`` if it is a supported figure format, else ``ValueError``."""
-    suffix = Path(path).suffix.lower()
-    if suffix not in FIGURE_SUFFIXES:
-        raise ValueError(
-            f"unsupported figure format {suffix or '(no suffix)'!r} in {str(path)!r}; expected one of {list(FIGURE_SUFFIXES)}"
-        )
-    return suffix
 
 
 def trajectory_figure(record: Any):
@@ -117,9 +110,7 @@ def trajectory_figure(record: Any):
 
 def save_trajectory_figure(record: Any, path: str | os.PathLike, dpi: int = 110) -> Path:
     """Draw ``record`` and save it to ``path`` atomically (format by suffix: PNG, PDF, SVG)."""
-    from goop_env.video import atomic_output
-
-    suffix = check_figure_suffix(path)
+    suffix = check_suffix(path, "figure", FIGURE_SUFFIXES)
     fig = trajectory_figure(record)
     with atomic_output(path) as tmp:
         fig.savefig(tmp, format=suffix[1:], dpi=dpi)
@@ -158,12 +149,11 @@ def _draw_predictions(ax: Any, record: Any, colors: dict[str, tuple[float, ...]]
 
 
 def _mark_collisions(ax: Any, states: np.ndarray, radius: float) -> None:
-    positions = states[:, :, :2]
-    N = positions.shape[1]
-    for i, j in itertools.combinations(range(N), 2):
-        d = np.linalg.norm(positions[:, i] - positions[:, j], axis=1)
-        hits = np.flatnonzero(d < radius)
-        if len(hits):
-            k = hits[0]
-            mid = 0.5 * (positions[k, i] + positions[k, j])
-            ax.plot(*mid, "*", color="red", ms=16, mec="k", label="collision", zorder=5)
+    """A star at the first step with a collision (the environment's test), between the vehicles
+    in it."""
+    for positions in states[:, :, :2]:
+        hit = colliding(positions, radius)
+        if any(hit):
+            ax.plot(*positions[np.array(hit)].mean(axis=0), "*", color="red", ms=16, mec="k", label="collision",
+                    zorder=5)
+            return

@@ -1,4 +1,4 @@
-"""``goop train``: train one agent with Stable-Baselines3 while the others follow fixed policies.
+"""Training one agent with Stable-Baselines3 while the others follow fixed policies (``goop train``).
 
     goop train --scenario highway --agent ambulance --algo ppo --others scripted:yield \\
         --timesteps 200000 --output-folder models/ --seed 0 --perturb
@@ -19,120 +19,80 @@ separate environment. Written into ``--output-folder``:
 
 from __future__ import annotations
 
-import argparse
 import json
 import shlex
 import sys
 import tempfile
 import time
+from dataclasses import dataclass, field, fields
 from importlib import metadata
 from pathlib import Path
-from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
-__all__ = ["add_parser", "run", "resolve_scenario", "train", "TrainConfig", "command_line"]
+from goop.scenarios import resolve_scenario
+from goop_env.files import atomic_output, atomic_write_text
+
+__all__ = ["TrainConfig", "FLAGS", "train", "command_line"]
+
+
+def _flag(default: Any, text: str, parse: Callable[[str], Any] = str, replay: bool = True) -> Any:
+    """A :class:`TrainConfig` field that is also a ``goop train`` flag ``--field-name`` with help
+    ``text``, its value read by ``parse`` (a bool field is a switch); ``replay``: part of
+    :func:`command_line`."""
+    return field(default=default, metadata={"help": text, "parse": parse, "replay": replay})
 
 
 @dataclass
 class TrainConfig:
-    """What ``goop train`` trains (the CLI flags)."""
+    """What ``goop train`` trains: every field with metadata is a flag ``--field-name``."""
 
-    scenario: str = "highway"
-    agent: str = "ambulance"
-    algo: str = "ppo"
-    others: str = "scripted:yield"
-    timesteps: int = 100_000
-    output_folder: str = "models"
-    seed: int = 0
-    perturb: bool = False
-    n_envs: int | None = None  # None: 4 for PPO, 1 for SAC
-    eval_freq: int = 10_000  # [learner steps, summed over the envs]
-    eval_episodes: int = 5
-    progress_shaping: float = 0.0  # see goop_env.wrappers; 0: the environment's reward only
-    shaping_gamma: float = 1.0  # 1: pure progress term; the learner's gamma: policy-invariant
-    threads: int = 1  # torch threads
-    quiet: bool = False
+    scenario: str = _flag("highway", "built-in scenario name or TOML file")
+    agent: str = _flag("ambulance", "the learning agent")
+    algo: str = _flag("ppo", "ppo or sac")
+    others: str = _flag("scripted:yield", "policies of the other agents: one policy for all (scripted:yield) "
+                        "or AGENT=POLICY,...")
+    timesteps: int = _flag(100_000, "learner steps in total", int)
+    output_folder: str = _flag("models", "where <agent>_<algo>.zip and .json go")
+    seed: int = _flag(0, "seed of the model and the environments", int)
+    perturb: bool = _flag(False, "train on Monte Carlo variations of the initial states")
+    n_envs: int | None = _flag(None, "parallel environments (None: 4 for ppo, 1 for sac)", int)
+    eval_freq: int = _flag(10_000, "evaluate every N learner steps (summed over the environments)", int)
+    eval_episodes: int = _flag(5, "episodes per evaluation", int)
+    progress_shaping: float = _flag(0.0, "potential-based progress shaping per metre towards the goal, "
+                                    "training only (0: off, the environment's reward only)", float)
+    shaping_gamma: float = _flag(1.0, "discount of the shaping potential (1: the pure progress term; the "
+                                 "learner's gamma: policy-invariant; see goop_env.wrappers)", float)
+    threads: int = _flag(1, "torch threads (the machine is shared)", int, replay=False)
+    quiet: bool = _flag(False, "no progress bar or evaluation lines", replay=False)
     hyperparameters: dict[str, Any] = field(default_factory=dict)
 
 
-def add_parser(subparsers: Any) -> argparse.ArgumentParser:
-    p = subparsers.add_parser(
-        "train",
-        help="train one agent with Stable-Baselines3 (PPO or SAC), the others on fixed policies",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("--scenario", default="highway", help="built-in scenario name or TOML file (default: highway)")
-    p.add_argument("--agent", default="ambulance", help="the learning agent (default: ambulance)")
-    p.add_argument("--algo", default="ppo", help="ppo or sac (default: ppo)")
-    p.add_argument("--others", default="scripted:yield",
-                   help="policies of the other agents: one policy for all (scripted:yield) or AGENT=POLICY,... (default: scripted:yield)")
-    p.add_argument("--timesteps", type=int, default=100_000, help="learner steps in total (default: 100000)")
-    p.add_argument("--output-folder", default="models", help="where <agent>_<algo>.zip and .json go (default: models)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the model and the environments (default: 0)")
-    p.add_argument("--perturb", action="store_true", help="train on Monte Carlo variations of the initial states")
-    p.add_argument("--n-envs", type=int, default=None, help="parallel environments (default: 4 for ppo, 1 for sac)")
-    p.add_argument("--eval-freq", type=int, default=10_000, help="evaluate every N learner steps (default: 10000)")
-    p.add_argument("--eval-episodes", type=int, default=5, help="episodes per evaluation (default: 5)")
-    p.add_argument("--progress-shaping", type=float, default=0.0,
-                   help="potential-based progress shaping per metre towards the goal, training only (default: 0, off)")
-    p.add_argument("--shaping-gamma", type=float, default=1.0,
-                   help="discount of the shaping potential (default: 1, the pure progress term; see goop_env.wrappers)")
-    p.add_argument("--threads", type=int, default=1, help="torch threads (default: 1; the machine is shared)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar or evaluation lines")
-    p.set_defaults(run=run)
-    return p
-
-
-def run(args: argparse.Namespace) -> int:
-    config = TrainConfig(
-        scenario=args.scenario, agent=args.agent, algo=args.algo, others=args.others, timesteps=args.timesteps,
-        output_folder=args.output_folder, seed=args.seed, perturb=args.perturb, n_envs=args.n_envs,
-        eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
-        progress_shaping=args.progress_shaping, shaping_gamma=args.shaping_gamma, threads=args.threads, quiet=args.quiet,
-    )
-    model_path, _ = train(config)
-    if not config.quiet:
-        print(f"saved {model_path} and {model_path.with_suffix('.json')}")
-    return 0
-
-
-def resolve_scenario(text: str):
-    """A built-in scenario by name, or a scenario TOML file by path."""
-    from goop_env.scenarios import SCENARIOS, get_scenario, load_scenario
-
-    if text in SCENARIOS:
-        return get_scenario(text)
-    if Path(text).suffix == ".toml" or Path(text).is_file():
-        return load_scenario(text)
-    raise ValueError(f"unknown scenario {text!r}; expected one of {sorted(SCENARIOS)} or a .toml file")
+FLAGS = [f for f in fields(TrainConfig) if f.metadata]  # the fields that are goop train flags
 
 
 def command_line(config: TrainConfig) -> str:
     """The ``goop train`` command that reproduces ``config``."""
-    parts = ["goop", "train", "--scenario", config.scenario, "--agent", config.agent, "--algo", config.algo,
-             "--others", config.others, "--timesteps", str(config.timesteps), "--output-folder", config.output_folder,
-             "--seed", str(config.seed), "--eval-freq", str(config.eval_freq), "--eval-episodes", str(config.eval_episodes)]
-    if config.n_envs is not None:
-        parts += ["--n-envs", str(config.n_envs)]
-    if config.perturb:
-        parts.append("--perturb")
-    if config.progress_shaping:
-        parts += ["--progress-shaping", repr(config.progress_shaping)]
-        if config.shaping_gamma != 1.0:
-            parts += ["--shaping-gamma", repr(config.shaping_gamma)]
+    parts = ["goop", "train"]
+    for f in FLAGS:
+        value = getattr(config, f.name)
+        if not f.metadata["replay"] or value is None or value is False:
+            continue
+        parts.append("--" + f.name.replace("_", "-"))
+        if value is not True:
+            parts.append(repr(value) if isinstance(value, float) else str(value))
     return shlex.join(parts)
 
 
 def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     """Train as ``config`` says; return the saved model's path and its config dict."""
+    from agents.base import others_from
     from agents.learned import ALGOS, config_path
+    from goop_env.wrappers import SingleAgentEnv
 
     _validate(config, ALGOS)
     scenario = resolve_scenario(config.scenario)
-    from goop_env.wrappers import SingleAgentEnv
-
-    probe = SingleAgentEnv(scenario, config.agent, config.others)  # bad agents or policies fail here, early
+    others = others_from(config.others, config.agent)
+    probe = SingleAgentEnv(scenario, config.agent, others)  # bad agents or policies fail here, early
     folder = Path(config.output_folder)
     folder.mkdir(parents=True, exist_ok=True)
     model_path = folder / f"{config.agent}_{config.algo}.zip"
@@ -151,7 +111,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
 
     def make(shaping: float):
         def build():
-            return Monitor(SingleAgentEnv(scenario, config.agent, config.others, perturb=config.perturb,
+            return Monitor(SingleAgentEnv(scenario, config.agent, others, perturb=config.perturb,
                                           progress_shaping=shaping, shaping_gamma=config.shaping_gamma))
         return build
 
@@ -192,7 +152,8 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     start = time.perf_counter()
     model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks))
     wall = time.perf_counter() - start
-    model.save(str(model_path))
+    with atomic_output(model_path) as tmp:
+        model.save(str(tmp))
     # PPO may update once more after the last periodic evaluation: evaluate the saved model too
     sync_envs_normalization(venv, eval_env)
     rewards, lengths = evaluate_policy(model, eval_env, n_eval_episodes=config.eval_episodes, deterministic=True,
@@ -230,7 +191,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         "command": command_line(config),
         "argv": list(sys.argv),
     }
-    config_path(model_path).write_text(json.dumps(data, indent=2) + "\n")
+    atomic_write_text(config_path(model_path), json.dumps(data, indent=2) + "\n")
     venv.close()
     eval_env.close()
     logdir.cleanup()

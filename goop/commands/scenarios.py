@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
 
 def scenario_table(scenarios: Any) -> str:
     """A text table of ``scenarios`` (an iterable of :class:`~goop_env.scenarios.Scenario`)."""
-    from goop_env.commands.common import format_table
+    from goop.commands.common import format_table
 
     rows = []
     for s in scenarios:

@@ -8,24 +8,23 @@ atomically, so a bad path costs no solve time and an interrupted run leaves no h
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from goop_env.cli import UsageError
-from goop_env.commands.common import (
+from goop.cli import UsageError
+from goop.commands.common import (
     RECORD_SUFFIXES,
+    add_planner_flags,
+    add_render_flags,
+    add_verbosity_flags,
     check_output_path,
-    nonnegative_float,
     positive_int,
+    show_progress,
     summary_text,
 )
 
-__all__ = ["add_parser", "run", "PADDINGS"]
-
-PADDINGS = ("null", "repeat")  # agents.lexibr.ibr.PADDINGS (not imported here: it loads CasADi)
-SOLVERS = ("fatrop", "ipopt", "sqp")  # agents.lexibr.problem.SOLVERS
+__all__ = ["add_parser", "run"]
 
 EXAMPLES = """examples:
   goop rollout --scenario highway --policy all=lexibr --seed 0 \\
@@ -64,24 +63,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     game.add_argument("-n", "--n-steps", type=positive_int, metavar="N",
                       help="stop after at most N steps (default: the scenario's game length T_g)")
     planner = p.add_argument_group("planner options (None = the scenario's / planner's defaults)")
-    planner.add_argument("--T", type=positive_int, metavar="STEPS", help="planning horizon T [steps]")
-    planner.add_argument("--turn-length", type=positive_int, metavar="STEPS",
-                         help="turn length T_l [steps]: re-plan every T_l steps")
-    planner.add_argument("--L", type=positive_int, metavar="ITERATIONS", help="maximum IBR iterations per stage")
-    planner.add_argument("--epsilon", type=nonnegative_float, metavar="TOL",
-                         help="IBR convergence tolerance on the change between iterations")
-    planner.add_argument("--padding", choices=PADDINGS, help="how the shifted predictions are padded: null action or the last action repeated")
-    planner.add_argument("--solver", choices=SOLVERS, help="NLP solver of the planner's levels (default: fatrop)")
+    add_planner_flags(planner)
     out = p.add_argument_group("outputs")
-    out.add_argument("--video", metavar="PATH", help="video file, .mp4 (H.264) or .gif")
-    out.add_argument("--plot", metavar="PATH", help="trajectory figure, .png (or .pdf, .svg)")
+    add_render_flags(out)
     out.add_argument("--record", metavar="PATH", help="episode record, .json (see 'goop replay')")
     out.add_argument("--output-folder", metavar="DIR",
                      help="write every output not given explicitly to DIR/<scenario>-seed<seed>.{mp4,png,json}")
     out.add_argument("--no-render", action="store_true", help="no video (with --output-folder: only figure and record)")
-    verbosity = out.add_mutually_exclusive_group()
-    verbosity.add_argument("--progress", action="store_true", help="show a progress bar (default: when on a terminal)")
-    verbosity.add_argument("--quiet", action="store_true", help="no progress bar and no 'wrote ...' lines")
+    add_verbosity_flags(out)
     p.set_defaults(run=run)
     return p
 
@@ -97,9 +86,9 @@ def run(args: argparse.Namespace) -> int:
     env = GoopEnv(scenario, render_mode="rgb_array" if outputs["video"] else None, perturb=args.perturb,
                   max_cycles=n_steps)
     policies, names = _policies(env, args)
-    progress = _progress(args)
+    progress = show_progress(args)
 
-    from goop_env.video import VideoWriter
+    from goop.video import VideoWriter
 
     video_time = [0.0]  # [s] drawing and encoding frames, inside the episode's wall time
     start = time.perf_counter()
@@ -124,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
         record.save(outputs["record"])
         written.append(f"wrote {outputs['record']}")
     if outputs["plot"]:
-        from goop_env.figures import save_trajectory_figure
+        from goop.figures import save_trajectory_figure
 
         save_trajectory_figure(record, outputs["plot"])
         written.append(f"wrote {outputs['plot']}")
@@ -136,8 +125,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _outputs(args: argparse.Namespace, scenario_name: str) -> dict[str, Path | None]:
     """The output paths (explicit, or defaults in --output-folder), all checked before running."""
-    from goop_env.figures import FIGURE_SUFFIXES
-    from goop_env.video import VIDEO_SUFFIXES
+    from goop.figures import FIGURE_SUFFIXES
+    from goop.video import VIDEO_SUFFIXES
 
     if args.no_render and args.video:
         raise UsageError(f"--no-render and --video {args.video!r} contradict each other; drop one")
@@ -169,12 +158,6 @@ def _policies(env: Any, args: argparse.Namespace) -> tuple[dict[str, Any], dict[
         if kind not in POLICY_KINDS:
             raise UsageError(f"unknown policy {spec!r} for agent {agent!r}; expected one of {sorted(POLICY_KINDS)}"
                              " (with an option as KIND:OPTION, e.g. scripted:yield)")
-    policies = make_policies(env, assignments, T=args.T, T_l=args.turn_length, L=args.L, epsilon=args.epsilon,
+    policies = make_policies(env, assignments, T=args.T, T_l=args.T_l, L=args.L, epsilon=args.epsilon,
                              padding=args.padding, solver=args.solver)
     return policies, dict(assignments)
-
-
-def _progress(args: argparse.Namespace) -> bool:
-    if args.quiet:
-        return False
-    return bool(args.progress or sys.stderr.isatty())

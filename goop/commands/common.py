@@ -1,5 +1,6 @@
-"""Helpers shared by the ``goop`` subcommands: argument types, output-path checks, text tables and
-the episode summary."""
+"""Helpers shared by the ``goop`` subcommands: argument types, the planner flags (declared once,
+used by ``rollout``, ``evaluate`` and ``benchmark``), output-path checks, text tables and the
+episode summary."""
 
 from __future__ import annotations
 
@@ -7,19 +8,30 @@ import argparse
 import math
 import os
 import statistics
+import sys
 import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from goop_env.cli import UsageError
+from agents.receding import PADDINGS, SOLVERS
+from goop.cli import UsageError
+from goop_env.files import check_suffix
 
 __all__ = [
     "positive_int",
     "nonnegative_float",
+    "PLANNER_FLAGS",
+    "add_planner_flags",
+    "planner_argv",
+    "add_render_flags",
+    "add_verbosity_flags",
+    "show_progress",
     "check_output_path",
     "format_table",
     "summary_text",
     "RECORD_SUFFIXES",
+    "PADDINGS",
+    "SOLVERS",
 ]
 
 RECORD_SUFFIXES = (".json",)
@@ -47,16 +59,70 @@ def nonnegative_float(text: str) -> float:
     return value
 
 
+# The planner flags: destination -> (flag, argparse keywords). The help texts name the paper's
+# symbols; a command picks the flags it needs with add_planner_flags.
+PLANNER_FLAGS: dict[str, tuple[str, dict[str, Any]]] = {
+    "T": ("--T", dict(type=positive_int, metavar="STEPS", help="planning horizon T [steps]")),
+    "T_l": ("--turn-length", dict(type=positive_int, metavar="STEPS",
+                                  help="turn length T_l [steps]: re-plan every T_l steps")),
+    "T_g": ("--game-length", dict(type=positive_int, metavar="STEPS", help="game length T_g [steps]")),
+    "L": ("--L", dict(type=positive_int, metavar="ITERATIONS", help="maximum IBR iterations L per stage")),
+    "epsilon": ("--epsilon", dict(type=nonnegative_float, metavar="TOL",
+                                  help="IBR convergence tolerance epsilon on the change between iterations")),
+    "padding": ("--padding", dict(choices=PADDINGS, help="how the shifted predictions are padded: "
+                                  "the null action or the last action repeated")),
+    "solver": ("--solver", dict(choices=SOLVERS, help="NLP solver of the planner's levels (default: fatrop)")),
+}
+
+
+def add_planner_flags(parser: Any, names: Sequence[str] = ("T", "T_l", "L", "epsilon", "padding", "solver"),
+                      **overrides: dict[str, Any]) -> None:
+    """Add the planner flags ``names`` (keys of :data:`PLANNER_FLAGS`) to ``parser`` (a parser or
+    an argument group), each stored under its key. ``overrides[name]`` changes keywords of one
+    flag (``nargs``, ``default``, ``dest``, ...); its ``note`` is appended to the help text."""
+    for name in names:
+        flag, keywords = PLANNER_FLAGS[name]
+        keywords = {"dest": name, "default": None, **keywords, **overrides.get(name, {})}
+        note = keywords.pop("note", None)
+        if note:
+            keywords["help"] = f"{keywords['help']} ({note})"
+        parser.add_argument(flag, **keywords)
+
+
+def planner_argv(args: argparse.Namespace, names: Sequence[str]) -> list[str]:
+    """The planner flags of ``names`` that reproduce ``args`` (those not ``None``)."""
+    out: list[str] = []
+    for name in names:
+        value = getattr(args, name, None)
+        if value is not None:
+            out += [PLANNER_FLAGS[name][0], str(value)]
+    return out
+
+
+def add_render_flags(parser: Any) -> None:
+    """``--video PATH`` and ``--plot PATH``, the outputs ``rollout`` and ``replay`` draw."""
+    parser.add_argument("--video", metavar="PATH", help="video file, .mp4 (H.264) or .gif")
+    parser.add_argument("--plot", metavar="PATH", help="trajectory figure, .png (or .pdf, .svg)")
+
+
+def add_verbosity_flags(parser: Any) -> None:
+    """``--progress`` or ``--quiet`` (see :func:`show_progress`)."""
+    verbosity = parser.add_mutually_exclusive_group()
+    verbosity.add_argument("--progress", action="store_true", help="show a progress bar (default: when on a terminal)")
+    verbosity.add_argument("--quiet", action="store_true", help="no progress bar and no 'wrote ...' lines")
+
+
+def show_progress(args: argparse.Namespace) -> bool:
+    """Whether to show a progress bar: ``--progress``, or on a terminal unless ``--quiet``."""
+    return not args.quiet and bool(args.progress or sys.stderr.isatty())
+
+
 def check_output_path(path: str | os.PathLike, what: str, suffixes: Sequence[str]) -> Path:
     """Check, before any work is done, that ``path`` can be written as a ``what`` file: its suffix
     is one of ``suffixes``, it is not a folder, and its folder (or the nearest existing parent, the
-    rest is created when writing) accepts a new file. Raises :class:`UsageError`."""
+    rest is created when writing) accepts a new file. Raises ``ValueError``."""
     path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in suffixes:
-        raise UsageError(
-            f"unsupported {what} format {suffix or '(no suffix)'!r} in {str(path)!r}; expected one of {list(suffixes)}"
-        )
+    check_suffix(path, what, suffixes)
     if path.is_dir():
         raise UsageError(f"{what} path {str(path)!r} is a folder, expected a file name")
     parent = path.parent

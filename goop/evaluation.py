@@ -1,11 +1,13 @@
-"""``goop evaluate``: teams of policies on the same seeded episodes, compared in one table.
+"""Teams of policies on the same seeded episodes, compared in one table (``goop evaluate``).
 
     goop evaluate --scenario highway --episodes 20 --perturb --output-folder out/eval \\
         --policies "planner=all=lexibr;learned=ambulance=sb3:models/ambulance_ppo.zip,car_0=scripted:yield,car_1=scripted:lane"
 
 A *team* is ``NAME=ASSIGNMENTS`` (the assignments as ``goop rollout --policy`` takes them); teams
 are separated by ``;``. Episode ``i`` of every team uses seed ``--seed + i`` (the same Monte Carlo
-variation with ``--perturb``), played by :func:`goop_env.rollout.rollout`.
+variation with ``--perturb``), played by :func:`goop_env.rollout.rollout`. "Goal reached" and
+the time to goal are the environment's (the first step whose segment passes within the goal
+tolerance, ``record.goal_step``).
 
 Written into ``--output-folder``:
 
@@ -27,21 +29,20 @@ The Markdown table is also printed.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import functools
+import io
 import json
 import math
-import os
 import re
-import shlex
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-__all__ = ["add_parser", "run", "parse_teams", "Team", "evaluate", "summarise", "scorecard"]
+from goop.results import ResultsCSV
+
+__all__ = ["Team", "parse_teams", "evaluate", "summarize", "scorecard", "summary_csv"]
 
 RTOL, ATOL = 0.01, 1e-6  # tie tolerance of the lexicographic scorecard
 _TEAM_NAME = re.compile(r"^[A-Za-z0-9_.+-]+$")
@@ -57,54 +58,6 @@ class Team:
     @property
     def spec(self) -> str:
         return ",".join(f"{a}={p}" for a, p in self.assignments.items())
-
-
-def add_parser(subparsers: Any) -> argparse.ArgumentParser:
-    p = subparsers.add_parser(
-        "evaluate",
-        help="compare teams of policies on the same seeded episodes (Markdown and CSV table)",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("--scenario", default="highway", help="built-in scenario name or TOML file (default: highway)")
-    p.add_argument("--policies", required=True, help='teams: "NAME=AGENT=POLICY,...;NAME=all=POLICY"')
-    p.add_argument("--episodes", type=int, default=20, help="episodes per team (default: 20)")
-    p.add_argument("--seed", type=int, default=0, help="seed of episode 0; episode i uses seed + i (default: 0)")
-    p.add_argument("--perturb", action="store_true", help="Monte Carlo variations of the initial states")
-    p.add_argument("--output-folder", default="out/eval", help="where episodes.csv and summary.{md,csv} go")
-    p.add_argument("--overwrite", action="store_true", help="start afresh instead of resuming episodes.csv")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.add_argument("--T", type=int, default=None, help="planner horizon [steps] (default: the scenario's)")
-    p.add_argument("--turn-length", "--T_l", dest="T_l", type=int, default=None, help="planner turn length [steps]")
-    p.add_argument("--L", type=int, default=None, help="planner IBR iterations per stage")
-    p.add_argument("--epsilon", type=float, default=None, help="planner IBR convergence threshold")
-    p.add_argument("--padding", default=None, help="planner prediction padding: null or last")
-    p.set_defaults(run=run)
-    return p
-
-
-def run(args: argparse.Namespace) -> int:
-    from agents.training import resolve_scenario
-
-    if args.episodes < 1:
-        raise ValueError(f"--episodes must be a positive integer, got {args.episodes!r}")
-    scenario = resolve_scenario(args.scenario)
-    teams = parse_teams(args.policies, scenario.agents)
-    options = {k: getattr(args, k) for k in ("T", "T_l", "L", "epsilon", "padding")}
-    if any(spec.startswith("sb3") for t in teams for spec in t.assignments.values()):
-        import torch
-
-        torch.set_num_threads(1)  # small policy networks; the machine is shared
-    rows = evaluate(scenario, teams, episodes=args.episodes, seed=args.seed, perturb=args.perturb,
-                    folder=Path(args.output_folder), overwrite=args.overwrite, progress=not args.quiet,
-                    policy_options=options, scenario_label=args.scenario)
-    command = "goop evaluate " + shlex.join(_argv_of(args))
-    markdown, table = summarise(rows, teams, scenario, command=command)
-    folder = Path(args.output_folder)
-    _atomic_write(folder / "summary.md", markdown)
-    _atomic_write(folder / "summary.csv", _csv_text(table))
-    print(markdown)
-    return 0
 
 
 def parse_teams(text: str, agents: Sequence[str]) -> list[Team]:
@@ -146,13 +99,11 @@ def evaluate(
     from goop_env.env import GoopEnv
     from goop_env.rollout import rollout
 
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / "episodes.csv"
     label = scenario_label or scenario.name
-    fields = _fields(scenario)
-    done = {} if overwrite else _read_done(path, fields)
-    if overwrite and path.exists():
-        path.unlink()
+    results = ResultsCSV(Path(folder) / "episodes.csv", _fields(scenario), _row_key)
+    if overwrite and results.path.exists():
+        results.path.unlink()
+    done = results.resume()
     seeds = [seed + i for i in range(episodes)]
     options = {k: v for k, v in dict(policy_options or {}).items() if v is not None}
     spec = {team.name: team.spec + (" " + json.dumps(options, sort_keys=True) if options else "") for team in teams}
@@ -164,12 +115,7 @@ def evaluate(
         from tqdm import tqdm
 
         bar = tqdm(total=len(todo), desc="evaluate", unit="episode")
-    new_file = not path.exists()
-    with open(path, "a", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=fields)
-        if new_file:
-            writer.writeheader()
-            f.flush()
+    with results.appender() as append:
         for i, s, team in todo:
             if team.name not in built:
                 env = GoopEnv(scenario, perturb=perturb)
@@ -181,11 +127,10 @@ def evaluate(
             start = time.perf_counter()
             record = rollout(env, policies, seed=s, perturb=perturb, policy_names=team.assignments, on_step=clock.on_step)
             wall = time.perf_counter() - start
-            row = _row(env, record, team, label, perturb, i, s, clock, wall)
+            row = _row(scenario, record, team, label, perturb, i, s, clock, wall)
             row["policies"] = spec[team.name]  # with the planner options, if any
-            writer.writerow(row)
-            f.flush()
-            done[_key(team.name, spec[team.name], label, perturb, s)] = row
+            append(row)
+            done[_row_key(row)] = row
             if bar is not None:
                 bar.update(1)
     if bar is not None:
@@ -193,7 +138,7 @@ def evaluate(
     return [done[_key(t.name, spec[t.name], label, perturb, s)] for s in seeds for t in teams]
 
 
-def summarise(rows: Sequence[Mapping[str, Any]], teams: Sequence[Team], scenario: Any,
+def summarize(rows: Sequence[Mapping[str, Any]], teams: Sequence[Team], scenario: Any,
               command: str | None = None) -> tuple[str, list[dict[str, Any]]]:
     """The comparison table (Markdown text, and rows for ``summary.csv``) and the scorecard."""
     agents = scenario.agents
@@ -268,6 +213,15 @@ def scorecard(table: Sequence[Mapping[str, Any]], scenario: Any) -> dict[str, tu
     return out
 
 
+def summary_csv(table: Sequence[Mapping[str, Any]]) -> str:
+    """The rows of :func:`summarize`'s table as CSV text (``summary.csv``)."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(table[0]) if table else ["team"])
+    writer.writeheader()
+    writer.writerows(table)
+    return buffer.getvalue()
+
+
 # -- helpers --------------------------------------------------------------------------------
 
 
@@ -318,27 +272,17 @@ def _fields(scenario: Any) -> list[str]:
     return fields + ["decide_ms_mean", "decide_ms_max", "fallbacks", "wall_time"]
 
 
-def _key(team: str, spec: str, scenario: str, perturb: bool, seed: int) -> tuple:
-    return (team, spec, scenario, str(bool(perturb)), str(seed))
+def _key(team: str, spec: str, scenario: str, perturb: Any, seed: Any) -> tuple[str, ...]:
+    """An episode's identity: team name, assignments with planner options, scenario, perturb, seed."""
+    return (str(team), str(spec), str(scenario), str(perturb), str(seed))
 
 
-def _read_done(path: Path, fields: list[str]) -> dict[tuple, dict[str, Any]]:
-    if not path.exists():
-        return {}
-    with open(path, newline="") as f:
-        reader = csv.DictReader(f)
-        if reader.fieldnames != fields:
-            raise ValueError(f"{str(path)!r} has other columns than this evaluation writes (another scenario?); "
-                             "use --overwrite or another --output-folder")
-        return {_key(r["team"], r["policies"], r["scenario"], r["perturb"] == "True", int(r["seed"])): r
-                for r in reader}
+def _row_key(row: Mapping[str, Any]) -> tuple[str, ...]:
+    return _key(row["team"], row["policies"], row["scenario"], row["perturb"], row["seed"])
 
 
-def _row(env: Any, record: Any, team: Team, label: str, perturb: bool, episode: int, seed: int,
+def _row(scenario: Any, record: Any, team: Team, label: str, perturb: bool, episode: int, seed: int,
          clock: _Clock, wall: float) -> dict[str, Any]:
-    import numpy as np
-
-    scenario = env.scenario
     row: dict[str, Any] = {
         "team": team.name, "policies": team.spec, "scenario": label, "perturb": str(bool(perturb)),
         "episode": episode, "seed": seed, "variation": _variation(record.states[0]), "steps": record.steps,
@@ -346,18 +290,12 @@ def _row(env: Any, record: Any, team: Team, label: str, perturb: bool, episode: 
     }
     for a in record.agents:
         row[f"{a}_goal_reached"] = int(record.goal_reached[a])
-    amb = _ambulance(scenario)
     row["ambulance_time_to_goal"], row["ambulance_min_goal_distance"] = "", ""
+    amb = _ambulance(scenario)
     if amb:
-        i = record.agents.index(amb)
-        player = scenario.player(amb)
-        tol = next((o.params["tolerance"] for o in player.preference.objectives if o.name == "reach_goal"), 1.0)
-        states = record.states_array[:, i, :]
-        positions = np.array([[float(c) for c in env.model.position(x)] for x in states])
-        distance = np.hypot(positions[:, 0] - player.goal[0], positions[:, 1] - player.goal[1])
-        reached = np.flatnonzero(distance <= tol)
-        row["ambulance_time_to_goal"] = f"{reached[0] * record.dt:.3f}" if reached.size else ""
-        row["ambulance_min_goal_distance"] = f"{float(distance.min()):.3f}"
+        step = record.goal_step.get(amb)
+        row["ambulance_time_to_goal"] = "" if step is None else f"{step * record.dt:.3f}"
+        row["ambulance_min_goal_distance"] = f"{float(record.min_goal_distance[amb]):.3f}"
     for a, totals in record.total_violations().items():
         for k, (name, v) in enumerate(zip(record.preferences[a], totals), 1):
             row[f"{a}_L{k}_{name}"] = f"{v:.6g}"
@@ -411,36 +349,6 @@ def _mean(values: Any) -> float:
 
 def _fmt(value: float, digits: int) -> str:
     return "–" if value is None or (isinstance(value, float) and math.isnan(value)) else f"{value:.{digits}f}"
-
-
-def _csv_text(table: Sequence[Mapping[str, Any]]) -> str:
-    import io
-
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(table[0]) if table else ["team"])
-    writer.writeheader()
-    writer.writerows(table)
-    return buffer.getvalue()
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
-def _argv_of(args: argparse.Namespace) -> list[str]:
-    """The evaluate flags that reproduce ``args``."""
-    out = ["--scenario", args.scenario, "--policies", args.policies, "--episodes", str(args.episodes),
-           "--seed", str(args.seed), "--output-folder", args.output_folder]
-    if args.perturb:
-        out.append("--perturb")
-    for name, flag in (("T", "--T"), ("T_l", "--turn-length"), ("L", "--L"), ("epsilon", "--epsilon"), ("padding", "--padding")):
-        if getattr(args, name) is not None:
-            out += [flag, str(getattr(args, name))]
-    return out
 
 
 def _fmt_g(value: float) -> str:

@@ -23,12 +23,12 @@ __all__ = ["COMMANDS", "GoopArgumentParser", "UsageError", "main", "build_parser
 
 # command name -> module providing add_parser(subparsers)
 COMMANDS: dict[str, str] = {
-    "scenarios": "goop_env.commands.scenarios",
-    "rollout": "goop_env.commands.rollout",
-    "replay": "goop_env.commands.replay",
-    "benchmark": "agents.benchmark",
-    "train": "agents.training",
-    "evaluate": "agents.evaluation",
+    "scenarios": "goop.commands.scenarios",
+    "rollout": "goop.commands.rollout",
+    "replay": "goop.commands.replay",
+    "benchmark": "goop.commands.benchmark",
+    "train": "goop.commands.train",
+    "evaluate": "goop.commands.evaluate",
 }
 
 
@@ -57,6 +57,7 @@ class GoopArgumentParser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``goop`` parser with every subcommand of :data:`COMMANDS`."""
     parser = GoopArgumentParser(
         prog="goop",
         description="goop: games of ordered preference on the road (ambulance and cars).",
@@ -64,18 +65,13 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, module in COMMANDS.items():
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as err:  # a command whose module is not there yet
-            if err.name and module.startswith(err.name):
-                continue
-            raise
-        mod.add_parser(sub)
+    for module in COMMANDS.values():
+        importlib.import_module(module).add_parser(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``goop`` command with ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

@@ -4,11 +4,10 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from typing import Any
 
-from goop_env.cli import UsageError
-from goop_env.commands.common import check_output_path, summary_text
+from goop.cli import UsageError
+from goop.commands.common import add_render_flags, add_verbosity_flags, check_output_path, show_progress, summary_text
 
 __all__ = ["add_parser", "run"]
 
@@ -29,19 +28,16 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("record", metavar="RECORD", help="a record written by 'goop rollout --record PATH.json'")
-    p.add_argument("--video", metavar="PATH", help="video file, .mp4 (H.264) or .gif")
-    p.add_argument("--plot", metavar="PATH", help="trajectory figure, .png (or .pdf, .svg)")
-    verbosity = p.add_mutually_exclusive_group()
-    verbosity.add_argument("--progress", action="store_true", help="show a progress bar (default: when on a terminal)")
-    verbosity.add_argument("--quiet", action="store_true", help="no progress bar and no 'wrote ...' lines")
+    add_render_flags(p)
+    add_verbosity_flags(p)
     p.set_defaults(run=run)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
-    from goop_env.figures import FIGURE_SUFFIXES, save_trajectory_figure
+    from goop.figures import FIGURE_SUFFIXES, save_trajectory_figure
     from goop_env.rollout import RolloutRecord
-    from goop_env.video import VIDEO_SUFFIXES, render_record_video
+    from goop.video import VIDEO_SUFFIXES, render_record_video
 
     if not args.video and not args.plot:
         raise UsageError("nothing to do: give --video PATH (.mp4/.gif) and/or --plot PATH (.png)")
@@ -52,8 +48,7 @@ def run(args: argparse.Namespace) -> int:
     record = RolloutRecord.load(args.record)
     written = []
     if video is not None:
-        progress = not args.quiet and (args.progress or sys.stderr.isatty())
-        frames = render_record_video(record, video, progress=progress)
+        frames = render_record_video(record, video, progress=show_progress(args))
         written.append(f"wrote {video} ({frames} frames at {1.0 / float(record.dt):g} frames/s)")
     if plot is not None:
         save_trajectory_figure(record, plot)

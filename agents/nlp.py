@@ -1,0 +1,332 @@
+"""One builder for the planners' parametric NLPs (CasADi ``nlpsol``), stage by stage.
+
+A problem is a sequence of stages ``t = 0 .. N``. Each stage holds *state* variables and
+*control* variables (the last stage only states), its *gap-closing* rows (the dynamics from stage
+``t`` to ``t + 1``, ``= 0``, as many as stage ``t + 1`` has states) and its *path* constraints
+``low <= g_t <= high``. :meth:`StageNLP.build` packs them stage-major, which is the layout
+fatrop expects::
+
+    w = [states_0, controls_0, states_1, controls_1, ..., states_N]
+    g = [gaps_0, path_0, gaps_1, path_1, ..., path_N]
+
+and returns a :class:`CompiledNLP`: the ``nlpsol``, the bound arrays, the index maps (name ->
+indices, one row per stage the name occurs in) and, for fatrop, the structure
+(``N``, ``nx``, ``nu``, ``ng``) derived from the stage layout. A problem without stages (the
+coupled baseline) is a single stage ``N = 0``.
+
+Options have one rule: :func:`default_solver_options` of the solver, then the structure, then
+the caller's options, merged in that order, nested dicts merged key by key (:func:`merge_options`).
+
+:func:`call_solver` is the one place a solver is called: warm starts, wall time, and a solver
+failure (CasADi's ``RuntimeError`` inside the call) reported in the result, never raised.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, Mapping
+
+import casadi as ca
+import numpy as np
+
+from agents.receding import SOLVERS
+
+__all__ = [
+    "StageNLP",
+    "CompiledNLP",
+    "SolverCall",
+    "call_solver",
+    "default_solver_options",
+    "merge_options",
+]
+
+
+def default_solver_options(solver: str) -> dict[str, Any]:
+    """Options tuned for these small, warm-started problems. Every level is scaled to O(1)
+    (see :class:`agents.lexibr.problem.LevelProblem`); fatrop stops at 1e-4 (below the
+    lexicographic tolerance, 1e-3 relative; feasibility is checked numerically afterwards
+    anyway), ~10 % faster than 1e-6. IPOPT keeps 1e-6: at 1e-4 the closed-loop city rollout of
+    Result 1 changes qualitatively."""
+    if solver == "ipopt":
+        return {
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.max_iter": 200,
+            "ipopt.tol": 1e-6,
+            "ipopt.acceptable_tol": 1e-4,
+            "ipopt.acceptable_iter": 5,
+            "ipopt.acceptable_constr_viol_tol": 1e-6,
+            "ipopt.mu_strategy": "adaptive",
+        }
+    if solver == "fatrop":
+        return {
+            "print_time": False,
+            "fatrop": {"print_level": 0, "max_iter": 200, "tol": 1e-4},
+        }
+    if solver == "sqp":
+        return {
+            "print_time": False,
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+            "qpsol": "qrqp",
+            "qpsol_options": {"print_iter": False, "print_header": False, "print_info": False, "error_on_fail": False},
+            "max_iter": 50,
+            "convexify_strategy": "regularize",
+        }
+    raise ValueError(f"unknown solver {solver!r}; expected one of {SOLVERS}")
+
+
+def merge_options(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
+    """The option dicts ``layers`` merged left to right (later wins); a key whose value is a
+    dict in both is merged recursively, so ``{"fatrop": {"max_iter": 1}}`` keeps the other
+    fatrop defaults."""
+    merged: dict[str, Any] = {}
+    for layer in layers:
+        for key, value in (layer or {}).items():
+            if isinstance(value, Mapping) and isinstance(merged.get(key), Mapping):
+                merged[key] = merge_options(merged[key], value)
+            else:
+                merged[key] = dict(value) if isinstance(value, Mapping) else value
+    return merged
+
+
+class StageNLP:
+    """A parametric NLP assembled stage by stage over stages ``0 .. N`` (see the module doc).
+
+    Variables and constraints are given with CasADi SX column vectors; bounds are scalars or
+    arrays of the vector's size. A name given to several stages yields one index row per stage
+    (all of the same size)."""
+
+    def __init__(self, N: int = 0):
+        if not isinstance(N, int) or N < 0:
+            raise ValueError(f"the number of stages N must be an integer >= 0, got {N!r}")
+        self.N = N
+        self._states: list[list[_Block]] = [[] for _ in range(N + 1)]
+        self._controls: list[list[_Block]] = [[] for _ in range(N + 1)]
+        self._gaps: list[list[_Block]] = [[] for _ in range(N + 1)]
+        self._paths: list[list[_Block]] = [[] for _ in range(N + 1)]
+
+    def state(self, name: str, sym: Any, low: Any = -np.inf, high: Any = np.inf, *, stage: int = 0) -> None:
+        """A state variable ``sym`` of ``stage`` with bounds ``low <= sym <= high``."""
+        self._states[self._stage(stage)].append(_Block.of(name, sym, low, high))
+
+    def control(self, name: str, sym: Any, low: Any = -np.inf, high: Any = np.inf, *, stage: int = 0) -> None:
+        """A control variable ``sym`` of ``stage`` (not the last) with bounds."""
+        if self._stage(stage) == self.N and self.N > 0:
+            raise ValueError(f"the last stage {self.N} has no controls (control {name!r})")
+        self._controls[stage].append(_Block.of(name, sym, low, high))
+
+    def gap(self, expr: Any, *, stage: int, name: str = "") -> None:
+        """Gap-closing rows ``expr = 0`` from ``stage`` to ``stage + 1`` (the dynamics)."""
+        if not 0 <= stage < self.N:
+            raise ValueError(f"gap rows link stage t to t + 1 for t in [0, {self.N - 1}], got {stage!r}")
+        self._gaps[stage].append(_Block.of(name, expr, 0.0, 0.0))
+
+    def constraint(self, expr: Any, low: Any = 0.0, high: Any = 0.0, *, stage: int = 0, name: str = "") -> None:
+        """Path constraint rows ``low <= expr <= high`` of ``stage``."""
+        self._paths[self._stage(stage)].append(_Block.of(name, expr, low, high))
+
+    @property
+    def variables(self) -> Any:
+        """Every variable stacked as the NLP's ``w`` (stage-major), e.g. for a proximal objective."""
+        return _stack(self._variables())
+
+    def build(self, name: str, solver: str, objective: Any, parameters: Any,
+              options: Mapping[str, Any] | None = None) -> CompiledNLP:
+        """The ``nlpsol`` of ``min objective`` over the variables with parameters ``parameters``
+        (an SX column), solved by ``solver`` (one of :data:`agents.receding.SOLVERS`), with
+        ``options`` merged over the defaults (see :func:`merge_options`)."""
+        t0 = time.perf_counter()
+        variables = self._variables()
+        rows = [b for t in range(self.N + 1) for b in self._gaps[t] + self._paths[t]]
+        nx = [sum(b.size for b in blocks) for blocks in self._states]
+        for t in range(self.N):
+            n_gap = sum(b.size for b in self._gaps[t])
+            if n_gap != nx[t + 1]:
+                raise ValueError(f"stage {t} has {n_gap} gap rows for the {nx[t + 1]} states of stage {t + 1}")
+        structure = {
+            "structure_detection": "manual",
+            "N": self.N,
+            "nx": nx,
+            "nu": [sum(b.size for b in blocks) for blocks in self._controls],
+            "ng": [sum(b.size for b in blocks) for blocks in self._paths],
+        }
+        opts = merge_options(default_solver_options(solver), structure if solver == "fatrop" else None, options)
+        w, g = _stack(variables), _stack(rows)
+        nlp = {"x": w, "p": parameters, "f": objective, "g": g}
+        plugin = "sqpmethod" if solver == "sqp" else solver
+        return CompiledNLP(
+            name=name, solver_name=solver, solver=_nlpsol(name, plugin, nlp, opts), w=w, g=g, p=parameters,
+            lbx=_concat([b.low for b in variables]), ubx=_concat([b.high for b in variables]),
+            lbg=_concat([b.low for b in rows]), ubg=_concat([b.high for b in rows]),
+            index=_index(variables), rows=_index(rows),
+            structure=structure if solver == "fatrop" else None, options=opts,
+            build_time=time.perf_counter() - t0)
+
+    def _variables(self) -> list[_Block]:
+        return [b for t in range(self.N + 1) for b in self._states[t] + self._controls[t]]
+
+    def _stage(self, stage: int) -> int:
+        if not 0 <= stage <= self.N:
+            raise ValueError(f"stage must be in [0, {self.N}], got {stage!r}")
+        return stage
+
+
+@dataclass
+class CompiledNLP:
+    """A built NLP. ``solver`` the CasADi ``nlpsol``; ``w``, ``g``, ``p`` its symbols;
+    ``lbx``/``ubx`` ``(nw,)`` and ``lbg``/``ubg`` ``(ng,)`` the bounds; ``index[name]`` the
+    positions of a variable in ``w`` and ``rows[name]`` those of a named constraint in ``g``,
+    each ``(stages it occurs in, size)``; ``structure`` fatrop's (None for other solvers);
+    ``options`` as given to ``nlpsol``; ``build_time`` [s] (assembly and ``nlpsol``)."""
+
+    name: str
+    solver_name: str
+    solver: Any
+    w: Any
+    g: Any
+    p: Any
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    index: dict[str, np.ndarray]
+    rows: dict[str, np.ndarray]
+    structure: dict[str, Any] | None
+    options: dict[str, Any] = field(repr=False)
+    build_time: float = 0.0
+
+    @property
+    def nw(self) -> int:
+        return int(self.w.numel())
+
+    @property
+    def ng(self) -> int:
+        return int(self.g.numel())
+
+    def function(self, name: str, *outputs: Any) -> Any:
+        """A CasADi Function of ``(w, p)`` evaluating ``outputs``."""
+        return ca.Function(name, [self.w, self.p], list(outputs))
+
+    def call(self, w0: np.ndarray, p: np.ndarray, *, ubg: np.ndarray | None = None,
+             lam_g: np.ndarray | None = None, lam_x: np.ndarray | None = None) -> SolverCall:
+        """Solve from the primal guess ``w0`` ``(nw,)`` (and dual guesses ``(ng,)``, ``(nw,)``)
+        with parameters ``p``; ``ubg`` replaces the constraints' upper bounds. Wrong sizes are a
+        ``ValueError``; a solver failure is reported in the result (see :func:`call_solver`)."""
+        ubg = self.ubg if ubg is None else ubg
+        for what, value, size in (("w0", w0, self.nw), ("p", p, int(self.p.numel())), ("ubg", ubg, self.ng),
+                                  ("lam_g", lam_g, self.ng), ("lam_x", lam_x, self.nw)):
+            if value is not None and np.shape(value) != (size,):
+                raise ValueError(f"{self.name}: {what} must have shape ({size},), got {np.shape(value)}")
+        return call_solver(self.solver, w0, p, self.lbx, self.ubx, self.lbg, ubg, lam_g, lam_x)
+
+    def infeasibility(self, w: np.ndarray, p: np.ndarray, ubg: np.ndarray | None = None) -> float:
+        """Largest violation of the constraints (upper bounds ``ubg`` if given) and of the
+        variable bounds at ``w``."""
+        ubg = self.ubg if ubg is None else ubg
+        g = np.asarray(self._g_fn(w, p)).ravel()
+        viol = max(float(np.max(self.lbg - g, initial=0.0)), float(np.max(g - ubg, initial=0.0)))
+        return max(viol, float(np.max(self.lbx - w, initial=0.0)), float(np.max(w - self.ubx, initial=0.0)))
+
+    @cached_property
+    def _g_fn(self) -> Any:
+        return self.function("g", self.g)
+
+
+@dataclass
+class SolverCall:
+    """One call of a CasADi ``nlpsol``: ``sol`` its outputs (None if the solver raised),
+    ``stats`` its statistics, ``time`` the wall time of the call [s], ``status`` the return
+    status in words (fatrop's numeric codes translated; ``"error: ..."`` if it raised)."""
+
+    sol: dict[str, Any] | None
+    stats: dict[str, Any]
+    time: float
+    status: str
+
+
+def call_solver(solver: Any, w0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
+                lbg: np.ndarray, ubg: np.ndarray, lam_g: np.ndarray | None = None,
+                lam_x: np.ndarray | None = None) -> SolverCall:
+    """Call ``solver`` from the primal guess ``w0`` (and dual guesses, if given) with parameters
+    ``p`` and bounds; a solver failure (CasADi's ``RuntimeError``) is reported in the result,
+    never raised."""
+    args = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    if lam_g is not None:
+        args["lam_g0"] = lam_g
+    if lam_x is not None:
+        args["lam_x0"] = lam_x
+    t0 = time.perf_counter()
+    try:
+        sol = solver(**args)
+        stats = solver.stats()
+    except RuntimeError as err:  # a solver failure is a result, not an exception
+        return SolverCall(None, {}, time.perf_counter() - t0, f"error: {err}")
+    elapsed = time.perf_counter() - t0
+    status = str(stats.get("return_status", ""))
+    if status.lstrip("-").isdigit():  # fatrop reports a number: say what it means
+        status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
+    return SolverCall(sol, stats, elapsed, status)
+
+
+# -- helpers -----------------------------------------------------------------------------------
+
+
+@dataclass
+class _Block:
+    """Named rows (variables or constraints) with their bounds, ``size`` entries each."""
+
+    name: str
+    expr: Any
+    low: list[float]
+    high: list[float]
+
+    @classmethod
+    def of(cls, name: str, expr: Any, low: Any, high: Any) -> _Block:
+        size = int(expr.numel())
+        return cls(name, expr, _bound(low, size), _bound(high, size))
+
+    @property
+    def size(self) -> int:
+        return len(self.low)
+
+
+def _bound(value: Any, size: int) -> list[float]:
+    """A bound of ``size`` entries from a scalar or an array, as a list (the fastest to build)."""
+    if isinstance(value, (int, float)):
+        return [float(value)] * size
+    bound = np.asarray(value, float)
+    return (bound if bound.shape == (size,) else np.broadcast_to(bound, (size,))).tolist()
+
+
+def _stack(blocks: list[_Block]) -> Any:
+    return ca.vertcat(*[b.expr for b in blocks]) if blocks else ca.SX(0, 1)
+
+
+def _concat(bounds: list[list[float]]) -> np.ndarray:
+    return np.fromiter(itertools.chain.from_iterable(bounds), float)
+
+
+def _index(blocks: list[_Block]) -> dict[str, np.ndarray]:
+    """Name -> positions ``(occurrences, size)`` of the named blocks in their stacking order."""
+    positions: dict[str, list[np.ndarray]] = {}
+    offset = 0
+    for b in blocks:
+        if b.name:
+            positions.setdefault(b.name, []).append(np.arange(offset, offset + b.size))
+        offset += b.size
+    return {name: np.stack(rows) for name, rows in positions.items()}
+
+
+def _nlpsol(name: str, plugin: str, nlp: dict[str, Any], opts: dict[str, Any]) -> Any:
+    """``ca.nlpsol``, with options CasADi rejects reported as a ``ValueError`` naming them."""
+    try:
+        return ca.nlpsol(name, plugin, nlp, opts)
+    except RuntimeError as err:
+        first = next((line for line in str(err).splitlines() if "option" in line.lower()), str(err).splitlines()[0])
+        raise ValueError(f"solver {plugin!r} rejected the options {sorted(opts)}: {first.strip()}") from None

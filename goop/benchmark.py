@@ -1,0 +1,280 @@
+"""The paper's efficiency study (Table I): the coupled KKT baseline against lexicographic IBR over
+time with ``L`` iterations, on ``overtake-k2`` (K = 2) and ``overtake`` (K = 3), over Monte Carlo
+variations of the initial states.
+
+A *run* is one closed-loop episode of ``T_g`` steps of one method on one variation, with the
+same horizon ``T``, turn length ``T_l`` and game length ``T_g`` for every method. Variation ``v``
+is ``Scenario.sample(numpy.random.default_rng([seed, v]))``, the same for every method and both K.
+Per run (one row of ``results.csv``):
+
+- ``compile_time`` [s]: building the method's NLPs (the baseline's one coupled NLP; all of IBR's
+  (player, level) NLPs), once per run, not part of the solve time;
+- ``solve_time`` [s]: the sum over the run's decision stages of the wall time spent inside the
+  NLP solver calls (the baseline: every IPOPT call of the relaxation schedule; IBR: every level
+  solve of the ``L`` executed iterations), i.e. the time to solve one receding-horizon game;
+  ``stage_time_mean``/``stage_time_max`` [s] the same per decision stage; ``wall_time`` [s] the
+  whole episode including building and (for IBR) the untimed extra iteration;
+- ``l1``: the paper's quality measure, the L1 distance between the solution at iteration ``L``
+  and at ``L + 1``: at each decision stage one more IBR iteration is run (untimed, not executed)
+  and ``l1_next = |z_L - z_{L+1}|_1 / len(z)`` over the joint trajectory ``z`` (states and
+  controls of all players over the horizon), i.e. the mean absolute difference per entry; ``l1``
+  is its mean over the run's decision stages. Empty for the baseline ("--" in the table);
+- ``collision`` (any collision in the episode), ``goals_reached`` (number of players within
+  their goal tolerance at some step), ``ambulance_progress`` [m] (distance the ambulance came
+  closer to its goal), ``converged_stages``/``n_stages`` and ``fallbacks`` (the number of
+  decision stages that fell back: the baseline to a relaxed solution, shifted plan or braking).
+
+IBR runs use ``epsilon = 0`` (always exactly ``L`` iterations, as in the paper, where the time
+grows in proportion to ``L``). ``results.csv`` is appended to as each run finishes, and a study
+resumes: rows already present (keyed by K, method, L, variation) are not run again.
+``table1.md`` and ``table1.png`` are written from the CSV at the end (:mod:`goop.table1`); the
+``goop benchmark`` command is :mod:`goop.commands.benchmark`.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterable
+
+from goop.results import ResultsCSV
+
+__all__ = ["StudyConfig", "RunSpec", "SCENARIOS_BY_K", "FULL_L", "QUICK", "COLUMNS", "plan_runs", "run_one",
+           "run_study", "results_csv", "variation_scenario"]
+
+SCENARIOS_BY_K = {2: "overtake-k2", 3: "overtake"}
+FULL_L = (1, 2, 3, 5, 10, 20)
+QUICK = {"variations": 2, "L_values": (1, 2, 3), "T": 4, "T_l": 2, "T_g": 6}  # goop benchmark --quick
+
+COLUMNS = ["K", "scenario", "method", "L", "variation", "T", "T_l", "T_g", "compile_time", "solve_time",
+           "stage_time_mean", "stage_time_max", "n_stages", "l1", "converged_stages", "fallbacks", "iterations",
+           "collision", "goals_reached", "ambulance_progress", "wall_time", "solver", "error"]
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """A study: ``K_values`` (2 -> ``overtake-k2``, 3 -> ``overtake``), ``variations`` Monte Carlo
+    variations, IBR with each of ``L_values``, the baseline if ``baseline``; horizon ``T``, turn
+    length ``T_l`` and game length ``T_g`` [steps] shared by every method; ``seed`` of the
+    variations; ``ibr_solver`` the NLP solver of IBR's levels (default IPOPT, the baseline's
+    solver, so that the two formulations are compared on the same solver; fatrop is about 3x
+    faster again, see ``scripts/bench_planner.py``). The defaults (T = 5, T_l = 3, T_g = 15: five decision stages) keep one baseline
+    run at K = 3 within minutes on one core; with the scenarios' own planner defaults (T = 10,
+    T_l = 5, T_g = 50) a single K = 3 baseline stage took about 7 minutes in our measurements."""
+
+    K_values: tuple[int, ...] = (2, 3)
+    variations: int = 20
+    L_values: tuple[int, ...] = FULL_L
+    baseline: bool = True
+    T: int = 5
+    T_l: int = 3
+    T_g: int = 15
+    seed: int = 0
+    baseline_max_wall_time: float | None = None
+    ibr_solver: str = "ipopt"
+
+    def __post_init__(self) -> None:
+        for K in self.K_values:
+            if K not in SCENARIOS_BY_K:
+                raise ValueError(f"study K must be one of {sorted(SCENARIOS_BY_K)}, got {K!r}")
+        for name in ("variations", "T", "T_l", "T_g"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"study {name!r} must be a positive integer, got {value!r}")
+        if self.T_l > self.T:
+            raise ValueError(f"study T_l must be <= T = {self.T}, got {self.T_l!r}")
+        if self.ibr_solver not in ("ipopt", "fatrop"):
+            raise ValueError(f"study ibr_solver must be 'ipopt' or 'fatrop', got {self.ibr_solver!r}")
+        for L in self.L_values:
+            if isinstance(L, bool) or not isinstance(L, int) or L < 1:
+                raise ValueError(f"study L values must be positive integers, got {L!r}")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: ``method`` ``"baseline"`` or ``"ibr"`` (with ``L``), on variation ``variation`` of K."""
+
+    K: int
+    method: str
+    L: int | None
+    variation: int
+
+    @property
+    def key(self) -> tuple[int, str, int, int]:
+        return (self.K, self.method, self.L or 0, self.variation)
+
+
+def plan_runs(config: StudyConfig) -> list[RunSpec]:
+    """Every run of the study, variation by variation (so an interrupted study has whole
+    variations), the baseline first within each."""
+    runs = []
+    for v in range(config.variations):
+        for K in config.K_values:
+            if config.baseline:
+                runs.append(RunSpec(K, "baseline", None, v))
+            runs += [RunSpec(K, "ibr", L, v) for L in config.L_values]
+    return runs
+
+
+def variation_scenario(K: int, variation: int, seed: int):
+    """The Monte Carlo variation ``variation`` of the K-level scenario."""
+    import numpy as np
+
+    from goop_env.scenarios import get_scenario
+
+    return get_scenario(SCENARIOS_BY_K[K]).sample(np.random.default_rng([seed, variation]))
+
+
+def run_one(spec: RunSpec, config: StudyConfig) -> dict[str, Any]:
+    """Play one run and return its row (see the module docstring). A run that raises is returned
+    as a row with ``error`` set (never raised), so that one failure does not stop a study."""
+    import numpy as np
+
+    from goop_env.env import GoopEnv
+    from goop_env.rollout import rollout
+
+    row: dict[str, Any] = {c: "" for c in COLUMNS}
+    row.update(K=spec.K, scenario=SCENARIOS_BY_K[spec.K], method=spec.method, L=spec.L or "",
+               variation=spec.variation, T=config.T, T_l=config.T_l, T_g=config.T_g)
+    t0 = time.perf_counter()
+    try:
+        scenario = variation_scenario(spec.K, spec.variation, config.seed)
+        env = GoopEnv(scenario, max_cycles=config.T_g)
+        if spec.method == "baseline":
+            from agents.baseline import BaselineConfig, BaselinePlanner
+
+            planner: Any = BaselinePlanner(scenario, scenario.agents, BaselineConfig(
+                T=config.T, T_l=config.T_l, max_wall_time=config.baseline_max_wall_time), env=env)
+            row["solver"] = "ipopt"
+        elif spec.method == "ibr":
+            from agents.lexibr import LexIBRPlanner, PlannerConfig
+
+            planner = LexIBRPlanner(scenario, scenario.agents, PlannerConfig(
+                T=config.T, T_l=config.T_l, L=int(spec.L), epsilon=0.0, extra_iteration=True,
+                solver=config.ibr_solver), env=env)
+            row["solver"] = config.ibr_solver
+        else:
+            raise ValueError(f"unknown study method {spec.method!r}; expected 'baseline' or 'ibr'")
+        record = rollout(env, planner.policies(), seed=spec.variation, perturb=False)
+        stats = planner.stats()
+        stages = stats["stages"]
+        if spec.method == "baseline":
+            times = [float(s["solve_time"]) for s in stages]
+            l1 = ""
+        else:
+            times = [float(sum(sum(v) for v in s["level_times"].values())) for s in stages]
+            values = [s["l1_next"] for s in stages if s.get("l1_next") is not None]
+            l1 = float(np.mean(values)) if values else ""
+        amb = next(p.name for p in scenario.players if p.role == "ambulance")
+        start = np.asarray(record.states[0][scenario.agents.index(amb)][:2])
+        goal = np.asarray(scenario.player(amb).goal)
+        row.update(
+            compile_time=float(stats["build_time"]), solve_time=float(sum(times)),
+            stage_time_mean=float(np.mean(times)) if times else "", stage_time_max=float(max(times)) if times else "",
+            n_stages=len(stages), l1=l1, converged_stages=sum(bool(s.get("converged")) for s in stages),
+            fallbacks=sum(bool(s.get("fallbacks")) for s in stages),
+            iterations=sum(int(s.get("iterations") or 0) for s in stages),
+            collision=bool(any(record.collision.values())), goals_reached=sum(record.goal_reached.values()),
+            ambulance_progress=float(np.linalg.norm(goal - start) - record.min_goal_distance[amb]),
+        )
+    except Exception as err:  # reported in the row, the study goes on
+        row["error"] = f"{type(err).__name__}: {err}"[:300]
+    row["wall_time"] = time.perf_counter() - t0
+    return row
+
+
+def results_csv(folder: str | os.PathLike) -> ResultsCSV:
+    """The study's ``results.csv`` in ``folder``, its rows keyed by (K, method, L, variation)."""
+    return ResultsCSV(Path(folder) / "results.csv", COLUMNS, _row_key)
+
+
+def run_study(config: StudyConfig, output: str | os.PathLike, *, workers: int = 1, backend: str = "process",
+              ray_address: str | None = None, progress: bool = True) -> list[dict[str, str]]:
+    """Run every run of ``config`` not yet in ``output/results.csv`` (appending each row as it
+    finishes; rows of failed runs are dropped and run again), then write ``table1.md`` and
+    ``table1.png``; returns all rows of the CSV."""
+    from tqdm import tqdm
+
+    from goop.table1 import write_plot, write_table
+
+    if backend not in ("process", "ray"):
+        raise ValueError(f"backend must be 'process' or 'ray', got {backend!r}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    folder = Path(output)
+    results = results_csv(folder)
+    done = results.resume(keep=lambda row: not row.get("error"))
+    todo = [r for r in plan_runs(config) if r.key not in done]
+    bar = tqdm(total=len(todo), desc="table1 runs", unit="run", disable=not progress)
+    with results.appender() as append:
+        for row in _execute(todo, config, workers, backend, ray_address):
+            append(row)
+            bar.set_postfix_str(f"{row['method']} K={row['K']} L={row['L'] or '-'} v={row['variation']}")
+            bar.update(1)
+    bar.close()
+    rows = results.rows()
+    write_table(rows, folder / "table1.md")
+    try:
+        write_plot(rows, folder / "table1.png")
+    except Exception as err:  # a figure is a convenience: the table and CSV are the results
+        print(f"goop benchmark: could not draw table1.png: {err}")
+    return rows
+
+
+# -- helpers ---------------------------------------------------------------------------------------
+
+
+def _row_key(row: dict[str, Any]) -> tuple[int, str, int, int]:
+    return (int(row["K"]), str(row["method"]), int(row["L"] or 0), int(row["variation"]))
+
+
+def _execute(todo: list[RunSpec], config: StudyConfig, workers: int, backend: str,
+             ray_address: str | None) -> Iterable[dict[str, Any]]:
+    """Yield the rows of ``todo`` as they finish (any order)."""
+    if not todo:
+        return
+    if backend == "ray":
+        yield from _execute_ray(todo, config, workers, ray_address)
+        return
+    if workers == 1:
+        for spec in todo:
+            yield run_one(spec, config)
+        return
+    import functools
+    import multiprocessing as mp
+
+    pool = mp.get_context("spawn").Pool(workers)
+    try:
+        yield from pool.imap_unordered(functools.partial(run_one, config=config), todo)
+        pool.close()
+    finally:  # an interrupted study stops its workers too
+        pool.terminate()
+        pool.join()
+
+
+def _execute_ray(todo: list[RunSpec], config: StudyConfig, workers: int, address: str | None) -> Iterable[dict[str, Any]]:
+    try:
+        import ray
+    except ImportError as err:
+        raise ValueError("--backend ray needs Ray: pip install -c constraints.txt 'goop[ray]'") from err
+    started = False
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=workers, log_to_driver=False, include_dashboard=False)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1)(run_one)
+        pending = [remote.remote(spec, config) for spec in todo]
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for ref in ready:
+                yield ray.get(ref)
+    finally:
+        if started:
+            ray.shutdown()
+
+

@@ -1,0 +1,1 @@
+"""Subcommands of the ``goop`` CLI (see :mod:`goop.cli`)."""

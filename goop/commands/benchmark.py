@@ -1,0 +1,106 @@
+"""``goop benchmark``: the Table I study (definitions of every number in :mod:`goop.benchmark`)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import goop.benchmark as study
+from goop.commands.common import add_planner_flags, positive_int
+
+__all__ = ["add_parser", "run", "config_from_args"]
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    quick = study.QUICK
+    p = subparsers.add_parser(
+        "benchmark", help="the paper's efficiency study (Table I): baseline vs IBR over time",
+        description=study.__doc__.split("\n\n")[0] + " Writes results.csv (one row per run, resumable), "
+        "table1.md and table1.png to --output-folder.",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true",
+                   help=f"reduced study: {quick['variations']} variations, L in {list(quick['L_values'])}, "
+                        f"T={quick['T']}, T_l={quick['T_l']}, T_g={quick['T_g']} (flags below override)")
+    p.add_argument("--variations", type=positive_int, default=None, help="Monte Carlo variations (default 20; quick 2)")
+    add_planner_flags(
+        p, ("L", "T", "T_l", "T_g"),
+        L={"nargs": "+", "dest": "L_values",
+           "note": f"one IBR run per value; default {list(study.FULL_L)}, quick {list(quick['L_values'])}"},
+        T={"note": "for every method; default 5, quick 4"},
+        T_l={"note": "default 3, quick 2"},
+        T_g={"note": "default 15, quick 6"},
+    )
+    p.add_argument("--with-1000", action="store_true", help="also run IBR with L = 1000 (slow)")
+    p.add_argument("--K", type=int, nargs="+", choices=sorted(study.SCENARIOS_BY_K), default=None, dest="K_values",
+                   help="preference levels: 2 = overtake-k2, 3 = overtake (default both)")
+    p.add_argument("--no-baseline", action="store_true", help="IBR only")
+    p.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo variations (default: 0)")
+    p.add_argument("--baseline-max-wall-time", type=float, default=None,
+                   help="cap [s] on each baseline IPOPT call (a capped call counts as failed)")
+    p.add_argument("--ibr-solver", choices=("ipopt", "fatrop"), default="ipopt",
+                   help="NLP solver of IBR's levels (default: ipopt, the baseline's solver)")
+    p.add_argument("--workers", type=positive_int, default=1, help="parallel runs (local process pool, or Ray CPUs; default: 1)")
+    p.add_argument("--backend", choices=("process", "ray"), default="process",
+                   help="local process pool (the default), or a Ray cluster (pip install 'goop[ray]')")
+    p.add_argument("--ray-address", default=None, help="Ray cluster address (default: start a local Ray)")
+    p.add_argument("--output-folder", default="results/table1", help="where results.csv, table1.md, table1.png go (default: results/table1)")
+    p.add_argument("--report-only", action="store_true",
+                   help="run nothing: write table1.md and table1.png from the results.csv already there")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no table on stdout")
+    p.set_defaults(run=run)
+    return p
+
+
+def config_from_args(args: argparse.Namespace) -> study.StudyConfig:
+    """The study the flags describe (``--quick`` first, explicit flags over it)."""
+    base: dict[str, Any] = dict(study.QUICK) if args.quick else {}
+    for name in ("variations", "L_values", "T", "T_l", "T_g", "K_values"):
+        value = getattr(args, name, None)
+        if value is not None:
+            base[name] = tuple(value) if isinstance(value, list) else value
+    L_values = tuple(base.get("L_values", study.FULL_L))
+    if args.with_1000 and 1000 not in L_values:
+        L_values += (1000,)
+    base["L_values"] = L_values
+    return study.StudyConfig(seed=args.seed, baseline=not args.no_baseline,
+                             baseline_max_wall_time=args.baseline_max_wall_time,
+                             ibr_solver=getattr(args, "ibr_solver", "ipopt"), **base)
+
+
+def run(args: argparse.Namespace) -> int:
+    import signal
+
+    previous = signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops the workers and keeps the CSV
+    try:
+        return _run(args)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from goop.table1 import write_plot, write_table
+
+    config = config_from_args(args)
+    t0 = time.perf_counter()
+    folder = Path(args.output_folder)
+    if args.report_only:
+        rows = study.results_csv(folder).rows()
+        if not rows:
+            raise ValueError(f"no results to report in {str(folder / 'results.csv')!r}")
+        write_table(rows, folder / "table1.md")
+        write_plot(rows, folder / "table1.png")
+    else:
+        study.run_study(config, folder, workers=args.workers, backend=args.backend, ray_address=args.ray_address,
+                        progress=not args.quiet)
+    if not args.quiet:
+        print((folder / "table1.md").read_text())
+        print(f"study settings: {asdict(config)}; {time.perf_counter() - t0:.1f} s")
+    print(f"wrote {folder / 'results.csv'}, {folder / 'table1.md'}, {folder / 'table1.png'}")
+    return 0
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt

@@ -1,0 +1,67 @@
+"""``goop evaluate``: teams of policies on the same seeded episodes (see :mod:`goop.evaluation`)."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+from pathlib import Path
+from typing import Any
+
+import goop.evaluation as evaluation
+from goop.commands.common import add_planner_flags, planner_argv, positive_int
+
+__all__ = ["add_parser", "run"]
+
+PLANNER = ("T", "T_l", "L", "epsilon", "padding", "solver")  # the planner flags evaluate takes
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "evaluate",
+        help="compare teams of policies on the same seeded episodes (Markdown and CSV table)",
+        description=evaluation.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--scenario", default="highway", help="built-in scenario name or TOML file (default: highway)")
+    p.add_argument("--policies", required=True, help='teams: "NAME=AGENT=POLICY,...;NAME=all=POLICY"')
+    p.add_argument("--episodes", type=positive_int, default=20, help="episodes per team (default: 20)")
+    p.add_argument("--seed", type=int, default=0, help="seed of episode 0; episode i uses seed + i (default: 0)")
+    p.add_argument("--perturb", action="store_true", help="Monte Carlo variations of the initial states")
+    p.add_argument("--output-folder", default="out/eval", help="where episodes.csv and summary.{md,csv} go")
+    p.add_argument("--overwrite", action="store_true", help="start afresh instead of resuming episodes.csv")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    planner = p.add_argument_group("planner options (default: the scenario's / planner's)")
+    add_planner_flags(planner, PLANNER)
+    p.set_defaults(run=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    from goop.scenarios import resolve_scenario
+    from goop_env.files import atomic_write_text
+
+    scenario = resolve_scenario(args.scenario)
+    teams = evaluation.parse_teams(args.policies, scenario.agents)
+    options = {name: getattr(args, name) for name in PLANNER}
+    if any(spec.startswith("sb3") for t in teams for spec in t.assignments.values()):
+        import torch
+
+        torch.set_num_threads(1)  # small policy networks; the machine is shared
+    folder = Path(args.output_folder)
+    rows = evaluation.evaluate(scenario, teams, episodes=args.episodes, seed=args.seed, perturb=args.perturb,
+                               folder=folder, overwrite=args.overwrite, progress=not args.quiet,
+                               policy_options=options, scenario_label=args.scenario)
+    markdown, table = evaluation.summarize(rows, teams, scenario, command="goop evaluate " + shlex.join(_argv(args)))
+    atomic_write_text(folder / "summary.md", markdown)
+    atomic_write_text(folder / "summary.csv", evaluation.summary_csv(table))
+    print(markdown)
+    return 0
+
+
+def _argv(args: argparse.Namespace) -> list[str]:
+    """The evaluate flags that reproduce ``args``."""
+    out = ["--scenario", args.scenario, "--policies", args.policies, "--episodes", str(args.episodes),
+           "--seed", str(args.seed), "--output-folder", args.output_folder]
+    if args.perturb:
+        out.append("--perturb")
+    return out + planner_argv(args, PLANNER)

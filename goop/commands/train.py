@@ -1,0 +1,35 @@
+"""``goop train``: its flags are the fields of :class:`goop.training.TrainConfig`."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import goop.training as training
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "train",
+        help="train one agent with Stable-Baselines3 (PPO or SAC), the others on fixed policies",
+        description=training.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    for f in training.FLAGS:
+        flag, text = "--" + f.name.replace("_", "-"), f"{f.metadata['help']} (default: {f.default})"
+        if isinstance(f.default, bool):
+            p.add_argument(flag, action="store_true", help=f.metadata["help"])
+        else:
+            p.add_argument(flag, type=f.metadata["parse"], default=f.default, help=text)
+    p.set_defaults(run=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    config = training.TrainConfig(**{f.name: getattr(args, f.name) for f in training.FLAGS})
+    model_path, _ = training.train(config)
+    if not config.quiet:
+        print(f"saved {model_path} and {model_path.with_suffix('.json')}")
+    return 0

@@ -1,1 +1,0 @@
-"""Subcommands of the ``goop`` CLI (see :mod:`goop_env.cli`)."""

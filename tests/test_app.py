@@ -1,0 +1,133 @@
+"""The application layer (``goop``): goal reached as the environment says, the resumable CSV, the
+planner flags declared once, the train flags derived from TrainConfig, light imports, the one
+writer for the Table I outputs."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import shlex
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from goop.cli import build_parser, main
+from goop.results import ResultsCSV
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _fast_ambulance_scenario(goal_x: float):
+    """highway with the ambulance at 25 m/s (2.5 m per step) and its goal at ``(goal_x, 0)``."""
+    from goop_env.scenarios import get_scenario
+
+    highway = get_scenario("highway")
+    ambulance = replace(highway.players[0], velocity=(25.0, 0.0), goal=(goal_x, 0.0))
+    return replace(highway, name="fast-ambulance", players=(ambulance,) + highway.players[1:])
+
+
+def test_evaluate_takes_goal_reached_and_time_to_goal_from_the_environment(tmp_path):
+    from goop.evaluation import evaluate, parse_teams
+
+    scenario = _fast_ambulance_scenario(goal_x=8.75)  # between the samples x = 7.5 (step 3) and 10 (step 4)
+    tolerance = next(o.params["tolerance"] for o in scenario.players[0].preference.objectives if o.name == "reach_goal")
+    assert 1.25 > tolerance  # no sampled state is within the tolerance: only the step's segment is
+    teams = parse_teams("constant=all=scripted:constant", scenario.agents)
+    (row,) = evaluate(scenario, teams, episodes=1, folder=tmp_path, progress=False)
+    assert row["ambulance_goal_reached"] == 1
+    assert row["ambulance_time_to_goal"] != "" and float(row["ambulance_time_to_goal"]) == pytest.approx(0.4)
+    assert float(row["ambulance_min_goal_distance"]) == pytest.approx(1.25)
+    written = list(csv.DictReader(open(tmp_path / "episodes.csv")))
+    assert written[0]["ambulance_goal_reached"] == "1" and written[0]["ambulance_time_to_goal"] == "0.400"
+
+
+def test_results_csv_appends_resumes_and_drops_failed_rows(tmp_path):
+    results = ResultsCSV(tmp_path / "r.csv", ["name", "value", "error"], key=lambda row: row["name"])
+    assert results.resume() == {}
+    with results.appender() as append:
+        append({"name": "a", "value": 1})
+        append({"name": "b", "error": "boom"})
+    assert [r["name"] for r in results.rows()] == ["a", "b"]
+    done = results.resume(keep=lambda row: not row["error"])
+    assert list(done) == ["a"] and done["a"]["value"] == "1"
+    assert [r["name"] for r in results.rows()] == ["a"]  # the failed row is gone from the file
+    with results.appender() as append:
+        append({"name": "b", "value": 2})
+    assert (tmp_path / "r.csv").read_text().count("name,value,error") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.csv"]  # no temporary file left
+    with pytest.raises(ValueError, match="other columns"):
+        ResultsCSV(tmp_path / "r.csv", ["name", "other"], key=lambda row: row["name"]).rows()
+
+
+def _actions(command: str) -> dict[str, argparse.Action]:
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return {s: a for a in sub.choices[command]._actions for s in a.option_strings}
+
+
+def test_planner_flags_are_declared_once():
+    from agents.receding import PADDINGS, SOLVERS
+
+    rollout, evaluate, benchmark = _actions("rollout"), _actions("evaluate"), _actions("benchmark")
+    for flag in ("--T", "--turn-length", "--L"):
+        assert rollout[flag].help == evaluate[flag].help
+        assert benchmark[flag].help.startswith(rollout[flag].help)
+    for flag in ("--epsilon", "--padding", "--solver"):
+        assert rollout[flag].help == evaluate[flag].help and rollout[flag].type == evaluate[flag].type
+    assert tuple(rollout["--padding"].choices) == tuple(evaluate["--padding"].choices) == PADDINGS
+    assert tuple(rollout["--solver"].choices) == SOLVERS
+    assert "T_l" in rollout["--turn-length"].help and "T_g" in benchmark["--game-length"].help
+    assert "T [steps]" in rollout["--T"].help and "L" in rollout["--L"].help
+    assert benchmark["--L"].nargs == "+" and benchmark["--L"].dest == "L_values"
+
+
+@pytest.mark.parametrize("argv", [["--padding", "last"], ["--T", "0"], ["--L", "x"], ["--epsilon", "-1"]])
+def test_evaluate_validates_planner_flags(argv, tmp_path, capsys):
+    assert main(["evaluate", "--policies", "a=all=scripted:lane", "--output-folder", str(tmp_path), *argv]) == 2
+    assert argv[0] in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_train_flags_are_the_config_fields():
+    from goop.training import FLAGS, TrainConfig, command_line
+
+    train = _actions("train")
+    for f in FLAGS:
+        assert "--" + f.name.replace("_", "-") in train
+    assert {s for s in train if s.startswith("--")} - {"--help"} == {"--" + f.name.replace("_", "-") for f in FLAGS}
+    config = TrainConfig(others="car_0=scripted:yield,car_1=lexibr", timesteps=2048, perturb=True, n_envs=2,
+                         progress_shaping=0.05, threads=2)
+    args = build_parser().parse_args(shlex.split(command_line(config))[1:])
+    again = TrainConfig(**{f.name: getattr(args, f.name) for f in FLAGS})
+    assert replace(again, threads=config.threads) == config  # threads does not change the result
+
+
+def test_import_goop_and_parsing_stay_light():
+    code = ("import sys, goop, goop.cli; goop.cli.build_parser(); "
+            "print(sorted(m for m in ('casadi', 'stable_baselines3', 'matplotlib', 'torch') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
+
+
+def test_the_application_lives_in_goop():
+    """The one-way imports themselves are held by tests/test_architecture.py."""
+    assert not any((ROOT / "goop_env" / name).exists() for name in ("cli.py", "commands", "video.py", "figures.py",
+                                                                    "__main__.py"))
+    assert not any((ROOT / "agents" / f"{name}.py").exists() for name in ("benchmark", "evaluation", "training"))
+
+
+def test_benchmark_writes_through_the_one_writer(tmp_path):
+    from goop.table1 import write_plot, write_table
+
+    rows = [dict(K=2, scenario="x", method="ibr", L=1, variation=0, T=3, T_l=3, T_g=3, compile_time=1.0,
+                 solve_time=0.1, stage_time_mean=0.1, n_stages=1, l1=1e-3, converged_stages=1, fallbacks=0,
+                 iterations=1, collision=False, goals_reached=0, ambulance_progress=1.0, wall_time=1.0, error="")]
+    write_table(rows, tmp_path / "t.md")
+    write_plot(rows, tmp_path / "t.png")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.md", "t.png"]
+    assert np.frombuffer((tmp_path / "t.png").read_bytes()[:8], np.uint8).tolist()[1:4] == list(b"PNG")
