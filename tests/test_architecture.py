@@ -62,13 +62,18 @@ def test_import_goop_env_is_light():
 # -- the model owns its semantics -------------------------------------------------------------
 
 
+def _random_state(model, rng, min_speed):
+    x = rng.uniform(-5, 5, model.state_dim)
+    if model.speed_index is not None:
+        x[model.speed_index] = rng.uniform(min_speed, 10.0)
+    return x
+
+
 @pytest.mark.parametrize("name", sorted(MODELS))
 def test_inferred_control_is_the_applied_control(name, rng):
     model = make_model(name, dt=0.1)
     for _ in range(20):
-        x = rng.uniform(-5, 5, model.state_dim)
-        if model.speed_index is not None:
-            x[model.speed_index] = rng.uniform(1.0, 10.0)
+        x = _random_state(model, rng, 1.0)
         u = rng.uniform(0.8 * model.control_low, 0.8 * model.control_high)
         np.testing.assert_allclose(model.infer_control(x, model.step(x, u)), u, atol=1e-9)
 
@@ -77,9 +82,7 @@ def test_inferred_control_is_the_applied_control(name, rng):
 def test_braking_slows_down_without_reversing(name, rng):
     model = make_model(name, dt=0.1)
     for _ in range(20):
-        x = rng.uniform(-5, 5, model.state_dim)
-        if model.speed_index is not None:
-            x[model.speed_index] = rng.uniform(0.0, 10.0)
+        x = _random_state(model, rng, 0.0)
         u = model.braking_control(x)
         assert np.all(u >= model.control_low - 1e-12) and np.all(u <= model.control_high + 1e-12)
         x1 = model.clip_state(np.asarray(model.step(x, u), float))

@@ -9,7 +9,7 @@ import pytest
 
 from goop_env.dynamics import DoubleIntegrator
 from goop_env.env import GoopEnv
-from goop_env.preferences import Context, Objective, Preference, trajectory_violation
+from goop_env.preferences import Context, Preference, trajectory_violation
 from goop_env.road import Road, RoadSpec
 from goop_env.rollout import rollout
 from goop_env.scenarios import get_scenario
