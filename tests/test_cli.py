@@ -14,6 +14,7 @@ import pytest
 
 from goop.cli import main
 from goop_env.env import GoopEnv
+from goop_env.scenarios import get_scenario
 from goop_env.scenarios import SCENARIOS, load_scenario
 
 FAST = ["--policy", "all=scripted:yield", "--quiet"]
@@ -199,15 +200,28 @@ def test_lexibr_rollout_records_and_draws_plans_and_predictions(in_tmp, capsys):
 def test_padding_choices_are_the_planners():
     from goop.commands.common import PADDINGS
 
+    from agents.lexibr import PlannerConfig
+
     ibr = pytest.importorskip("agents.lexibr.ibr")
     assert PADDINGS == ibr.PADDINGS
+    for padding in PADDINGS:  # every choice the CLI offers is one the planner takes
+        assert PlannerConfig(padding=padding).padding == padding
 
 
 def test_solver_choices_are_the_planners():
     from goop.commands.common import SOLVERS
 
+    from agents.lexibr import PlannerConfig
+    from agents.lexibr.problem import LevelProblem, player_pieces
+
     problem = pytest.importorskip("agents.lexibr.problem")
     assert set(SOLVERS) == set(problem.SOLVERS)
+    sc = get_scenario("overtake-k2")
+    model = sc.make_model()
+    pieces = player_pieces(model, sc.contexts(model)["ambulance"], sc.player("ambulance").preference, 3, 2, 2.5)
+    for solver in SOLVERS:  # every choice the CLI offers builds a level problem
+        assert PlannerConfig(solver=solver).solver == solver
+        assert LevelProblem(pieces, 0, solver).solver is not None
 
 
 def test_python_dash_m_goop(in_tmp):

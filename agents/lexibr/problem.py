@@ -53,7 +53,7 @@ import numpy as np
 from goop_env.dynamics import Model
 from goop_env.preferences import Context, Preference, collision_residual
 
-from agents.nlp import SolverCall, StageNLP, call_solver, default_solver_options
+from agents.nlp import StageNLP
 from agents.receding import SOLVERS
 
 __all__ = [
@@ -63,11 +63,6 @@ __all__ = [
     "SafetyProblem",
     "LevelResult",
     "FEASIBILITY_TOL",
-    # re-exported from agents.nlp, where they live
-    "SolverCall",
-    "call_solver",
-    "default_solver_options",
-    "SOLVERS",
 ]
 
 FEASIBILITY_TOL = 1e-4  # largest constraint violation accepted as feasible (scaled units)
