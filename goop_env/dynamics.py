@@ -5,7 +5,9 @@ code runs on a CasADi column vector (one vehicle), a numpy vector of shape ``(n,
 array of shape ``(n, N)`` (N vehicles, or N time steps, at once) or a plain list of floats (one
 vehicle; the result is then a list, which is what the environment uses for speed).
 
-Units are SI: metres, seconds, m/s, m/s^2, radians.
+Units are SI: metres, seconds, m/s, m/s^2, radians. Every model's state begins with the
+vehicle's position ``(px, py)`` [m] (``position(x)`` returns it), so the environment's hot loop
+and the collision test read ``x[0], x[1]`` directly.
 
 Bounds are part of the model: ``control_low``/``control_high`` bound every control (the
 environment clips to them, the planner constrains to them) and ``speed_bounds`` bound the speed

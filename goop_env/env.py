@@ -142,11 +142,13 @@ class GoopEnv(ParallelEnv):
     def step(self, actions: Mapping[str, Any]):
         us = self._validated_actions(actions)
         model, rows = self.model, self.x.tolist()
-        xs = [model.clip_state(model.step(rows[i], us[i])) for i in range(self._N)]  # python floats: fast for N small
+        xs = [model.step(rows[i], us[i]) for i in range(self._N)]  # python floats: fast for N small
+        if model.speed_index is not None:  # the model's bounded states (clip_state is the identity otherwise)
+            xs = [model.clip_state(x) for x in xs]
         self.x = np.array(xs)
         self.last_actions = np.array(us)
         self.t += 1
-        collided = colliding([model.position(x) for x in xs], self.scenario.collision_radius)
+        collided = colliding(xs, self.scenario.collision_radius)
         any_collision = any(collided)
         truncate = self.t >= self.T_g
         rewards, infos, violations = {}, {}, {}

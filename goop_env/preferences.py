@@ -262,14 +262,16 @@ def collision_residual(p_i: tuple[Any, Any], p_j: tuple[Any, Any], radius: float
 
 def colliding(positions: Any, radius: float) -> list[bool]:
     """Whether each vehicle is in a collision: closer than ``radius`` [m] to another one.
-    ``positions``: N pairs ``(px, py)`` [m] (a list, or an array of shape ``(N, 2)``). The one
+    ``positions``: N rows whose first two entries are ``(px, py)`` [m] (position pairs, or whole
+    states, which begin with the position: a list of lists or an array ``(N, >= 2)``). The one
     collision test of the environment, the renderer and the figures."""
-    pts = [(float(p[0]), float(p[1])) for p in positions]
     r2 = radius * radius
-    out = [False] * len(pts)
-    for i in range(len(pts)):
-        for j in range(i + 1, len(pts)):
-            dx, dy = pts[i][0] - pts[j][0], pts[i][1] - pts[j][1]
+    n = len(positions)
+    out = [False] * n
+    for i in range(n):
+        xi, yi = positions[i][0], positions[i][1]
+        for j in range(i + 1, n):
+            dx, dy = xi - positions[j][0], yi - positions[j][1]
             if dx * dx + dy * dy < r2:
                 out[i] = out[j] = True
     return out
