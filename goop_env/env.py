@@ -47,14 +47,17 @@ class GoopEnv(ParallelEnv):
     - ``collision``: whether it is within ``collision_radius`` of another vehicle;
     - ``goal_distance`` [m], ``goal_reached`` (within the ``reach_goal`` tolerance of the goal at
       some point of this step's straight segment, so a fast vehicle cannot skip over it),
-      ``lane`` (nearest lane), ``on_road``.
+      ``lane`` (nearest lane), ``on_road``, ``off_limits`` (its centre left the drivable area:
+      the road and its verges, see :mod:`goop_env.road`).
 
     Reward: ``Preference.reward(violations)``, i.e. ``-sum_k 2^(K-k) h_k / (h_k + c_k)`` with
     ``h_k = sqrt(v_k)`` the violation in the objective's unit and ``c_k`` its scale (in
-    ``(-2^K, 0]``); an agent in a collision additionally gets ``-2^K * (T_g - t + 1)``, more than any
-    sequence of steps could cost, so crashing never pays. Everything in ``infos`` is deterministic.
+    ``(-2^K, 0]``); an agent that crashes (a collision, or its centre beyond the drivable area)
+    additionally gets ``-2^K * (T_g - t + 1)``, more than any sequence of steps could cost, so
+    crashing never pays. Everything in ``infos`` is deterministic.
 
-    Termination: a collision terminates every agent. Truncation: the game length ``T_g`` [steps]
+    Termination: a crash (a collision, or a vehicle's centre beyond the drivable area, the hard
+    limit of the road and its verges) terminates every agent. Truncation: the game length ``T_g`` [steps]
     (the scenario's, or ``max_cycles``) truncates every agent. Either ends the episode
     (``agents`` becomes empty).
 
@@ -149,7 +152,10 @@ class GoopEnv(ParallelEnv):
         self.last_actions = np.array(us)
         self.t += 1
         collided = colliding(xs, self.scenario.collision_radius)
-        any_collision = any(collided)
+        road = self.road
+        off_limits = [not road.limit_low <= x[1] <= road.limit_high for x in xs]  # the centre left the drivable area
+        crashed = [c or o for c, o in zip(collided, off_limits)]
+        any_crash = any(crashed)
         truncate = self.t >= self.T_g
         rewards, infos, violations = {}, {}, {}
         for a in self.agents:
@@ -157,16 +163,16 @@ class GoopEnv(ParallelEnv):
             pref = self._prefs[a]
             v = pref.stage_violations(self._contexts[a], xs[i], us[i])
             reward = pref.reward(v)
-            if collided[i]:
+            if crashed[i]:
                 reward -= float(1 << pref.K) * (self.T_g - self.t + 1)
             rewards[a] = reward
             violations[a] = np.array(v)
-            infos[a] = self._info(a, xs[i], violations[a], collided[i], rows[i])
+            infos[a] = self._info(a, xs[i], violations[a], collided[i], rows[i], off_limits[i])
         self.last_violations = violations
         observations = self._observations()
-        terminations = {a: any_collision for a in self.agents}
+        terminations = {a: any_crash for a in self.agents}
         truncations = {a: truncate for a in self.agents}
-        if any_collision or truncate:
+        if any_crash or truncate:
             self.agents = []
         if self.render_mode == "human":
             self.render()
@@ -280,7 +286,8 @@ class GoopEnv(ParallelEnv):
         return {a: flat[self._obs_index[self._index[a]]] for a in self.agents}
 
     def _info(
-        self, agent: str, x: list[float], violations: np.ndarray, collision: bool, previous: list[float] | None = None
+        self, agent: str, x: list[float], violations: np.ndarray, collision: bool, previous: list[float] | None = None,
+        off_limits: bool = False,
     ) -> dict[str, Any]:
         """The info of one agent at state ``x``; ``previous`` is its state before the step, so
         that a vehicle passing through its goal between two samples counts as reaching it."""
@@ -303,6 +310,7 @@ class GoopEnv(ParallelEnv):
             "goal_reached": passed <= self._goal_tol[agent],
             "lane": self.road.lane_at(px, py),
             "on_road": self.road.y_min <= py <= self.road.y_max,
+            "off_limits": off_limits,
         }
 
 

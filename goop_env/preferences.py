@@ -67,6 +67,15 @@ class Context:
         """+1 if the player's lane drives +x, -1 if it drives -x."""
         return float(self.road.directions[self.lane])
 
+    def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The player's hard state bounds ``(low, high)``, each ``(n,)``: the model's
+        (``state_low``/``state_high``) with the centre's lateral position ``py`` (state 1: every
+        state begins with the position) kept in the road's drivable area."""
+        low, high = self.model.state_low.copy(), self.model.state_high.copy()
+        y_low, y_high = self.road.lateral_limits()
+        low[1], high[1] = max(low[1], y_low), min(high[1], y_high)
+        return low, high
+
 
 def _sqrt(v: Any) -> Any:
     return v**0.5

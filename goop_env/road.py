@@ -14,6 +14,11 @@ Layouts:
   ``y = lane_width``.
 - ``same_direction``: ``n_lanes`` lanes driving +x at ``y = 0, lane_width, ...``.
 
+The **drivable area** is the road plus a verge of ``verge`` metres beyond each edge (a shoulder,
+then a kerb, guard rail or ditch): a vehicle whose centre leaves ``[limit_low, limit_high]``
+crashes (the environment ends the episode as for a collision) and every planner problem bounds
+the centre's lateral position to it (:meth:`Road.lateral_limits`).
+
 Units: metres.
 """
 
@@ -33,12 +38,14 @@ LAYOUTS = ("two_way", "same_direction")
 @dataclass(frozen=True)
 class RoadSpec:
     """What a scenario says about its road: ``layout`` (see module doc), ``length`` [m],
-    ``lane_width`` [m] and ``n_lanes`` (``two_way`` always has 2)."""
+    ``lane_width`` [m], ``n_lanes`` (``two_way`` always has 2) and ``verge`` [m], the drivable
+    ground beyond each road edge (see the module docstring)."""
 
     layout: str = "two_way"
     length: float = 200.0
     lane_width: float = 4.0
     n_lanes: int = 2
+    verge: float = 2.0
 
     def __post_init__(self) -> None:
         if self.layout not in LAYOUTS:
@@ -47,6 +54,9 @@ class RoadSpec:
             value = getattr(self, field)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise ValueError(f"road field {field!r} must be a positive number, got {value!r}")
+        if isinstance(self.verge, bool) or not isinstance(self.verge, (int, float)) or not (
+                np.isfinite(self.verge) and self.verge >= 0):
+            raise ValueError(f"road field 'verge' must be a non-negative number, got {self.verge!r}")
         if not isinstance(self.n_lanes, int) or self.n_lanes < 1:
             raise ValueError(f"road field 'n_lanes' must be a positive integer, got {self.n_lanes!r}")
         if self.layout == "two_way" and self.n_lanes != 2:
@@ -57,7 +67,8 @@ class Road:
     """Straight lanes along x (see the module docstring).
 
     ``directions[i]`` is +1 if lane ``i`` drives +x, -1 if it drives -x; ``centres_y[i]`` and
-    ``widths[i]`` [m] its centre line and width; ``y_min``/``y_max`` [m] the road edges.
+    ``widths[i]`` [m] its centre line and width; ``y_min``/``y_max`` [m] the road edges;
+    ``limit_low``/``limit_high`` [m] the edges of the drivable area.
     """
 
     def __init__(self, spec: RoadSpec):
@@ -73,6 +84,8 @@ class Road:
         self._centres = self.centres_y.tolist()
         self.y_min = float(np.min(self.centres_y - self.widths / 2))
         self.y_max = float(np.max(self.centres_y + self.widths / 2))
+        self.limit_low = self.y_min - float(spec.verge)
+        self.limit_high = self.y_max + float(spec.verge)
         self._network: Any = None
         self._lanes: list[Any] = []
 
@@ -143,6 +156,14 @@ class Road:
     def on_road(self, py: Any) -> Any:
         """Whether lateral position ``py`` [m] lies between the road edges (numeric)."""
         return (py >= self.y_min) & (py <= self.y_max)
+
+    def within_limits(self, py: float) -> bool:
+        """Whether lateral position ``py`` [m] lies in the drivable area (road and verges)."""
+        return self.limit_low <= py <= self.limit_high
+
+    def lateral_limits(self) -> tuple[float, float]:
+        """The hard lateral limits ``(limit_low, limit_high)`` [m] of a vehicle's centre."""
+        return self.limit_low, self.limit_high
 
     def edge_distances(self, py: Any) -> tuple[Any, Any]:
         """Distances [m] from ``py`` to the lower (``y_min``) and upper (``y_max``) road edges;

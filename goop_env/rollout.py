@@ -44,6 +44,7 @@ class RolloutRecord:
     rewards: dict[str, list[float]] = field(default_factory=dict)
     violations: dict[str, list[list[float]]] = field(default_factory=dict)
     collision: dict[str, bool] = field(default_factory=dict)
+    off_limits: dict[str, bool] = field(default_factory=dict)
     goal_reached: dict[str, bool] = field(default_factory=dict)
     goal_step: dict[str, int | None] = field(default_factory=dict)
     min_goal_distance: dict[str, float] = field(default_factory=dict)
@@ -123,6 +124,7 @@ def rollout(
         rewards={a: [] for a in agents},
         violations={a: [] for a in agents},
         collision={a: False for a in agents},
+        off_limits={a: False for a in agents},
         goal_reached={a: bool(infos[a]["goal_reached"]) for a in agents},
         goal_step={a: (0 if infos[a]["goal_reached"] else None) for a in agents},
         min_goal_distance={a: float(infos[a]["goal_distance"]) for a in agents},
@@ -147,6 +149,7 @@ def rollout(
             record.rewards[a].append(float(rewards[a]))
             record.violations[a].append([float(v) for v in infos[a]["violations"]])
             record.collision[a] |= bool(infos[a]["collision"])
+            record.off_limits[a] |= bool(infos[a]["off_limits"])
             if infos[a]["goal_reached"] and record.goal_step[a] is None:
                 record.goal_step[a] = record.steps + 1
             record.goal_reached[a] |= bool(infos[a]["goal_reached"])

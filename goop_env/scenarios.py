@@ -226,6 +226,7 @@ class Scenario:
                 "length": self.road.length,
                 "lane_width": self.road.lane_width,
                 "n_lanes": self.road.n_lanes,
+                "verge": self.road.verge,
             },
             "planner": {"T": self.planner.T, "T_l": self.planner.T_l},
             "perturbation": {"position": list(self.perturbation.position), "speed": self.perturbation.speed},
@@ -270,7 +271,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     for required in ("name", "road", "players"):
         if required not in data:
             raise ValueError(f"scenario field {required!r} is missing")
-    road = RoadSpec(**_table("road", data["road"], {"layout", "length", "lane_width", "n_lanes"}))
+    road = RoadSpec(**_table("road", data["road"], {"layout", "length", "lane_width", "n_lanes", "verge"}))
     if not isinstance(data["players"], list):
         raise ValueError(f"scenario field 'players' must be a list of tables, got {data['players']!r}")
     players = []

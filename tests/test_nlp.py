@@ -127,26 +127,33 @@ def test_level_problem_layout_is_the_documented_one():
     assert safety.nlp.structure["ng"] == [n + no] + [no] * (T - 1) + [0]
 
 
-def test_state_bounds_come_from_the_model():
-    """The bicycle's speed bound is a variable bound of x_1 .. x_T in a level problem and a row per
-    step and finite bound in the flattened baseline; the double integrator has none."""
+def test_state_bounds_are_the_players_hard_bounds():
+    """The player's hard state bounds (the bicycle's speed bound, and the drivable area for the
+    lateral position) are variable bounds of x_1 .. x_T in a level problem and a row per step and
+    finite bound in the flattened baseline."""
     sc = replace(get_scenario("overtake-k2"), dynamics="kinematic_bicycle")
     sc = replace(sc, players=sc.players[:2])
     model = sc.make_model()
     T = 3
-    pieces = player_pieces(model, sc.contexts(model)["car_0"], sc.player("car_0").preference, T, 1, 2.7)
+    ctx = sc.contexts(model)["car_0"]
+    pieces = player_pieces(model, ctx, sc.player("car_0").preference, T, 1, 2.7)
     problem = LevelProblem(pieces, 0, "ipopt")
     lbx, ubx = problem.nlp.lbx[problem.ix], problem.nlp.ubx[problem.ix]  # (T + 1, n)
     assert np.all(np.isinf(lbx[0])) and np.all(np.isinf(ubx[0]))  # x_0 is pinned by a constraint instead
-    np.testing.assert_array_equal(lbx[1:], np.tile(model.state_low, (T, 1)))
-    np.testing.assert_array_equal(ubx[1:], np.tile(model.state_high, (T, 1)))
+    low, high = ctx.state_bounds()
+    assert (low[1], high[1]) == ctx.road.lateral_limits()
+    assert low[3] == model.state_low[3] and high[3] == model.state_high[3]
+    np.testing.assert_array_equal(lbx[1:], np.tile(low, (T, 1)))
+    np.testing.assert_array_equal(ubx[1:], np.tile(high, (T, 1)))
     eps = ca.SX.sym("eps")
     finite = int(np.isfinite(model.state_low).sum() + np.isfinite(model.state_high).sum())
-    assert finite == 2
+    assert finite == 2  # the bicycle's speed; the integrator has none
     one_level = replace(sc, players=(replace(sc.player("car_0"), preference=Preference.of("reach_goal")),))
     rows = {name: int(flatten_player(s, "car_0", T, eps).h.numel())
             for name, s in (("bicycle", one_level), ("integrator", replace(one_level, dynamics="double_integrator")))}
     assert rows["bicycle"] - rows["integrator"] == T * finite
+    no_verge = replace(one_level, dynamics="double_integrator", road=replace(one_level.road, verge=0.0))
+    assert int(flatten_player(no_verge, "car_0", T, eps).h.numel()) == rows["integrator"]  # still 2 rows per step
 
 
 @pytest.mark.parametrize("outcome, text", [

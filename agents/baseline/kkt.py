@@ -105,11 +105,11 @@ def flatten_player(
     traj = ca.vertcat(*pieces.x, *pieces.u)
     g = ca.vertcat(pieces.x[0] - pieces.x0, *pieces.defects)
     lo, hi = model.control_low, model.control_high
-    x_lo, x_hi = model.state_low, model.state_high
+    x_lo, x_hi = pieces.state_low, pieces.state_high
     bounds = []
     for t in range(T):
         bounds += [pieces.u[t] - lo, hi - pieces.u[t]]
-        for i in range(model.state_dim):  # rows only for finite state bounds (e.g. the bicycle's speed)
+        for i in range(model.state_dim):  # rows only for finite state bounds (the drivable area, the bicycle's speed)
             if np.isfinite(x_lo[i]):
                 bounds.append(pieces.x[t + 1][i] - float(x_lo[i]))
             if np.isfinite(x_hi[i]):

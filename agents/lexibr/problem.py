@@ -37,8 +37,9 @@ Two layers:
 
 Variable layout (stage-major, as fatrop expects; assembled by :class:`agents.nlp.StageNLP`): for
 ``t = 0 .. T-1`` the block ``[x_t (n), c_t (k), u_t (m), s_t (ns)]``, then ``[x_T (n), c_T (k)]``.
-The state bounds ``x_low``/``x_high`` are the model's ``state_low``/``state_high`` (e.g. the
-bicycle's speed).
+The state bounds ``x_low``/``x_high`` are the player's hard bounds
+(:meth:`goop_env.preferences.Context.state_bounds`: the model's, e.g. the bicycle's speed, and the
+road's drivable area for the lateral position).
 """
 
 from __future__ import annotations
@@ -87,6 +88,7 @@ class PlayerPieces:
             (``<= 0`` is safe).
         residuals: ``residuals[k][t]``: column ``(R_k, 1)`` of level ``k``'s residuals at stage
             ``t``, evaluated at ``(f(x_t, u_t), u_t)`` (``<= 0`` is satisfied).
+        state_low, state_high: ``(n,)`` the player's hard state bounds (``ctx.state_bounds()``).
     """
 
     model: Model
@@ -103,6 +105,8 @@ class PlayerPieces:
     defects: list[Any]
     collision: list[Any]
     residuals: list[list[Any]]
+    state_low: np.ndarray
+    state_high: np.ndarray
 
     @property
     def K(self) -> int:
@@ -156,8 +160,9 @@ def player_pieces(
         collision.append(col_fn(x[t], u[t], others[:, t]) if n_others else ca.SX(0, 1))
         for k, fn in enumerate(res_fns):
             residuals[k].append(fn(x[t], u[t]))
+    state_low, state_high = ctx.state_bounds()
     return PlayerPieces(model, ctx, preference, T, n_others, float(radius), x, u, x0, others,
-                        next_states, defects, collision, residuals)
+                        next_states, defects, collision, residuals, state_low, state_high)
 
 
 # -- one level's NLP ---------------------------------------------------------------------------
@@ -225,7 +230,7 @@ class LevelProblem:
             nlp.constraint(s[t] - res, 0.0, np.inf, stage=t)
             nlp.constraint(-pieces.collision[t], 0.0, np.inf, stage=t)
             f += ca.sumsqr(s[t][self._slice(k)])
-        nlp.state("x", pieces.x[T], model.state_low, model.state_high, stage=T)
+        nlp.state("x", pieces.x[T], pieces.state_low, pieces.state_high, stage=T)
         nlp.state("c", c[T], stage=T)
         nlp.constraint(c[T], -np.inf, np.inf, stage=T, name="bounds")  # upper bounds given at solve time
         self._p = ca.vertcat(pieces.x0, ca.vec(pieces.others), scale)
@@ -347,7 +352,7 @@ class SafetyProblem:
             nlp.control("s", s[t], stage=t)
             nlp.constraint(s[t] - pieces.collision[t], 0.0, np.inf, stage=t)
             f += ca.sumsqr(s[t])
-        nlp.state("x", pieces.x[T], pieces.model.state_low, pieces.model.state_high, stage=T)
+        nlp.state("x", pieces.x[T], pieces.state_low, pieces.state_high, stage=T)
         p = ca.vertcat(pieces.x0, ca.vec(pieces.others))
         self.nlp = nlp.build("safety", solver, f, p, options)
         self.solver, self.nw = self.nlp.solver, self.nlp.nw
@@ -375,7 +380,7 @@ def _trajectory_stage(nlp: StageNLP, pieces: PlayerPieces, t: int) -> None:
     """The player's own part of stage ``t`` (``t < T``): ``x_t`` (state bounds, ``x_0`` pinned to
     the parameter ``x0`` instead), ``u_t`` (control bounds) and the dynamics defect as gap rows."""
     model = pieces.model
-    low, high = (model.state_low, model.state_high) if t > 0 else (-np.inf, np.inf)
+    low, high = (pieces.state_low, pieces.state_high) if t > 0 else (-np.inf, np.inf)
     nlp.state("x", pieces.x[t], low, high, stage=t)
     nlp.control("u", pieces.u[t], model.control_low, model.control_high, stage=t)
     nlp.gap(pieces.defects[t], stage=t)
