@@ -48,14 +48,15 @@ def shift_and_pad(U: np.ndarray, shift: int, padding: str, null_action: np.ndarr
     return np.vstack([kept, np.tile(pad_row, (T - kept.shape[0], 1))])
 
 
-def braking_controls(model: Any, x0: np.ndarray, T: int) -> np.ndarray:
+def braking_controls(model: Any, x0: np.ndarray, T: int, bounds: tuple[np.ndarray, np.ndarray] | None = None
+                     ) -> np.ndarray:
     """``T`` braking controls ``(T, m)`` from the state ``x0`` (``model.braking_control`` of the
-    state each previous one reaches)."""
+    state each previous one reaches, clipped to ``bounds``, see ``model.clip_state``)."""
     U = np.empty((T, model.control_dim))
     x = np.asarray(x0, float)
     for k in range(T):
         U[k] = model.braking_control(x)
-        x = model.clip_state(np.asarray(model.step(x, U[k]), float))
+        x = model.clip_state(np.asarray(model.step(x, U[k]), float), bounds)
     return U
 
 
@@ -190,6 +191,7 @@ class RecedingHorizonPlanner:
         if self.T_l > self.T:
             raise ValueError(f"{self.label} T_l = {self.T_l} must be <= T = {self.T}")
         self.model = scenario.make_model()
+        self.clip_bounds = {a: ctx.clip_bounds() for a, ctx in scenario.contexts(self.model).items()}
         self.radius = scenario.collision_radius + config.collision_margin
         self._index = {a: i for i, a in enumerate(self.agents)}
         self._null = self.model.clip_control(np.zeros(self.model.control_dim))
@@ -289,11 +291,11 @@ class RecedingHorizonPlanner:
         return shift_and_pad(self._plan_U[agent], t - self._plan_step, self.padding, self._null)
 
     def _fallback(self, agent: str, x0: np.ndarray, t: int) -> tuple[np.ndarray, np.ndarray, str]:
-        shifted = self._shifted(agent, t)
+        shifted, bounds = self._shifted(agent, t), self.clip_bounds[agent]
         if shifted is not None:
-            X, U = self.model.roll_out(x0, shifted)
+            X, U = self.model.roll_out(x0, shifted, bounds)
             return X, U, "shifted previous plan"
-        X, U = self.model.roll_out(x0, braking_controls(self.model, x0, self.T))
+        X, U = self.model.roll_out(x0, braking_controls(self.model, x0, self.T, bounds), bounds)
         return X, U, "braking"
 
     def _observed_actions(self, x: np.ndarray, t: int) -> np.ndarray:

@@ -87,35 +87,41 @@ class _Semantics:
             high[self.speed_index] = self.speed_bounds[1]
         return high
 
-    def clip_state(self, x: Any) -> Any:
+    def clip_state(self, x: Any, bounds: tuple[np.ndarray, np.ndarray] | None = None) -> Any:
         """The state ``x`` (numeric: a list of floats or an array ``(n,)``) with its bounded
-        components clipped to their bounds, as the environment applies them after a step; a list
-        is returned as a new list (the environment's fast path)."""
-        i = self.speed_index
-        if i is None:
-            return x
-        lo, hi = self.speed_bounds
-        if isinstance(x, list):
-            y = list(x)
-            y[i] = min(max(y[i], lo), hi)
-            return y
-        y = np.array(x, dtype=float)
-        y[i] = min(max(float(y[i]), lo), hi)
+        components clipped to ``bounds = (low, high)`` (default: the model's ``state_low`` /
+        ``state_high``; a player's own, e.g. its top speed, come from
+        :meth:`goop_env.preferences.Context.clip_bounds`), as the environment applies them after
+        a step. A list is returned as a new list (the environment's fast path)."""
+        low, high = (self.state_low, self.state_high) if bounds is None else bounds
+        y = list(x) if isinstance(x, list) else np.array(x, dtype=float)
+        for i in range(self.state_dim):
+            if y[i] < low[i]:
+                y[i] = float(low[i])
+            elif y[i] > high[i]:
+                y[i] = float(high[i])
         return y
+
+    def velocity_bounds(self, direction: float, max_speed: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """State bounds ``(low, high)``, each ``(n,)``, of a vehicle that drives forwards in
+        ``direction`` (+1: +x, -1: -x) at up to ``max_speed`` [m/s] (None: the model's own limit):
+        it neither reverses nor exceeds its top speed. Unbounded components are ``-inf``/``inf``."""
+        raise NotImplementedError
 
     def clip_control(self, u: Any) -> np.ndarray:
         """``u`` clipped to ``[control_low, control_high]``, shape ``(m,)`` (or ``(T, m)``)."""
         return np.clip(np.asarray(u, dtype=float), self.control_low, self.control_high)
 
-    def roll_out(self, x0: Any, U: Any) -> tuple[np.ndarray, np.ndarray]:
+    def roll_out(self, x0: Any, U: Any, bounds: tuple[np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray]:
         """States ``(T + 1, n)`` reached from ``x0`` ``(n,)`` under the controls ``U`` ``(T, m)``
         clipped to their bounds (also returned), exactly as the environment steps a vehicle:
-        ``clip_state(step(x, clip_control(u)))``."""
+        ``clip_state(step(x, clip_control(u)), bounds)``."""
         U = self.clip_control(U)
         X = np.empty((U.shape[0] + 1, self.state_dim))
         X[0] = x0
         for t in range(U.shape[0]):
-            X[t + 1] = self.clip_state(np.asarray(self.step(X[t], U[t]), dtype=float))
+            X[t + 1] = self.clip_state(np.asarray(self.step(X[t], U[t]), dtype=float), bounds)
         return X, U
 
 
@@ -184,6 +190,14 @@ class DoubleIntegrator(_Semantics):
     def speed(self, x: Any) -> Any:
         """Speed ``|v|`` [m/s] (numeric or symbolic)."""
         return (x[2] * x[2] + x[3] * x[3]) ** 0.5
+
+    def velocity_bounds(self, direction: float, max_speed: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The velocity along the road, ``direction * vx``, in ``[0, max_speed]`` [m/s] (no
+        reversing); ``vy`` free."""
+        top = np.inf if max_speed is None else float(max_speed)
+        low, high = self.state_low, self.state_high
+        low[2], high[2] = (0.0, top) if direction > 0 else (-top, 0.0)
+        return low, high
 
     def braking_control(self, x: Any) -> np.ndarray:
         """The control ``(m,)`` that slows the vehicle down as hard as allowed without reversing:
@@ -282,6 +296,14 @@ class KinematicBicycle(_Semantics):
     def speed(self, x: Any) -> Any:
         """Speed [m/s], the state ``x[3]``."""
         return x[3]
+
+    def velocity_bounds(self, direction: float, max_speed: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The speed in ``[0, min(speed_max, max_speed)]`` [m/s] (``direction`` is unused: the
+        bicycle drives along its heading)."""
+        low, high = self.state_low, self.state_high
+        if max_speed is not None:
+            high[3] = min(high[3], float(max_speed))
+        return low, high
 
     def braking_control(self, x: Any) -> np.ndarray:
         """Full deceleration (down to standstill in one step at most) and no steering."""

@@ -38,8 +38,9 @@ class GoopEnv(ParallelEnv):
       time [s]. The game is one of complete information: the observation holds the full joint
       state. :func:`joint_state` decodes it.
 
-    Step: controls are clipped, all vehicles advance one step ``dt`` with the model, and each agent
-    gets, in ``infos[agent]``:
+    Step: controls are clipped, all vehicles advance one step ``dt`` with the model, each state is
+    clipped to its player's bounds (no reversing, the player's top speed ``max_speed``; see
+    :meth:`~goop_env.preferences.Context.clip_bounds`), and each agent gets, in ``infos[agent]``:
 
     - ``violations``: the per-level violation of the step (``numpy`` array of length K, level 1
       first), the squared hinge of the objective's residuals at the new state and applied control
@@ -146,8 +147,9 @@ class GoopEnv(ParallelEnv):
         us = self._validated_actions(actions)
         model, rows = self.model, self.x.tolist()
         xs = [model.step(rows[i], us[i]) for i in range(self._N)]  # python floats: fast for N small
-        if model.speed_index is not None:  # the model's bounded states (clip_state is the identity otherwise)
-            xs = [model.clip_state(x) for x in xs]
+        for x, clips in zip(xs, self._clips):  # each player's clip_bounds (top speed, no reversing)
+            for k, lo, hi in clips:
+                x[k] = lo if x[k] < lo else hi if x[k] > hi else x[k]
         self.x = np.array(xs)
         self.last_actions = np.array(us)
         self.t += 1
@@ -224,6 +226,12 @@ class GoopEnv(ParallelEnv):
     def _set_scenario(self, scenario: Scenario) -> None:
         self.scenario = scenario
         self._contexts = scenario.contexts(self.model, self.road)
+        # per player, the components its clip_bounds bound: (index, low, high), the step's fast path
+        self._clips = []
+        for p in scenario.players:
+            low, high = self._contexts[p.name].clip_bounds()
+            self._clips.append([(k, float(low[k]), float(high[k])) for k in range(self._n)
+                                if np.isfinite(low[k]) or np.isfinite(high[k])])
         self._prefs = {p.name: p.preference for p in scenario.players}
         self._K = {a: pref.K for a, pref in self._prefs.items()}
         self._goal_list = [p.goal for p in scenario.players]

@@ -55,23 +55,31 @@ _EPS = 1e-6  # smoothing inside square roots, [m^2] or [m^2/s^2]
 @dataclass(frozen=True)
 class Context:
     """What an objective needs to know about its player: the dynamics ``model``, the ``road``,
-    the player's own ``lane`` index, and its ``goal`` position ``(gx, gy)`` [m]."""
+    the player's own ``lane`` index, its ``goal`` position ``(gx, gy)`` [m] and its top speed
+    ``max_speed`` [m/s] (None: the model's)."""
 
     model: Model
     road: Road
     lane: int
     goal: tuple[float, float]
+    max_speed: float | None = None
 
     @property
     def direction(self) -> float:
         """+1 if the player's lane drives +x, -1 if it drives -x."""
         return float(self.road.directions[self.lane])
 
+    def clip_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The bounds ``(low, high)``, each ``(n,)``, that the environment clips the player's state
+        to after every step: the model's, and driving forwards in its lane's direction at up to
+        ``max_speed`` (``model.velocity_bounds``)."""
+        return self.model.velocity_bounds(self.direction, self.max_speed)
+
     def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """The player's hard state bounds ``(low, high)``, each ``(n,)``: the model's
-        (``state_low``/``state_high``) with the centre's lateral position ``py`` (state 1: every
-        state begins with the position) kept in the road's drivable area."""
-        low, high = self.model.state_low.copy(), self.model.state_high.copy()
+        """The player's hard state bounds ``(low, high)``, each ``(n,)``, that every planner problem
+        keeps: :meth:`clip_bounds`, with the centre's lateral position ``py`` (state 1: every state
+        begins with the position) in the road's drivable area (leaving it is a crash)."""
+        low, high = self.clip_bounds()
         y_low, y_high = self.road.lateral_limits()
         low[1], high[1] = max(low[1], y_low), min(high[1], y_high)
         return low, high

@@ -69,7 +69,9 @@ def _int(where: str, value: Any, minimum: int) -> int:
 class PlayerSpec:
     """One player: ``name`` (the agent id), ``role`` (``ambulance`` or ``car``), initial
     ``position`` (x, y) [m] and ``velocity`` (vx, vy) [m/s], its ``lane`` index, its ``goal``
-    (x, y) [m] and its ``preference`` (highest priority first)."""
+    (x, y) [m], its ``preference`` (highest priority first) and its top speed ``max_speed``
+    [m/s] (None: the dynamics model's limit; the environment clips the speed to it and planners
+    keep to it)."""
 
     name: str
     role: str
@@ -78,6 +80,7 @@ class PlayerSpec:
     lane: int
     goal: tuple[float, float]
     preference: Preference
+    max_speed: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not _NAME.match(self.name):
@@ -91,21 +94,30 @@ class PlayerSpec:
         _int(f"{where}.lane", self.lane, 0)
         if not isinstance(self.preference, Preference):
             raise ValueError(f"scenario field '{where}.preference' must be a Preference, got {self.preference!r}")
+        if self.max_speed is not None:
+            object.__setattr__(self, "max_speed", _finite(f"{where}.max_speed", self.max_speed, positive=True))
 
 
 @dataclass(frozen=True)
 class PlannerDefaults:
     """The planner settings a scenario's users start from: horizon ``T`` and turn length ``T_l``
-    (both in steps, ``1 <= T_l <= T``)."""
+    (both in steps, ``1 <= T_l <= T``) and the IBR update ``order`` (the players, each once, in
+    the order they best-respond; None: the players' order). The order decides which equilibrium
+    IBR over time finds when several exist."""
 
     T: int = 15
     T_l: int = 5
+    order: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         _int("planner.T", self.T, 1)
         _int("planner.T_l", self.T_l, 1)
         if self.T_l > self.T:
             raise ValueError(f"scenario field 'planner.T_l' must be <= planner.T = {self.T}, got {self.T_l!r}")
+        if self.order is not None:
+            if isinstance(self.order, str) or not all(isinstance(a, str) for a in self.order):
+                raise ValueError(f"scenario field 'planner.order' must be a list of player names, got {self.order!r}")
+            object.__setattr__(self, "order", tuple(self.order))
 
 
 @dataclass(frozen=True)
@@ -163,6 +175,9 @@ class Scenario:
                     raise ValueError(
                         f"scenario field 'players[{p.name}].preference.{obj.name}.lane' must be < {n_lanes}, got {lane!r}"
                     )
+        if self.planner.order is not None and sorted(self.planner.order) != sorted(names):
+            raise ValueError(f"scenario field 'planner.order' must list the players {names} once each, "
+                             f"got {list(self.planner.order)}")
         if self.planner.T_l > self.T_g:
             raise ValueError(f"scenario field 'planner.T_l' must be <= T_g = {self.T_g}, got {self.planner.T_l!r}")
         object.__setattr__(self, "dynamics_params", dict(self.dynamics_params))
@@ -189,7 +204,7 @@ class Scenario:
         """Per-player objective contexts, sharing one model and one road."""
         model = model or self.make_model()
         road = road or self.make_road()
-        return {p.name: Context(model, road, p.lane, p.goal) for p in self.players}
+        return {p.name: Context(model, road, p.lane, p.goal, p.max_speed) for p in self.players}
 
     def initial_states(self, model: Model | None = None) -> np.ndarray:
         """Initial joint state, shape ``(N, n)`` in player order."""
@@ -228,7 +243,8 @@ class Scenario:
                 "n_lanes": self.road.n_lanes,
                 "verge": self.road.verge,
             },
-            "planner": {"T": self.planner.T, "T_l": self.planner.T_l},
+            "planner": {"T": self.planner.T, "T_l": self.planner.T_l,
+                        **({} if self.planner.order is None else {"order": list(self.planner.order)})},
             "perturbation": {"position": list(self.perturbation.position), "speed": self.perturbation.speed},
             "players": [
                 {
@@ -239,6 +255,7 @@ class Scenario:
                     "lane": p.lane,
                     "goal": list(p.goal),
                     "preference": p.preference.to_list(),
+                    **({} if p.max_speed is None else {"max_speed": p.max_speed}),
                 }
                 for p in self.players
             ],
@@ -253,7 +270,8 @@ class Scenario:
 
 _TOP_KEYS = {"name", "description", "dt", "T_g", "collision_radius", "dynamics", "dynamics_params", "road",
              "planner", "perturbation", "players"}
-_PLAYER_KEYS = {"name", "role", "position", "velocity", "lane", "goal", "preference"}
+_PLAYER_KEYS = {"name", "role", "position", "velocity", "lane", "goal", "preference", "max_speed"}
+_REQUIRED_PLAYER_KEYS = _PLAYER_KEYS - {"max_speed"}
 
 
 def _table(where: str, value: Any, keys: set[str]) -> dict[str, Any]:
@@ -277,7 +295,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     players = []
     for i, raw in enumerate(data["players"]):
         p = _table(f"players[{i}]", raw, _PLAYER_KEYS)
-        missing = _PLAYER_KEYS - set(p)
+        missing = _REQUIRED_PLAYER_KEYS - set(p)
         if missing:
             raise ValueError(f"scenario field(s) {sorted(missing)} missing in 'players[{i}]'")
         if not isinstance(p["preference"], list):
@@ -288,7 +306,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     if "dynamics_params" in data:
         kwargs["dynamics_params"] = _table("dynamics_params", data["dynamics_params"], set(data["dynamics_params"]))
     if "planner" in data:
-        kwargs["planner"] = PlannerDefaults(**_table("planner", data["planner"], {"T", "T_l"}))
+        kwargs["planner"] = PlannerDefaults(**_table("planner", data["planner"], {"T", "T_l", "order"}))
     if "perturbation" in data:
         pert = _table("perturbation", data["perturbation"], {"position", "speed"})
         if "position" in pert:

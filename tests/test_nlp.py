@@ -147,11 +147,11 @@ def test_state_bounds_are_the_players_hard_bounds():
     np.testing.assert_array_equal(ubx[1:], np.tile(high, (T, 1)))
     eps = ca.SX.sym("eps")
     finite = int(np.isfinite(model.state_low).sum() + np.isfinite(model.state_high).sum())
-    assert finite == 2  # the bicycle's speed; the integrator has none
+    assert finite == 2  # the bicycle's speed bounds; the integrator's forward velocity has one (>= 0)
     one_level = replace(sc, players=(replace(sc.player("car_0"), preference=Preference.of("reach_goal")),))
     rows = {name: int(flatten_player(s, "car_0", T, eps).h.numel())
             for name, s in (("bicycle", one_level), ("integrator", replace(one_level, dynamics="double_integrator")))}
-    assert rows["bicycle"] - rows["integrator"] == T * finite
+    assert rows["bicycle"] - rows["integrator"] == T * (finite - 1)
     no_verge = replace(one_level, dynamics="double_integrator", road=replace(one_level.road, verge=0.0))
     assert int(flatten_player(no_verge, "car_0", T, eps).h.numel()) == rows["integrator"]  # still 2 rows per step
 

@@ -184,6 +184,7 @@ class LexicographicBestResponse:
         self.rtol, self.atol, self.skip_satisfied, self.zero_tol = rtol, atol, skip_satisfied, zero_tol
         self.warm_duals = warm_duals
         self.pieces = player_pieces(model, ctx, preference, T, n_others, radius, name=name)
+        self._clip_bounds = ctx.clip_bounds()  # what the environment clips this player's state to
         if warm_duals and solver == "ipopt":  # IPOPT reads the given multipliers only with these
             options = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
                        "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6, **(options or {})}
@@ -313,7 +314,7 @@ class LexicographicBestResponse:
 
     def _plan(self, x0: np.ndarray, U: np.ndarray, others: np.ndarray) -> _Plan:
         """The trajectory of the controls ``U`` re-rolled from ``x0``, evaluated (see :meth:`evaluate`)."""
-        X, U = self.model.roll_out(x0, U)
+        X, U = self.model.roll_out(x0, U, self._clip_bounds)
         values, collision, residuals = self.evaluate(X, U, others)
         return _Plan(X, U, values, collision, residuals)
 

@@ -107,6 +107,7 @@ class LexIBR:
         self.parallel = bool(parallel)
         self.model = scenario.make_model()
         contexts = scenario.contexts(self.model)
+        self._clip_bounds = {a: ctx.clip_bounds() for a, ctx in contexts.items()}
         self.responders = {
             p.name: LexicographicBestResponse(
                 self.model, contexts[p.name], p.preference, self.T, len(self.agents) - 1,
@@ -140,7 +141,7 @@ class LexIBR:
         x0 = np.asarray(x0, float)
         X, U = {}, {}
         for i, a in enumerate(self.agents):
-            X[a], U[a] = self.model.roll_out(x0[i], U_pred[a])
+            X[a], U[a] = self.model.roll_out(x0[i], U_pred[a], self._clip_bounds[a])
         index = {a: i for i, a in enumerate(self.agents)}
         level_times = {a: [0.0] * r.K for a, r in self.responders.items()}
         skipped = {a: [0] * r.K for a, r in self.responders.items()}

@@ -39,7 +39,8 @@ class PlannerConfig(RecedingConfig):
     """Planner settings. ``T`` horizon and ``T_l`` turn length [steps] (None: the scenario's
     defaults); ``L`` maximum IBR iterations; ``epsilon`` convergence threshold of the change
     (see :mod:`agents.lexibr.ibr`); ``padding`` ``"null"`` or ``"repeat"``; ``order`` the
-    Gauss-Seidel update order (None: the controlled agents in scenario order); ``solver``
+    Gauss-Seidel update order (None: the scenario's ``planner.order`` restricted to the controlled
+    agents, else the controlled agents in scenario order); ``solver``
     ``"fatrop"`` (default: it exploits the stage structure and is about 3x faster than IPOPT
     here, see ``scripts/bench_planner.py``), ``"ipopt"`` or ``"sqp"``; ``solver_options`` extra CasADi options;
     ``parallel`` Jacobi updates in threads; ``extra_iteration`` one more (untimed, unexecuted)
@@ -93,8 +94,12 @@ class LexIBRPlanner(RecedingHorizonPlanner):
     def __init__(self, scenario: Scenario | str, controlled: Sequence[str], config: PlannerConfig = PlannerConfig(),
                  env: Any = None):
         super().__init__(scenario, controlled, config, env)
+        order = config.order
+        if order is None and self.scenario.planner.order is not None:  # the scenario's, for the agents planned here
+            order = [a for a in self.scenario.planner.order if a in self.controlled]
+        self.order = list(order) if order is not None else list(self.controlled)
         self.ibr = LexIBR(
-            self.scenario, self.controlled, self.T, order=config.order, parallel=config.parallel,
+            self.scenario, self.controlled, self.T, order=self.order, parallel=config.parallel,
             solver=config.solver, options=config.solver_options, rtol=config.rtol, atol=config.atol,
             skip_satisfied=config.skip_satisfied, warm_duals=config.warm_duals,
             collision_margin=config.collision_margin, backup_solver=config.backup_solver, restore=config.restore)
@@ -107,6 +112,9 @@ class LexIBRPlanner(RecedingHorizonPlanner):
 
     def close(self) -> None:
         self.ibr.close()
+
+    def _extra_stats(self) -> dict[str, Any]:
+        return {"order": list(self.order)}
 
     def _reset_state(self) -> None:
         self.ibr.reset()
@@ -124,7 +132,8 @@ class LexIBRPlanner(RecedingHorizonPlanner):
             else:
                 failed.append(a)
         planned = [a for a in self.controlled if a not in failed]
-        predictions = {a: self.model.roll_out(x0[self._index[a]], U_pred[a])[0][:, :2].tolist() for a in self.agents}
+        predictions = {a: self.model.roll_out(x0[self._index[a]], U_pred[a], self.clip_bounds[a])[0][:, :2].tolist()
+                       for a in self.agents}
         return StagePlan(
             X={a: result.X[a] for a in planned}, U={a: result.U[a] for a in planned}, failed=failed, notes=notes,
             predictions=predictions,

@@ -72,10 +72,13 @@ PLANNER_FLAGS: dict[str, tuple[str, dict[str, Any]]] = {
     "padding": ("--padding", dict(choices=PADDINGS, help="how the shifted predictions are padded: "
                                   "the null action or the last action repeated")),
     "solver": ("--solver", dict(choices=SOLVERS, help="NLP solver of the planner's levels (default: fatrop)")),
+    "order": ("--order", dict(type=lambda text: tuple(a.strip() for a in text.split(",") if a.strip()),
+                              metavar="AGENT,...", help="IBR update order of the planned agents, e.g. "
+                              "car_0,car_1,ambulance (default: the scenario's planner.order)")),
 }
 
 
-def add_planner_flags(parser: Any, names: Sequence[str] = ("T", "T_l", "L", "epsilon", "padding", "solver"),
+def add_planner_flags(parser: Any, names: Sequence[str] = ("T", "T_l", "L", "epsilon", "padding", "solver", "order"),
                       **overrides: dict[str, Any]) -> None:
     """Add the planner flags ``names`` (keys of :data:`PLANNER_FLAGS`) to ``parser`` (a parser or
     an argument group), each stored under its key. ``overrides[name]`` changes keywords of one
@@ -95,7 +98,7 @@ def planner_argv(args: argparse.Namespace, names: Sequence[str]) -> list[str]:
     for name in names:
         value = getattr(args, name, None)
         if value is not None:
-            out += [PLANNER_FLAGS[name][0], str(value)]
+            out += [PLANNER_FLAGS[name][0], ",".join(value) if isinstance(value, tuple) else str(value)]
     return out
 
 

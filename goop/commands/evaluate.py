@@ -12,7 +12,7 @@ from goop.commands.common import add_planner_flags, planner_argv, positive_int
 
 __all__ = ["add_parser", "run"]
 
-PLANNER = ("T", "T_l", "L", "epsilon", "padding", "solver")  # the planner flags evaluate takes
+PLANNER = ("T", "T_l", "L", "epsilon", "padding", "solver", "order")  # the planner flags evaluate takes
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:

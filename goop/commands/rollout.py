@@ -159,5 +159,5 @@ def _policies(env: Any, args: argparse.Namespace) -> tuple[dict[str, Any], dict[
             raise UsageError(f"unknown policy {spec!r} for agent {agent!r}; expected one of {sorted(POLICY_KINDS)}"
                              " (with an option as KIND:OPTION, e.g. scripted:yield)")
     policies = make_policies(env, assignments, T=args.T, T_l=args.T_l, L=args.L, epsilon=args.epsilon,
-                             padding=args.padding, solver=args.solver)
+                             padding=args.padding, solver=args.solver, order=args.order)
     return policies, dict(assignments)
