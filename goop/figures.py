@@ -2,7 +2,8 @@
 
 :func:`trajectory_figure` draws a :class:`~goop_env.rollout.RolloutRecord`:
 
-- top: the road (lanes, markings, road edges) with each vehicle's executed path (solid, a dot
+- top: the road (lanes, markings, road edges, the verges and the hard limit of the drivable
+  area) with each vehicle's executed path (solid, a dot
   every second, a square at its final position), the predictions the policies made along the
   way (dashed, from ``record.overlays``, one per decision stage), the goals (x), collisions
   (star), and each vehicle's preference order in the legend (highest priority first). The
@@ -10,7 +11,9 @@
 - bottom: speed [m/s], lateral offset from the own lane's centre [m] and the pairwise distances
   [m] with the collision radius, over time [s].
 
-:func:`save_trajectory_figure` writes it atomically (PNG, or PDF / SVG by the suffix).
+:func:`comparison_figure` stacks the road panels of several records (``goop rollout --compare
+highway,city``: the paper's Result 1 at a glance). :func:`save_trajectory_figure` and
+:func:`save_figure` write atomically (PNG, or PDF / SVG by the suffix).
 """
 
 from __future__ import annotations
@@ -18,31 +21,32 @@ from __future__ import annotations
 import itertools
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 
 from goop_env.files import atomic_output, check_suffix
 from goop_env.preferences import colliding
 
-__all__ = ["FIGURE_SUFFIXES", "trajectory_figure", "save_trajectory_figure"]
+__all__ = ["FIGURE_SUFFIXES", "trajectory_figure", "comparison_figure", "draw_road_panel", "save_figure",
+           "save_trajectory_figure"]
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 MAX_PREDICTION_STAGES = 20  # predictions drawn per agent (evenly spread over the episode)
 
 
 def trajectory_figure(record: Any):
-    """The figure of ``record`` (a ``RolloutRecord``), a ``matplotlib.figure.Figure``."""
+    """The figure of ``record`` (a ``RolloutRecord``), a ``matplotlib.figure.Figure``: the road
+    panel (:func:`draw_road_panel`) above speed, lateral offset and pairwise distances."""
     from matplotlib.figure import Figure
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-    from goop_env.rendering import agent_colors
     from goop_env.scenarios import scenario_from_dict
 
     scenario = scenario_from_dict(record.scenario)
     road, model = scenario.make_road(), scenario.make_model()
     agents = list(record.agents)
-    colors = {a: tuple(c / 255 for c in rgb) for a, rgb in agent_colors(scenario).items()}
+    colors = _colors(scenario)
     states = record.states_array  # (steps + 1, N, n)
     times = np.arange(len(states)) * float(record.dt)
 
@@ -50,36 +54,7 @@ def trajectory_figure(record: Any):
     grid = fig.add_gridspec(2, 3, height_ratios=[1.15, 1.0])
     ax_road = fig.add_subplot(grid[0, :])
     ax_speed, ax_lat, ax_dist = (fig.add_subplot(grid[1, j]) for j in range(3))
-
-    _draw_road(ax_road, road)
-    _draw_predictions(ax_road, record, colors)
-    every_second = max(1, round(1.0 / float(record.dt)))
-    for i, agent in enumerate(agents):
-        xy = states[:, i, :2]
-        order = " > ".join(record.preferences.get(agent, []))
-        label = f"{agent} ({record.policies.get(agent, '?')}):\n  {order}"
-        ax_road.plot(xy[:, 0], xy[:, 1], "-", color=colors[agent], lw=2.2, label=label)
-        ax_road.plot(xy[::every_second, 0], xy[::every_second, 1], "o", color=colors[agent], ms=3)
-        ax_road.plot(*xy[-1], "s", color=colors[agent], ms=8, mec="k")
-        ax_road.plot(*scenario.player(agent).goal, "x", color=colors[agent], ms=10, mew=2.5)
-    _mark_collisions(ax_road, states, scenario.collision_radius)
-    xs = states[:, :, 0]
-    x_lo, x_hi = float(xs.min()) - 10.0, float(xs.max()) + 10.0
-    ax_road.set_xlim(max(x_lo, -5.0), min(x_hi, road.length + 5.0))
-    ys = states[:, :, 1]
-    y_lo, y_hi = min(road.y_min - 1.5, float(ys.min()) - 1.0), max(road.y_max + 1.5, float(ys.max()) + 1.0)
-    ax_road.set_ylim(y_hi, y_lo)  # y down, as in the videos
-    ax_road.set_xlabel("x [m]")
-    ax_road.set_ylabel("y [m]")
-    outcome = "collision" if any(record.collision.values()) else "no collision"
-    ax_road.set_title(
-        f"{scenario.name}: seed {record.seed}, {record.steps} steps ({record.steps * float(record.dt):.1f} s), {outcome}"
-        " -- executed paths solid (dot every 1 s), predictions dashed"
-    )
-    ax_road.plot([], [], "--", color="0.3", lw=1.0, label="predictions (per decision stage)")
-    ax_road.plot([], [], "x", color="0.3", ms=8, mew=2, label="goal")
-    ax_road.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, borderaxespad=0.0,
-                   title="agent (policy):\npreferences, highest first", title_fontsize=8)
+    draw_road_panel(ax_road, record)
 
     for i, agent in enumerate(agents):
         speed = [float(np.hypot(*model.velocity(x))) for x in states[:, i]]
@@ -108,19 +83,94 @@ def trajectory_figure(record: Any):
     return fig
 
 
-def save_trajectory_figure(record: Any, path: str | os.PathLike, dpi: int = 110) -> Path:
-    """Draw ``record`` and save it to ``path`` atomically (format by suffix: PNG, PDF, SVG)."""
+def comparison_figure(records: Sequence[Any]):
+    """The road panels of several records stacked, one per record (e.g. ``highway`` above
+    ``city``: the same road and initial states, different preference orders), as the paper
+    shows them; a ``matplotlib.figure.Figure``."""
+    from matplotlib.figure import Figure
+
+    if not records:
+        raise ValueError("a comparison figure needs at least one record")
+    fig = Figure(figsize=(13, 3.6 * len(records)), layout="constrained")
+    for ax, record in zip(fig.subplots(len(records), 1, squeeze=False)[:, 0], records):
+        draw_road_panel(ax, record)
+    return fig
+
+
+def draw_road_panel(ax: Any, record: Any) -> None:
+    """Draw the road of ``record`` on ``ax``: the drivable area's hard limits (dotted), the road
+    edges (solid) and lane lines (dashed white), every vehicle's executed path (solid, a dot
+    every second, a square at the end), the predictions the policies made (dashed, one per
+    decision stage), the goals (x), the first collision (star), and each vehicle's preference
+    order in the legend. The lateral axis points down, as in the videos."""
+    from goop_env.scenarios import scenario_from_dict
+
+    scenario = scenario_from_dict(record.scenario)
+    road = scenario.make_road()
+    colors = _colors(scenario)
+    states = record.states_array
+    _draw_road(ax, road)
+    _draw_predictions(ax, record, colors)
+    every_second = max(1, round(1.0 / float(record.dt)))
+    for i, agent in enumerate(record.agents):
+        xy = states[:, i, :2]
+        order = " > ".join(record.preferences.get(agent, []))
+        label = f"{agent} ({record.policies.get(agent, '?')}):\n  {order}"
+        ax.plot(xy[:, 0], xy[:, 1], "-", color=colors[agent], lw=2.2, label=label)
+        ax.plot(xy[::every_second, 0], xy[::every_second, 1], "o", color=colors[agent], ms=3)
+        ax.plot(*xy[-1], "s", color=colors[agent], ms=8, mec="k")
+        ax.plot(*scenario.player(agent).goal, "x", color=colors[agent], ms=10, mew=2.5)
+    _mark_collisions(ax, states, scenario.collision_radius)
+    xs = states[:, :, 0]
+    x_lo, x_hi = float(xs.min()) - 10.0, float(xs.max()) + 10.0
+    ax.set_xlim(max(x_lo, -5.0), min(x_hi, road.length + 5.0))
+    ys = states[:, :, 1]
+    y_lo = min(road.limit_low - 0.5, float(ys.min()) - 1.0)
+    y_hi = max(road.limit_high + 0.5, float(ys.max()) + 1.0)
+    ax.set_ylim(y_hi, y_lo)  # y down, as in the videos
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    crashes = [a for a in record.agents if record.collision.get(a) or (record.off_limits or {}).get(a)]
+    outcome = f"crash: {', '.join(crashes)}" if crashes else "no collision"
+    ax.set_title(
+        f"{scenario.name}: seed {record.seed}, {record.steps} steps ({record.steps * float(record.dt):.1f} s), {outcome}"
+        " -- executed paths solid (dot every 1 s), predictions dashed"
+    )
+    ax.plot([], [], "--", color="0.3", lw=1.0, label="predictions (per decision stage)")
+    ax.plot([], [], "x", color="0.3", ms=8, mew=2, label="goal")
+    ax.plot([], [], ":", color="0.1", lw=1.5, label="hard limit (road + verge)")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, borderaxespad=0.0,
+              title="agent (policy):\npreferences, highest first", title_fontsize=8)
+
+
+def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 110) -> Path:
+    """Save ``fig`` to ``path`` atomically (format by suffix: PNG, PDF, SVG)."""
     suffix = check_suffix(path, "figure", FIGURE_SUFFIXES)
-    fig = trajectory_figure(record)
     with atomic_output(path) as tmp:
         fig.savefig(tmp, format=suffix[1:], dpi=dpi)
     return Path(path)
 
 
+def save_trajectory_figure(record: Any, path: str | os.PathLike, dpi: int = 110) -> Path:
+    """Draw ``record`` (:func:`trajectory_figure`) and save it to ``path`` atomically."""
+    check_suffix(path, "figure", FIGURE_SUFFIXES)
+    return save_figure(trajectory_figure(record), path, dpi)
+
+
+def _colors(scenario: Any) -> dict[str, tuple[float, ...]]:
+    from goop_env.rendering import agent_colors
+
+    return {a: tuple(c / 255 for c in rgb) for a, rgb in agent_colors(scenario).items()}
+
+
 def _draw_road(ax: Any, road: Any) -> None:
     from matplotlib.patches import Rectangle
 
-    ax.set_facecolor((0.80, 0.87, 0.78))  # off road
+    ax.set_facecolor((0.55, 0.47, 0.40))  # beyond the hard limit
+    ax.add_patch(Rectangle((0.0, road.limit_low), road.length, road.limit_high - road.limit_low,
+                           color=(0.80, 0.87, 0.78), zorder=0))  # the verges: drivable, off road
+    for y in road.lateral_limits():
+        ax.plot([0.0, road.length], [y, y], ":", color="0.1", lw=1.5, zorder=1)
     for k, lane in enumerate(road.lanes):
         centre, width = float(road.centres_y[k]), float(road.widths[k])
         ax.add_patch(Rectangle((0.0, centre - width / 2), road.length, width, color="0.72", zorder=0))

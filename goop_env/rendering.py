@@ -1,7 +1,8 @@
 """Frames of a goop episode, drawn with highway-env's graphics.
 
 ``Renderer(env).render("rgb_array")`` draws the environment's current state: the road with
-highway-env's ``RoadGraphics`` (its lanes and lane markings, off-road ground shaded), every
+highway-env's ``RoadGraphics`` (its lanes and lane markings, the verges shaded green and the ground
+beyond the drivable area's hard limit brown), every
 vehicle as a highway-env ``Vehicle`` through ``VehicleGraphics`` (the ambulance red, cars in
 other colours, each labelled with its agent name), the overlays set with
 ``env.set_overlays`` (plans solid, predictions dashed, in the vehicle's colour), each agent's
@@ -37,7 +38,8 @@ __all__ = ["Renderer", "agent_colors", "violated_levels", "AMBULANCE_COLOR", "CA
 
 AMBULANCE_COLOR = (235, 50, 50)
 CAR_COLORS = ((100, 200, 255), (230, 200, 40), (60, 200, 60), (200, 0, 150), (255, 140, 0), (150, 110, 255))
-OFF_ROAD_COLOR = (70, 95, 70)
+OFF_ROAD_COLOR = (70, 95, 70)  # the verges: drivable, off the road
+BEYOND_LIMIT_COLOR = (95, 75, 60)  # beyond the hard limit of the drivable area (a crash)
 CAPTION_BACKGROUND = (25, 25, 25)
 CAPTION_TEXT = (235, 235, 235)
 SATISFIED_COLOR = (120, 200, 120)
@@ -179,6 +181,9 @@ class Renderer:
         length, lo, hi = self.road.length, self.road.y_min - edge, self.road.y_max + edge
         for rect in ((x0, y0, x1, lo), (x0, hi, x1, y1), (x0, lo, 0.0, hi), (length, lo, x1, hi)):
             self._fill_world_rect(*rect, OFF_ROAD_COLOR)
+        limit_low, limit_high = self.road.lateral_limits()
+        for rect in ((x0, y0, x1, limit_low), (x0, limit_high, x1, y1)):
+            self._fill_world_rect(*rect, BEYOND_LIMIT_COLOR)
 
     def _fill_world_rect(self, xa: float, ya: float, xb: float, yb: float, color: tuple[int, int, int]) -> None:
         if xb <= xa or yb <= ya:

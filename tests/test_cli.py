@@ -235,3 +235,24 @@ def test_python_dash_m_goop(in_tmp):
         "goop: error: unsupported video format '.mkv' in 'x.mkv'; expected one of ['.mp4', '.gif']"
     ]
     assert _files(in_tmp) == []
+
+
+def test_rollout_compare_writes_one_stacked_figure(in_tmp, capsys):
+    assert main(["rollout", "--compare", "highway,city", "--policy", "all=scripted:lane", "-n", "5",
+                 "--plot", "cmp.png", "--quiet"]) == 0
+    image = imageio.imread("cmp.png")
+    assert image.ndim == 3 and image.shape[0] > image.shape[1] / 2  # two road panels stacked
+    out = capsys.readouterr().out
+    assert "highway (seed 0)" in out and "city (seed 0)" in out
+
+
+@pytest.mark.parametrize("extra, message", [
+    ([], "give --plot"),
+    (["--plot", "c.png", "--video", "c.mp4"], "drop --video"),
+    (["--plot", "c.png", "--scenario", "city"], "not allowed with argument"),
+])
+def test_rollout_compare_bad_input_is_one_line(in_tmp, capsys, extra, message):
+    assert main(["rollout", "--compare", "highway,city", "--policy", "all=scripted:lane", *extra]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not Path("c.png").exists() and not Path("c.mp4").exists()

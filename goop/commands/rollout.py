@@ -33,6 +33,7 @@ EXAMPLES = """examples:
       --T 15 --turn-length 5 --L 3 --output-folder out
   goop rollout --scenario overtake --perturb --seed 7 --policy all=scripted:lane -n 30 --video out/overtake.gif
   goop scenarios --show highway > my.toml && goop rollout --scenario-file my.toml --policy all=scripted:yield
+  goop rollout --compare highway,city --policy all=lexibr --plot out/result1.png
 
 policies (--policy AGENT=POLICY,... or all=POLICY): lexibr (the lexicographic IBR-over-time planner; agents
 given the same planner share one computation), scripted:constant, scripted:lane, scripted:yield, and the
@@ -55,6 +56,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     which.add_argument("--scenario", default="highway", metavar="NAME",
                        help="built-in scenario (see 'goop scenarios'; default: highway)")
     which.add_argument("--scenario-file", metavar="TOML", help="scenario file (as written by 'goop scenarios --show')")
+    which.add_argument("--compare", metavar="NAME,NAME,...",
+                       help="play several built-in scenarios with the same policies and seed and draw their road "
+                            "panels stacked into one figure (--plot), e.g. highway,city (the paper's Result 1)")
     game.add_argument("--policy", default="all=lexibr", metavar="ASSIGNMENTS",
                       help="per-agent policies, AGENT=POLICY,... and/or all=POLICY (default: all=lexibr)")
     game.add_argument("--seed", type=int, default=0, help="seed of the episode and the policies (default: 0)")
@@ -76,6 +80,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.compare:
+        return _compare(args)
     from goop_env.env import GoopEnv
     from goop_env.rollout import rollout
     from goop_env.scenarios import get_scenario, load_scenario
@@ -120,6 +126,38 @@ def run(args: argparse.Namespace) -> int:
     print(summary_text(record, wall_time=wall, video_time=video_time[0] if outputs["video"] else None))
     if written and not args.quiet:
         print("\n" + "\n".join(written))
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    """``--compare A,B,...``: one episode per scenario, one stacked figure (``--plot``)."""
+    from goop.figures import FIGURE_SUFFIXES, comparison_figure, save_figure
+    from goop_env.env import GoopEnv
+    from goop_env.rollout import rollout
+    from goop_env.scenarios import get_scenario
+
+    names = [n.strip() for n in args.compare.split(",") if n.strip()]
+    if not names:
+        raise UsageError(f"--compare {args.compare!r} names no scenario; e.g. --compare highway,city")
+    if not args.plot:
+        raise UsageError("--compare draws one figure: give --plot PATH (.png, .pdf or .svg)")
+    for flag in ("video", "record", "output_folder"):
+        if getattr(args, flag):
+            raise UsageError(f"--compare writes only the figure; drop --{flag.replace('_', '-')}")
+    scenarios = [get_scenario(n) for n in names]  # an unknown name fails here, before any episode
+    plot = check_output_path(args.plot, "figure", FIGURE_SUFFIXES)
+    records = []
+    for scenario in scenarios:
+        n_steps = min(args.n_steps, scenario.T_g) if args.n_steps else None
+        env = GoopEnv(scenario, perturb=args.perturb, max_cycles=n_steps)
+        policies, assigned = _policies(env, args)
+        start = time.perf_counter()
+        record = rollout(env, policies, seed=args.seed, policy_names=assigned, progress=show_progress(args))
+        print(summary_text(record, wall_time=time.perf_counter() - start) + "\n")
+        records.append(record)
+    save_figure(comparison_figure(records), plot)
+    if not args.quiet:
+        print(f"wrote {plot}")
     return 0
 
 
