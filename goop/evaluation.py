@@ -101,15 +101,22 @@ def evaluate(
 
     label = scenario_label or scenario.name
     results = ResultsCSV(Path(folder) / "episodes.csv", _fields(scenario), _row_key)
-    if overwrite and results.path.exists():
-        results.path.unlink()
-    done = results.resume()
+    done = {} if overwrite else results.resume()
     seeds = [seed + i for i in range(episodes)]
     options = {k: v for k, v in dict(policy_options or {}).items() if v is not None}
     spec = {team.name: team.spec + (" " + json.dumps(options, sort_keys=True) if options else "") for team in teams}
     todo = [(i, s, team) for i, s in enumerate(seeds) for team in teams
             if _key(team.name, spec[team.name], label, perturb, s) not in done]
+    # every team's policies are resolved and built (models loaded, problems compiled) before the
+    # first episode, so a bad policy or option costs nothing and writes nothing
     built: dict[str, tuple[Any, dict[str, Any], _Clock]] = {}
+    for team in teams:
+        if any(t is team for _, _, t in todo):
+            env, clock = GoopEnv(scenario, perturb=perturb), _Clock()
+            policies = make_policies(env, team.assignments, **options)
+            built[team.name] = (env, {a: _Timed(p, clock) for a, p in policies.items()}, clock)
+    if overwrite and results.path.exists():
+        results.path.unlink()
     bar = None
     if progress and todo:
         from tqdm import tqdm
@@ -117,11 +124,6 @@ def evaluate(
         bar = tqdm(total=len(todo), desc="evaluate", unit="episode")
     with results.appender() as append:
         for i, s, team in todo:
-            if team.name not in built:
-                env = GoopEnv(scenario, perturb=perturb)
-                clock = _Clock()
-                policies = make_policies(env, team.assignments, **options)
-                built[team.name] = (env, {a: _Timed(p, clock) for a, p in policies.items()}, clock)
             env, policies, clock = built[team.name]
             clock.reset()
             start = time.perf_counter()

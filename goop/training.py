@@ -63,6 +63,8 @@ class TrainConfig:
     shaping_gamma: float = _flag(1.0, "discount of the shaping potential (1: the pure progress term; the "
                                  "learner's gamma: policy-invariant; see goop_env.wrappers)", float)
     threads: int = _flag(1, "torch threads (the machine is shared)", int, replay=False)
+    overwrite: bool = _flag(False, "replace an existing <agent>_<algo>.zip (and .json) in the output folder",
+                            replay=False)
     quiet: bool = _flag(False, "no progress bar or evaluation lines", replay=False)
     hyperparameters: dict[str, Any] = field(default_factory=dict)
 
@@ -94,8 +96,12 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     others = others_from(config.others, config.agent)
     probe = SingleAgentEnv(scenario, config.agent, others)  # bad agents or policies fail here, early
     folder = Path(config.output_folder)
-    folder.mkdir(parents=True, exist_ok=True)
     model_path = folder / f"{config.agent}_{config.algo}.zip"
+    existing = [p for p in (model_path, config_path(model_path)) if p.exists()]
+    if existing and not config.overwrite:
+        raise ValueError(f"{str(existing[0])!r} exists (a trained model); pass --overwrite to replace it, "
+                         "or choose another --output-folder")
+    folder.mkdir(parents=True, exist_ok=True)
 
     import torch
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
@@ -146,7 +152,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     )
     callbacks: list[Any] = [evaluation]
     if not config.quiet:
-        callbacks.append(_progress_bar(config.timesteps))
+        callbacks.append(_progress_bar(_trained_steps(config.timesteps, hyper.get("n_steps", 1) * n_envs)))
     cls = getattr(stable_baselines3, ALGOS[config.algo])
     model = cls("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, **hyper)
     start = time.perf_counter()
@@ -227,6 +233,12 @@ def _hyper(config: TrainConfig, n_envs: int) -> dict[str, Any]:
         base = {"learning_rate": 3e-4, "buffer_size": 200_000, "learning_starts": min(1000, config.timesteps // 2),
                 "batch_size": 256, "gamma": 0.99, "tau": 0.005}
     return {**base, **config.hyperparameters}
+
+
+def _trained_steps(timesteps: int, chunk: int) -> int:
+    """The learner steps SB3 actually trains for ``timesteps``: it collects whole chunks of
+    ``chunk`` steps (PPO: ``n_steps * n_envs`` per rollout; SAC: ``n_envs`` per step)."""
+    return -(-timesteps // chunk) * chunk
 
 
 def _progress_bar(total: int) -> Any:

@@ -56,7 +56,7 @@ def run(argv: list[str] | None = None) -> int:
                      "--episodes", "2", "--perturb", "--output-folder", str(folder / "eval"), "--quiet"])
     model = ROOT / "models" / "ambulance_ppo.zip"
     if not args.evaluate_only:
-        code = goop(TRAIN + ["--output-folder", str(model.parent)])
+        code = goop(TRAIN + ["--output-folder", str(model.parent), "--overwrite"])  # replaces the shipped model
         if code:
             return code
     return goop(["evaluate", "--scenario", "highway", "--policies", teams(Path(os.path.relpath(model))), "--episodes",

@@ -131,3 +131,36 @@ def test_benchmark_writes_through_the_one_writer(tmp_path):
     write_plot(rows, tmp_path / "t.png")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.md", "t.png"]
     assert np.frombuffer((tmp_path / "t.png").read_bytes()[:8], np.uint8).tolist()[1:4] == list(b"PNG")
+
+
+def test_train_refuses_to_overwrite_a_model_without_overwrite(tmp_path, capsys):
+    from goop.cli import main
+
+    (tmp_path / "ambulance_ppo.zip").write_bytes(b"a shipped model")
+    assert main(["train", "--output-folder", str(tmp_path), "--timesteps", "64", "--quiet"]) == 2
+    assert "--overwrite" in capsys.readouterr().err
+    assert (tmp_path / "ambulance_ppo.zip").read_bytes() == b"a shipped model"
+
+
+def test_trained_steps_count_whole_rollouts():
+    from goop.training import _trained_steps
+
+    assert _trained_steps(20000, 512 * 4) == 20480 and _trained_steps(2048, 2048) == 2048 and _trained_steps(5, 1) == 5
+
+
+def test_evaluate_builds_every_policy_before_writing_anything(tmp_path, capsys):
+    from goop.cli import main
+
+    out = tmp_path / "eval"
+    teams = "ok=all=scripted:lane;bad=ambulance=sb3:no/such/model.zip,car_0=scripted:lane,car_1=scripted:lane"
+    assert main(["evaluate", "--policies", teams, "--episodes", "2", "--output-folder", str(out), "--quiet"]) == 2
+    assert "no/such/model.zip" in capsys.readouterr().err
+    assert not (out / "episodes.csv").exists()
+
+
+def test_the_submodules_users_reach_for_come_with_the_package():
+    import subprocess
+    import sys
+
+    code = "import goop_env; goop_env.wrappers.SingleAgentEnv; goop_env.rollout.rollout; goop_env.scenarios.get_scenario"
+    subprocess.run([sys.executable, "-c", code], check=True)
