@@ -84,6 +84,7 @@ class SB3Policy:
         self.low = np.asarray(env.model.control_low, dtype=float)
         self.high = np.asarray(env.model.control_high, dtype=float)
         self.unit_actions = _check_spaces(env, agent, self.path, model, config)
+        _warn_if_another_game(env, self.path, config)
         norm = config.get("obs_normalization")
         self._mean = self._scale = None
         if norm:
@@ -120,6 +121,25 @@ def make_sb3(env: Any, agents: list[str], option: str | None = None) -> dict[str
 
 
 # -- helpers --------------------------------------------------------------------------------
+
+
+def _warn_if_another_game(env: Any, path: str, config: dict[str, Any]) -> None:
+    """Warn when the model was trained on another game than ``env``'s scenario: the config
+    records the scenario (``scenario_spec``, written by ``goop train``); models trained before
+    it was recorded are warned about too, since the game may have changed since."""
+    if not config:
+        return
+    spec, current = config.get("scenario_spec"), env.base_scenario.to_dict()
+    if spec is None:
+        warnings.warn(f"sb3 model {path!r} does not record the scenario it was trained on (trained by goop "
+                      f"{config.get('goop_version', '?')}); the game may have changed since (road, limits, "
+                      f"objectives): retrain it with `goop train`", stacklevel=3)
+        return
+    differing = sorted(k for k in set(spec) | set(current) if k != "description" and spec.get(k) != current.get(k))
+    if differing:
+        warnings.warn(f"sb3 model {path!r} was trained on another game than scenario {current['name']!r}: "
+                      f"fields {differing} differ; its behaviour here is not what it learned", stacklevel=3)
+
 
 
 def _algo_from_zip(path: Path) -> str | None:

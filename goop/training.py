@@ -173,6 +173,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     data = {
         "scenario": config.scenario,
         "scenario_name": scenario.name,
+        "scenario_spec": scenario.to_dict(),  # the game it learned (agents.learned warns when it differs)
         "agent": config.agent,
         "algo": config.algo,
         "others": config.others,

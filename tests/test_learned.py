@@ -172,3 +172,18 @@ def test_evaluate_keys_rows_by_planner_options(tmp_path):
     assert first[0]["policies"] == again[0]["policies"] == "ambulance=scripted:lane,car_0=scripted:lane,car_1=scripted:lane"
     assert other[0]["policies"].endswith('{"L": 3}')
     assert len(list(csv.DictReader(open(tmp_path / "episodes.csv")))) == 2
+
+
+def test_a_model_warns_when_loaded_into_another_game(tiny_model):
+    import warnings
+    from dataclasses import replace
+
+    from agents.base import make_policies
+
+    team = {"ambulance": f"sb3:{tiny_model}", "car_0": "scripted:lane", "car_1": "scripted:lane"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the game it learned: no warning
+        make_policies(GoopEnv("highway"), team)
+    other = replace(get_scenario("highway"), collision_radius=3.0)
+    with pytest.warns(UserWarning, match=r"another game.*collision_radius"):
+        make_policies(GoopEnv(other), team)
