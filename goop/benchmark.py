@@ -21,8 +21,15 @@ Per run (one row of ``results.csv``):
   is its mean over the run's decision stages. Empty for the baseline ("--" in the table);
 - ``collision`` (any collision in the episode), ``goals_reached`` (number of players within
   their goal tolerance at some step), ``ambulance_progress`` [m] (distance the ambulance came
-  closer to its goal), ``converged_stages``/``n_stages`` and ``fallbacks`` (the number of
-  decision stages that fell back: the baseline to a relaxed solution, shifted plan or braking).
+  closer to its goal), ``overtook`` (the ambulance ends the game ahead of every car, along the
+  road), ``converged_stages``/``n_stages`` and ``fallbacks`` (the number of decision stages that
+  fell back: the baseline to an unconverged solution, shifted plan or braking);
+- the baseline's KKT residuals, checked from each executed point (not the solver's word,
+  :meth:`agents.baseline.kkt.CoupledGame.residuals`): ``stationarity_max``,
+  ``feasibility_max``, ``complementarity_max`` the largest over the run's stages, and
+  ``stage_residuals`` the largest of the three per stage (``;``-separated, ``inf`` where a stage
+  had no solution). A stage is converged when all three are at most ``BaselineConfig.tolerance``
+  (1e-6).
 
 IBR runs use ``epsilon = 0`` (always exactly ``L`` iterations, as in the paper, where the time
 grows in proportion to ``L``). ``results.csv`` is appended to as each run finishes, and a study
@@ -37,7 +44,7 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 from goop.results import ResultsCSV
 
@@ -46,11 +53,12 @@ __all__ = ["StudyConfig", "RunSpec", "SCENARIOS_BY_K", "FULL_L", "QUICK", "COLUM
 
 SCENARIOS_BY_K = {2: "overtake-k2", 3: "overtake"}
 FULL_L = (1, 2, 3, 5, 10, 20)
-QUICK = {"variations": 2, "L_values": (1, 2, 3), "T": 4, "T_l": 2, "T_g": 6}  # goop benchmark --quick
+QUICK = {"variations": 2, "L_values": (1, 2, 3), "T": 5, "T_l": 3, "T_g": 45}  # goop benchmark --quick
 
 COLUMNS = ["K", "scenario", "method", "L", "variation", "T", "T_l", "T_g", "compile_time", "solve_time",
            "stage_time_mean", "stage_time_max", "n_stages", "l1", "converged_stages", "fallbacks", "iterations",
-           "collision", "goals_reached", "ambulance_progress", "wall_time", "solver", "error"]
+           "collision", "goals_reached", "ambulance_progress", "overtook", "stationarity_max", "feasibility_max",
+           "complementarity_max", "stage_residuals", "wall_time", "solver", "error"]
 
 
 @dataclass(frozen=True)
@@ -60,9 +68,11 @@ class StudyConfig:
     length ``T_l`` and game length ``T_g`` [steps] shared by every method; ``seed`` of the
     variations; ``ibr_solver`` the NLP solver of IBR's levels (default IPOPT, the baseline's
     solver, so that the two formulations are compared on the same solver; fatrop is about 3x
-    faster again, see ``scripts/bench_planner.py``). The defaults (T = 5, T_l = 3, T_g = 15: five decision stages) keep one baseline
-    run at K = 3 within minutes on one core; with the scenarios' own planner defaults (T = 10,
-    T_l = 5, T_g = 50) a single K = 3 baseline stage took about 7 minutes in our measurements."""
+    faster again, see ``scripts/bench_planner.py``); ``baseline_max_wall_time`` [s] caps each
+    baseline IPOPT call (None: no cap). The defaults T = 5, T_l = 3, T_g = 45 (4.5 s, fifteen
+    decision stages) are a game in which the ambulance overtakes both cars (at T_g = 36 it had
+    in 7 of 10 variations with IBR, K = 3; at 45 in all we tried) while a K = 3 baseline run
+    stays within minutes on one core."""
 
     K_values: tuple[int, ...] = (2, 3)
     variations: int = 20
@@ -70,7 +80,7 @@ class StudyConfig:
     baseline: bool = True
     T: int = 5
     T_l: int = 3
-    T_g: int = 15
+    T_g: int = 45
     seed: int = 0
     baseline_max_wall_time: float | None = None
     ibr_solver: str = "ipopt"
@@ -87,6 +97,11 @@ class StudyConfig:
             raise ValueError(f"study T_l must be <= T = {self.T}, got {self.T_l!r}")
         if self.ibr_solver not in ("ipopt", "fatrop"):
             raise ValueError(f"study ibr_solver must be 'ipopt' or 'fatrop', got {self.ibr_solver!r}")
+        if self.baseline_max_wall_time is not None and not (
+                isinstance(self.baseline_max_wall_time, (int, float)) and self.baseline_max_wall_time > 0):
+            raise ValueError(f"study baseline_max_wall_time must be positive, got {self.baseline_max_wall_time!r}")
+        if not self.K_values or not self.L_values and not self.baseline:
+            raise ValueError(f"study has nothing to run: K {self.K_values!r}, L {self.L_values!r}, no baseline")
         for L in self.L_values:
             if isinstance(L, bool) or not isinstance(L, int) or L < 1:
                 raise ValueError(f"study L values must be positive integers, got {L!r}")
@@ -178,7 +193,10 @@ def run_one(spec: RunSpec, config: StudyConfig) -> dict[str, Any]:
             iterations=sum(int(s.get("iterations") or 0) for s in stages),
             collision=bool(any(record.collision.values())), goals_reached=sum(record.goal_reached.values()),
             ambulance_progress=float(np.linalg.norm(goal - start) - record.min_goal_distance[amb]),
+            overtook=_overtook(scenario, record.states[-1], amb),
         )
+        if spec.method == "baseline":
+            row.update(_residual_columns(stages))
     except Exception as err:  # reported in the row, the study goes on
         row["error"] = f"{type(err).__name__}: {err}"[:300]
     row["wall_time"] = time.perf_counter() - t0
@@ -191,10 +209,13 @@ def results_csv(folder: str | os.PathLike) -> ResultsCSV:
 
 
 def run_study(config: StudyConfig, output: str | os.PathLike, *, workers: int = 1, backend: str = "process",
-              ray_address: str | None = None, progress: bool = True) -> list[dict[str, str]]:
+              ray_address: str | None = None, progress: bool = True,
+              stop: Callable[[], bool] | None = None) -> list[dict[str, str]]:
     """Run every run of ``config`` not yet in ``output/results.csv`` (appending each row as it
     finishes; rows of failed runs are dropped and run again), then write ``table1.md`` and
-    ``table1.png``; returns all rows of the CSV."""
+    ``table1.png``; returns all rows of the CSV. ``stop()`` true after a row ends the study with
+    ``KeyboardInterrupt`` (an interrupt raised inside a solver call is turned into a failed solve
+    by CasADi, so the caller's signal handler also sets a flag)."""
     from tqdm import tqdm
 
     from goop.table1 import write_plot, write_table
@@ -213,6 +234,8 @@ def run_study(config: StudyConfig, output: str | os.PathLike, *, workers: int = 
             append(row)
             bar.set_postfix_str(f"{row['method']} K={row['K']} L={row['L'] or '-'} v={row['variation']}")
             bar.update(1)
+            if stop is not None and stop():
+                raise KeyboardInterrupt
     bar.close()
     rows = results.rows()
     write_table(rows, folder / "table1.md")
@@ -224,6 +247,23 @@ def run_study(config: StudyConfig, output: str | os.PathLike, *, workers: int = 
 
 
 # -- helpers ---------------------------------------------------------------------------------------
+
+
+def _overtook(scenario: Any, final: Any, ambulance: str) -> bool:
+    """Whether ``ambulance`` is ahead of every car (larger position along the road, +x) in the
+    final joint state ``final`` ``(N, n)``."""
+    x = {a: float(final[i][0]) for i, a in enumerate(scenario.agents)}
+    return all(x[ambulance] > x[a] for a in scenario.agents if a != ambulance)
+
+
+def _residual_columns(stages: list[dict[str, Any]]) -> dict[str, Any]:
+    """The baseline's residual columns from its stage records (see the module docstring)."""
+    inf = float("inf")
+    per = [s.get("residuals") or {"stationarity": inf, "feasibility": inf, "complementarity": inf} for s in stages]
+    out: dict[str, Any] = {f"{k}_max": max((r[k] for r in per), default="")
+                           for k in ("stationarity", "feasibility", "complementarity")}
+    out["stage_residuals"] = ";".join(f"{max(r.values()):.2e}" for r in per)
+    return out
 
 
 def _row_key(row: dict[str, Any]) -> tuple[int, str, int, int]:

@@ -25,8 +25,9 @@ PAPER = {
 def summarize(rows: Sequence[dict[str, Any]]) -> dict[tuple[int, str], dict[str, Any]]:
     """Means over the runs of each (K, method label) — label ``"baseline"`` or the IBR ``L``:
     ``solve`` [s per run], ``stage`` [s per decision stage], ``compile`` [s], ``l1``, ``n`` runs,
-    ``collisions``, ``goals`` (mean players reaching their goal), ``converged`` (fraction of
-    converged stages), ``fallbacks`` (total stages that fell back)."""
+    ``collisions``, ``overtakes`` (runs whose ambulance ends ahead of every car), ``goals`` (mean
+    players reaching their goal), ``converged`` (fraction of converged stages), ``fallbacks``
+    (total stages that fell back)."""
     import numpy as np
 
     groups: dict[tuple[int, Any], list[dict[str, Any]]] = {}
@@ -44,6 +45,7 @@ def summarize(rows: Sequence[dict[str, Any]]) -> dict[tuple[int, str], dict[str,
         out[key] = {
             "solve": mean("solve_time"), "stage": mean("stage_time_mean"), "compile": mean("compile_time"),
             "l1": mean("l1"), "n": len(rs), "collisions": sum(str(r["collision"]) == "True" for r in rs),
+            "overtakes": sum(str(r.get("overtook")) == "True" for r in rs),
             "goals": mean("goals_reached"), "progress": mean("ambulance_progress"),
             "converged": (sum(int(r["converged_stages"]) for r in rs) / stages) if stages else None,
             "fallbacks": sum(int(r["fallbacks"] or 0) for r in rs),
@@ -101,13 +103,13 @@ def write_table(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> str:
             lines.append(f"- {name}: solve time K=3 / K=2 = {s3['solve'] / s2['solve']:.2f} (paper: {paper:.2f})")
     b_conv = [v for (K, lab), v in summary.items() if lab == "baseline" and v["converged"] is not None]
     if any(v["converged"] < 1 for v in b_conv):
-        lines += ["", "Baseline stages that did not converge (the relaxation schedule stopped at a failed IPOPT round, "
-                  "see the converged column below) fell back to the last successful, more relaxed solution: their "
-                  "t_solve is a lower bound on the time a converged solve would take."]
+        lines += ["", "Baseline stages that did not converge (KKT residuals above 1e-6 after the schedule, checked from "
+                  "the returned point; see the converged column below) executed their least-residual usable point: "
+                  "their t_solve is a lower bound on the time a converged solve would take."]
     lines += ["", "## Compile time, per-stage time, outcomes", ""]
     lines.append("| Method | K | compile (ours) | compile (paper) | t_solve per stage | converged stages (baseline) | "
-                 "stages with fallback | collisions | goals reached (mean players) | ambulance progress [m] | n |")
-    lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
+                 "stages with fallback | collisions | overtakes | goals reached (mean players) | ambulance progress [m] | n |")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for lab in labels:
         for K in Ks:
             s = summary.get((K, lab))
@@ -119,7 +121,7 @@ def write_table(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> str:
             goals = "n/a" if s["goals"] is None else f"{s['goals']:.2f}"
             prog = "n/a" if s["progress"] is None else f"{s['progress']:.1f}"
             lines.append(f"| {name} | {K} | {_fmt_time(s['compile'])} | {_fmt_time(paper_c)} | "
-                         f"{_fmt_time(s['stage'])} | {conv} | {s['fallbacks']} | {s['collisions']} | {goals} | "
+                         f"{_fmt_time(s['stage'])} | {conv} | {s['fallbacks']} | {s['collisions']} | {s['overtakes']} | {goals} | "
                          f"{prog} | {s['n']} |")
     errors = [r for r in rows if r.get("error")]
     if errors:

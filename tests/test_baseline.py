@@ -18,14 +18,17 @@ from goop_env.scenarios import get_scenario
 RADIUS_MARGIN = 0.2
 
 
-def _solve(game: CoupledGame, x0: np.ndarray, rounds: int = 6):
-    w, sol = game.initial_guess(x0), None
-    for eps in BaselineConfig(max_rounds=rounds).schedule:
-        s = game.solve(x0, eps, w)
-        if s.success:
-            sol, w = s, s.w
-    assert sol is not None and sol.success
-    return sol
+def _solve(game: CoupledGame, x0: np.ndarray, tolerance: float = 1e-6):
+    """The planner's schedule for one stage from a cold start: the first round whose point passes
+    the residual check at ``tolerance``."""
+    w = game.initial_guess(x0)
+    scales = game.scales(w)
+    for eps, pi in BaselineConfig(max_rounds=4).schedule:
+        sol = game.solve(x0, eps, w, pi=pi, scales=scales)
+        if sol.residuals.converged(tolerance):
+            return sol, scales
+        w = sol.w
+    raise AssertionError(f"not converged: {sol.status}, {sol.residuals}")
 
 
 def _values(scenario, agent: str, X: np.ndarray, U: np.ndarray) -> list[float]:
@@ -40,26 +43,58 @@ def _responder(scenario, agent: str, T: int, n_others: int, tol: float = 1e-4) -
                                      n_others, scenario.collision_radius + RADIUS_MARGIN, rtol=tol, atol=tol)
 
 
-def test_single_player_flattening_matches_sequential_lexicographic_solution():
-    # one car: level 1 speed limit (a continuum of optima), level 2 reach the goal within it
+# K = 3 is a known failure (README, Table I section): the penalty formulation stalls with
+# inner-level complementarity products ~1e-4..1e-3, and at that point level 3 is not the
+# lexicographic one (comfort ~0 where the sequential solution has ~17: the relaxed inner
+# complementarity lets level 3 give up level 2's optimality); checked at 1e-3, not 1e-6
+@pytest.mark.parametrize("third, tolerance", [
+    (None, 1e-6),
+    pytest.param("comfort", 1e-3, marks=pytest.mark.xfail(strict=True, reason="K = 3 baseline does not converge")),
+], ids=["K=2", "K=3"])
+def test_single_player_flattening_matches_sequential_lexicographic_solution(third, tolerance):
+    # one car: level 1 speed limit (a continuum of optima), level 2 reach the goal within it,
+    # (K = 3) level 3 comfort among those
     base = get_scenario("overtake-k2")
-    car = replace(base.player("car_0"), velocity=(7.5, 0.0),
-                  preference=Preference.of({"name": "speed_limit", "v_max": 8.0}, "reach_goal"))
+    levels = [{"name": "speed_limit", "v_max": 8.0}, "reach_goal"] + ([third] if third else [])
+    car = replace(base.player("car_0"), velocity=(7.5, 0.0), preference=Preference.of(*levels))
     scenario = replace(base, players=(car,))
     T = 4
     game = CoupledGame(scenario, T)
-    assert game.level_sizes["car_0"][1] > game.level_sizes["car_0"][0]  # duals became primals
+    sizes = game.level_sizes["car_0"]
+    assert len(sizes) == len(levels) and all(b > a for a, b in zip(sizes, sizes[1:]))  # duals became primals
     x0 = scenario.initial_states()
-    sol = _solve(game, x0)
+    sol, _ = _solve(game, x0, tolerance)
     flat = _values(scenario, "car_0", sol.X["car_0"], sol.U["car_0"])
     br = _responder(scenario, "car_0", T, 0, tol=1e-7).respond(x0[0], np.zeros((0, T, 2)), np.zeros((T, 2)))
     seq = _values(scenario, "car_0", br.X, br.U)
     assert flat[0] == pytest.approx(seq[0], abs=1e-4)  # both keep the speed limit
     assert flat[1] == pytest.approx(seq[1], rel=1e-3)  # and get as close to the goal
+    if third:
+        assert flat[2] == pytest.approx(seq[2], rel=1e-2, abs=1e-3)  # as comfortably
     np.testing.assert_allclose(sol.X["car_0"][:, :2], br.X[:, :2], atol=2e-2)
     # not a trivial match: without the first level the car would speed
     assert np.max(np.hypot(br.X[:, 2], br.X[:, 3])) <= 8.0 + 1e-2
-    assert sol.complementarity < 1e-2
+    assert sol.residuals.converged(tolerance)
+
+
+def test_residual_check_rejects_a_point_that_violates_complementarity():
+    base = get_scenario("overtake-k2")
+    car = replace(base.player("car_0"), velocity=(7.5, 0.0),
+                  preference=Preference.of({"name": "speed_limit", "v_max": 8.0}, "reach_goal"))
+    scenario = replace(base, players=(car,))
+    game = CoupledGame(scenario, 3)
+    x0 = scenario.initial_states()
+    sol, scales = _solve(game, x0)
+    assert game.residuals(sol.w, x0, scales).converged(1e-6)
+    # a positive multiplier on a control bound that is far from active: lam * h = 1 * h > 0
+    w = sol.w.copy()
+    lam = game.nlp.index["car_0.lam"].ravel()
+    w[lam[0]] = 1.0
+    bad = game.residuals(w, x0, scales)
+    assert bad.complementarity > 0.1 and not bad.converged(1e-6)
+    # the solver's word is not enough either: an unconverged round is not called converged
+    one = game.solve(x0, 1.1, game.initial_guess(x0), pi=1.0, scales=scales)
+    assert isinstance(one.success, bool) and one.residuals.stationarity >= 0
 
 
 def test_two_player_solution_is_an_equilibrium():
@@ -71,7 +106,7 @@ def test_two_player_solution_is_an_equilibrium():
     T = 4
     game = CoupledGame(scenario, T, radius=scenario.collision_radius + RADIUS_MARGIN)
     x0 = scenario.initial_states()
-    sol = _solve(game, x0)
+    sol, _ = _solve(game, x0)
     gap = np.hypot(*(sol.X["ambulance"][:, :2] - sol.X["car_0"][:, :2]).T)
     assert np.min(gap) >= scenario.collision_radius + RADIUS_MARGIN - 1e-3
     assert np.min(gap[1:]) < scenario.collision_radius + RADIUS_MARGIN + 0.5  # the constraint is active

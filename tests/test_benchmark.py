@@ -101,3 +101,41 @@ def test_ray_backend_on_a_local_ray(tmp_path):
         ray.shutdown()
     assert [(r["method"], r["L"], r["error"]) for r in rows] == [("ibr", "1", "")]
     assert float(rows[0]["solve_time"]) > 0
+
+
+@pytest.mark.parametrize("flags, word", [
+    (["--L", "0"], "--L"), (["--K", "4"], "--K"), (["--T", "0"], "--T"), (["--T", "2", "--turn-length", "3"], "T_l"),
+    (["--workers", "0"], "--workers"), (["--variations", "-1"], "--variations"),
+    (["--baseline-max-wall-time", "-5"], "baseline_max_wall_time")])
+def test_bad_study_values_are_one_line_and_exit_2_before_anything_is_written(tmp_path, capsys, flags, word):
+    out = tmp_path / "study"
+    assert main(["benchmark", *flags, "--output-folder", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("goop: error:") and word in err[0]
+    assert not out.exists()
+
+
+def test_an_interrupted_study_resumes_without_redoing_or_losing_a_row(tmp_path):
+    import os
+    import signal
+    import time
+
+    out, N = tmp_path / "study", 20
+    argv = [sys.executable, "-m", "goop.cli", "benchmark", "--K", "2", "--variations", str(N), "--L", "1", "--T", "3",
+            "--turn-length", "3", "--game-length", "30", "--no-baseline", "--output-folder", str(out), "--quiet"]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not ((out / "results.csv").exists() and len(_rows(out)) >= 1):
+            time.sleep(0.05)
+        os.kill(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+    first = _rows(out)
+    assert 1 <= len(first) < N  # stopped mid-study, the finished rows kept
+    assert subprocess.run(argv, timeout=120).returncode == 0
+    rows = _rows(out)
+    keys = [(r["method"], r["L"], r["variation"]) for r in rows]
+    assert sorted(keys) == sorted(("ibr", "1", str(v)) for v in range(N))  # none lost, none twice
+    assert rows[:len(first)] == first  # the finished rows were not redone

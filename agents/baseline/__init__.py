@@ -12,7 +12,7 @@ __all__ = ["BaselineConfig", "BaselinePlanner", "make_baseline", "CoupledGame", 
 
 
 def __getattr__(name: str):  # the CasADi part on first use
-    if name in ("CoupledGame", "flatten_player", "FlatPlayer", "GameSolution"):
+    if name in ("CoupledGame", "flatten_player", "FlatPlayer", "GameSolution", "Residuals"):
         from agents.baseline import kkt
 
         return getattr(kkt, name)

@@ -4,33 +4,49 @@ The standard formulation (Lee et al. 2025, the reference Julia code
 CLeARoboticsLab/ordered-preferences, ``parametric_ordered_preferences_MPCC_game.jl``):
 
 **One player, level by level.** Level ``k`` (0-based, level 0 = highest priority) of player
-``i`` minimises ``f_k = sum_t |s_{k,t}|^2`` (the smooth squared hinge of its residuals, as in
-:mod:`agents.lexibr.problem`) over the primal ``z_k`` subject to ``g_k(z_k) = 0`` and
-``h_k(z_k) >= 0``. Level 0 has ``z_0 = [X, U, s_0]``, ``g_0`` = initial state and dynamics
-defects, ``h_0`` = control and (finite) state bounds, the collision constraints against the other
-players' positions and ``s_0 - r_0 >= 0``. Level ``k + 1`` inherits everything and adds the KKT
-conditions of level ``k`` (derived symbolically, ``ca.gradient``)::
+``i`` minimises ``f_k = w_k sum_t |s_{k,t}|^2`` (the smooth squared hinge of its residuals, as in
+:mod:`agents.lexibr.problem`, times a positive scale ``w_k``, a parameter) over the primal ``z_k``
+subject to ``g_k(z_k) = 0`` and ``h_k(z_k) >= 0``. Level 0 has ``z_0 = [X, U, s_0]``, ``g_0`` =
+initial state and dynamics defects, ``h_0`` = control and (finite) state bounds, the collision
+constraints against the other players' positions and ``s_0 - r_0 >= 0``. Level ``k + 1`` inherits
+everything and adds the KKT conditions of level ``k`` (derived symbolically, ``ca.gradient``)::
 
     z_{k+1} = [z_k, s_{k+1}, lam_k, mu_k]                (the duals become primals)
     g_{k+1} = [g_k, grad_z L_k],   L_k = f_k - lam_k' h_k - mu_k' g_k
-    h_{k+1} = [h_k, s_{k+1} - r_{k+1}, lam_k, eps - sum(lam_k * h_k)]
+    h_{k+1} = [h_k, s_{k+1} - r_{k+1}, lam_k, c_eps(lam_k, h_k)]
 
-The last line is the reference code's *summed relaxation* of the complementarity
-``lam_k * h_k = 0``; ``eps`` is a parameter, tightened over a schedule by the solver.
+``c_eps`` is the relaxed complementarity ``lam_k * h_k = 0``: the reference code's *summed*
+``eps - sum(lam_k * h_k)`` (one row) or Scholtes' *pairwise* ``eps - lam_k * h_k`` (one row per
+pair); ``eps`` is a parameter. The scales ``w_k`` (``1 / max(1, f_k at the warm start)``, as IBR's
+levels) change no solution, only the size of the multipliers: unscaled, ``reach_goal``
+(~1e5 m^2) and ``comfort`` (~1) differ by five orders of magnitude.
 
 **All players, coupled.** At the outermost level ``K - 1`` each player ``i`` has the problem
 ``min f^i s.t. g^i = 0, h^i >= 0`` plus the collision constraints, which become *shared*
 constraints ``|p_i(t) - p_j(t)|^2 - radius^2 >= 0`` (one per pair and step) with one multiplier
 ``lam_s`` shared by both players of the pair (a variational generalised Nash equilibrium). The
 game's KKT system (every player's stationarity ``grad_{z^i} L^i = 0``, primal feasibility, dual
-feasibility and the relaxed complementarities ``sum(lam^i * h^i) <= eps``,
-``sum(lam_s * h_s) <= eps``) is one mixed complementarity problem; without PATH we solve it as
-an NLP with IPOPT: the KKT conditions are the constraints, and the objective is a small proximal
+feasibility and the complementarities ``lam^i * h^i = 0``, ``lam_s * h_s = 0``) is one mixed
+complementarity problem. Without PATH we solve it as an NLP with IPOPT: the stationarity,
+feasibility and dual-feasibility conditions are the constraints, the objective a small proximal
 term ``rho / 2 |w - w_ref|^2`` to the warm start (the role of PATH's proximal perturbation in the
-reference code), which selects one point among a continuum of multipliers.
+reference code, selecting one point among a continuum of multipliers), and the complementarities
+enter in one of three :data:`FORMULATIONS`:
 
-The NLP is built once per (scenario, ``T``) and solved with parameters ``p = [x0 of every player
-(N * n), eps, w_ref]``.
+- ``"summed"``: the reference code's ``eps - sum(lam * h) >= 0`` per player (and one for the
+  shared rows), ``eps`` tightened over a schedule;
+- ``"pairwise"``: Scholtes' ``eps - lam_j h_j >= 0`` for every pair, the same schedule;
+- ``"penalty"``: "elastic mode", an exact l1 penalty ``pi * sum_j lam_j h_j`` in the objective
+  (every product is >= 0 on the feasible set, so the sum is the l1 norm of the complementarity);
+  the inner levels keep the summed relaxation at ``eps`` inside their constraints, where it is
+  inactive once the penalty drives the products to zero.
+
+:meth:`CoupledGame.residuals` measures the exact (``eps = 0``) KKT residuals of a returned point
+(stationarity, primal and dual feasibility, complementarity); a stage is converged when all are
+below a tolerance, whatever the solver said.
+
+The NLP is built once per (scenario, ``T``, formulation) and solved with parameters
+``p = [x0 of every player (N * n), eps, pi, scales (N * K), w_ref]``.
 """
 
 from __future__ import annotations
@@ -45,14 +61,16 @@ import numpy as np
 from goop_env.preferences import collision_residual
 from goop_env.scenarios import Scenario
 
+from agents.baseline.planner import FORMULATIONS
 from agents.lexibr.problem import player_pieces
 from agents.nlp import StageNLP, merge_options
 
-__all__ = ["FlatPlayer", "flatten_player", "CoupledGame", "GameSolution"]
+__all__ = ["FORMULATIONS", "FlatPlayer", "flatten_player", "CoupledGame", "GameSolution", "Residuals"]
 
-# the level problems' IPOPT defaults (agents.nlp.default_solver_options), but more iterations
-# and IPOPT's own acceptable constraint violation: the KKT system is larger and harder
-_GAME_OPTIONS = {"ipopt.max_iter": 1000, "ipopt.acceptable_constr_viol_tol": 1e-2}
+# the level problems' IPOPT defaults (agents.nlp.default_solver_options), with more iterations and
+# tighter tolerances: the point must pass the residual check (1e-6) of CoupledGame.residuals
+_GAME_OPTIONS = {"ipopt.max_iter": 1000, "ipopt.tol": 1e-8, "ipopt.constr_viol_tol": 1e-8,
+                 "ipopt.acceptable_constr_viol_tol": 1e-6, "ipopt.compl_inf_tol": 1e-8}
 
 
 @dataclass
@@ -60,12 +78,14 @@ class FlatPlayer:
     """One player's flattened lexicographic problem (its outermost level), CasADi SX.
 
     ``z`` the outermost primal (the trajectory ``[x_0 .. x_T, u_0 .. u_{T-1}]`` first, then
-    slacks and the induced primals), ``f`` the
-    outermost objective, ``g`` equalities ``= 0``, ``h`` private inequalities ``>= 0`` (the
-    player's own collision rows removed: they are the game's shared constraints), ``h_collision``
-    those rows (used when the player is solved alone), ``products`` the exact complementarity
-    products ``lam * h`` of all inner levels, ``x``/``u`` the trajectory symbols, ``sizes`` the
-    per-level primal sizes (for reporting the growth of the problem)."""
+    slacks and the induced primals), ``f`` the outermost objective, ``g`` equalities ``= 0`` (the
+    first ``n_dynamics`` rows initial state and dynamics, the rest the inner levels'
+    stationarity), ``h`` private inequalities ``>= 0`` (the player's own collision rows removed:
+    they are the game's shared constraints), ``h_collision`` those rows (used when the player is
+    solved alone), ``duals``/``rows`` the complementarity pairs ``lam_j``/``h_j`` of all inner
+    levels (equal sizes), ``x``/``u`` the trajectory symbols, ``levels`` the ``K`` level values on the
+    trajectory (the squared hinge, unscaled: for the scales), ``sizes`` the per-level primal sizes (for reporting the growth of the
+    problem)."""
 
     name: str
     z: Any
@@ -73,10 +93,13 @@ class FlatPlayer:
     g: Any
     h: Any
     h_collision: Any
-    products: Any
+    duals: Any
+    rows: Any
     x: list[Any]
     u: list[Any]
     x0: Any
+    n_dynamics: int = 0
+    levels: list[Any] = field(default_factory=list)
     sizes: list[int] = field(default_factory=list)
 
 
@@ -88,22 +111,28 @@ def flatten_player(
     others: Any | None = None,
     n_others: int | None = None,
     radius: float | None = None,
+    scales: Any | None = None,
+    pairwise: bool = False,
 ) -> FlatPlayer:
     """Flatten player ``name``'s nested lexicographic problem over horizon ``T`` (see module doc).
 
     ``eps`` is the (symbolic) relaxation parameter; ``others`` ``(2 * n_others, T)`` the other
     players' positions at steps ``1 .. T`` (expressions or a symbol); ``radius`` [m] the
-    collision radius (default: the scenario's)."""
+    collision radius (default: the scenario's); ``scales`` ``(K,)`` the level scales ``w_k``
+    (default 1); ``pairwise`` relaxes the inner complementarities pair by pair (else summed)."""
     model = scenario.make_model()
     ctx = scenario.contexts(model)[name]
     spec = scenario.player(name)
+    K = spec.preference.K
     if n_others is None:
         n_others = len(scenario.players) - 1
     radius = scenario.collision_radius if radius is None else float(radius)
+    scales = ca.DM.ones(K) if scales is None else scales
     pieces = player_pieces(model, ctx, spec.preference, T, n_others, radius,
                            others=others, name=f"{name}_")
     traj = ca.vertcat(*pieces.x, *pieces.u)
     g = ca.vertcat(pieces.x[0] - pieces.x0, *pieces.defects)
+    n_dynamics = int(g.numel())
     lo, hi = model.control_low, model.control_high
     x_lo, x_hi = pieces.state_low, pieces.state_high
     bounds = []
@@ -118,36 +147,61 @@ def flatten_player(
     h_col = ca.vertcat(*[-c for c in pieces.collision]) if n_others else ca.SX(0, 1)
     n_bounds, n_col = int(h_bounds.numel()), int(h_col.numel())
     z, h = traj, ca.vertcat(h_bounds, h_col)
-    products, sizes = [], []
-    K = spec.preference.K
+    duals, rows, sizes, levels = [], [], [], []
     f = None
     for k in range(K):
         s_k = ca.SX.sym(f"{name}_s{k}", pieces.n_residuals(k) * T)
         r_k = ca.vertcat(*pieces.residuals[k])
         z = ca.vertcat(z, s_k)
         h = ca.vertcat(h, s_k - r_k)
-        f = ca.sumsqr(s_k)
+        levels.append(ca.sumsqr(ca.fmax(0, r_k)))  # the level's value on the trajectory
+        f = scales[k] * ca.sumsqr(s_k)
         sizes.append(int(z.numel()))
         if k == K - 1:
             break
         lam = ca.SX.sym(f"{name}_lam{k}", h.numel())
         mu = ca.SX.sym(f"{name}_mu{k}", g.numel())
         lagrangian = f - ca.dot(lam, h) - ca.dot(mu, g)
-        products.append(lam * h)
+        duals.append(lam)
+        rows.append(h)
         g = ca.vertcat(g, ca.gradient(lagrangian, z))
-        h = ca.vertcat(h, lam, eps - ca.sum1(lam * h))
+        h = ca.vertcat(h, lam, relaxed_complementarity(lam, h, eps, pairwise))
         z = ca.vertcat(z, lam, mu)
     keep = [r for r in range(int(h.numel())) if not n_bounds <= r < n_bounds + n_col]
     return FlatPlayer(name, z, f, g, h[keep], h_col,
-                      ca.vertcat(*products) if products else ca.SX(0, 1),
-                      pieces.x, pieces.u, pieces.x0, sizes)
+                      ca.vertcat(*duals) if duals else ca.SX(0, 1), ca.vertcat(*rows) if rows else ca.SX(0, 1),
+                      pieces.x, pieces.u, pieces.x0, n_dynamics, levels, sizes)
+
+
+def relaxed_complementarity(lam: Any, h: Any, eps: Any, pairwise: bool) -> Any:
+    """Rows ``>= 0`` relaxing ``lam * h = 0``: ``eps - lam * h`` pair by pair, or summed."""
+    return eps - lam * h if pairwise else eps - ca.sum1(lam * h)
+
+
+@dataclass
+class Residuals:
+    """The exact (``eps = 0``) KKT residuals of the game at a point, each a max-norm:
+    ``stationarity`` (every level's ``grad L``, in scaled units), ``feasibility`` (dynamics,
+    inequalities, including the inner levels' complementarity rows, and the multipliers' signs),
+    ``complementarity`` the largest product ``lam_j h_j`` of every pair of every level and of the
+    shared rows, of their non-negative parts (a negative part is a feasibility violation, counted
+    there: IPOPT relaxes active rows by ~1e-8, which times a multiplier of ~100 would otherwise
+    read as a complementarity gap)."""
+
+    stationarity: float
+    feasibility: float
+    complementarity: float
+
+    def converged(self, tolerance: float) -> bool:
+        """All three at most ``tolerance``."""
+        return max(self.stationarity, self.feasibility, self.complementarity) <= tolerance
 
 
 @dataclass
 class GameSolution:
-    """One relaxed solve: ``X[agent]`` ``(T + 1, n)``, ``U[agent]`` ``(T, m)``, the full primal
-    ``w``, IPOPT's duals, ``success``/``status``/``iterations``/``time`` [s] of the call,
-    ``complementarity`` the largest exact complementarity product ``lam * h`` (with ``eps = 0``)."""
+    """One solve: ``X[agent]`` ``(T + 1, n)``, ``U[agent]`` ``(T, m)``, the full primal ``w``,
+    IPOPT's duals, ``success``/``status``/``iterations``/``time`` [s] of the call (the solver's
+    word), ``residuals`` the exact KKT residuals at ``w`` (the check that counts)."""
 
     X: dict[str, np.ndarray]
     U: dict[str, np.ndarray]
@@ -158,35 +212,47 @@ class GameSolution:
     status: str
     iterations: int
     time: float
-    complementarity: float
+    residuals: Residuals
+
+    @property
+    def complementarity(self) -> float:
+        return self.residuals.complementarity
 
 
 class CoupledGame:
     """The coupled, KKT-flattened game of ordered preference of ``scenario`` over horizon
     ``T``, as one parametric NLP (see the module docstring), keeping ``radius`` [m] between
-    players (default: the scenario's collision radius). Built once (``build_time`` [s]);
-    :meth:`solve` solves it for the measured joint state ``x0`` ``(N, n)`` at relaxation
-    ``eps`` from a guess."""
+    players (default: the scenario's collision radius), with the complementarities in
+    ``formulation`` (one of :data:`FORMULATIONS`). Built once (``build_time`` [s]);
+    :meth:`solve` solves it for the measured joint state ``x0`` ``(N, n)`` at relaxation ``eps``
+    and penalty ``pi`` from a guess; :meth:`residuals` checks a point."""
 
     def __init__(self, scenario: Scenario, T: int, *, radius: float | None = None, rho: float = 1e-4,
-                 options: Mapping[str, Any] | None = None):
+                 formulation: str = "penalty", options: Mapping[str, Any] | None = None):
         if not isinstance(T, int) or isinstance(T, bool) or T < 1:
             raise ValueError(f"baseline horizon T must be an integer >= 1, got {T!r}")
+        if formulation not in FORMULATIONS:
+            raise ValueError(f"baseline formulation must be one of {FORMULATIONS}, got {formulation!r}")
         t0 = time.perf_counter()
-        self.scenario, self.T, self.rho = scenario, T, float(rho)
+        self.scenario, self.T, self.rho, self.formulation = scenario, T, float(rho), formulation
         self.radius = scenario.collision_radius if radius is None else float(radius)
         self.agents = scenario.agents
         self.model = scenario.make_model()
         n, N = self.model.state_dim, len(self.agents)
         self.n, self.m, self.N = n, self.model.control_dim, N
-        eps = ca.SX.sym("eps")
+        self.K = [scenario.player(a).preference.K for a in self.agents]
+        pairwise = formulation == "pairwise"
+        eps, pi = ca.SX.sym("eps"), ca.SX.sym("pi")
+        scales = ca.SX.sym("scales", sum(self.K))
+        offsets = np.cumsum([0] + self.K)
         # every player's state symbols first, so that each player's collision rows can refer to
         # the others' positions: build the pieces with placeholders, then substitute
         pos = [ca.SX.sym(f"pos{i}", 2, T) for i in range(N)]
         players = []
         for i, name in enumerate(self.agents):
             others = ca.vertcat(*[pos[j] for j in range(N) if j != i]) if N > 1 else None
-            players.append(flatten_player(scenario, name, T, eps, others=others, n_others=N - 1, radius=self.radius))
+            players.append(flatten_player(scenario, name, T, eps, others=others, n_others=N - 1, radius=self.radius,
+                                          scales=scales[offsets[i]:offsets[i + 1]], pairwise=pairwise))
         actual = [ca.horzcat(*[ca.vertcat(*self.model.position(p.x[t + 1])) for t in range(T)]) for p in players]
         sub_from = ca.vertcat(*[ca.vec(q) for q in pos])
         sub_to = ca.vertcat(*[ca.vec(q) for q in actual])
@@ -200,7 +266,7 @@ class CoupledGame:
         h_s = ca.vertcat(*shared) if shared else ca.SX(0, 1)
         lam_s = ca.SX.sym("lam_s", h_s.numel())
         nlp = StageNLP()  # one stage: the KKT system has no stage structure
-        products = []
+        duals, rows, stationarity, dynamics, inequalities, levels = [], [], [], [], [h_s], []
         for p in players:
             g = ca.substitute(p.g, sub_from, sub_to)
             h = ca.substitute(p.h, sub_from, sub_to)
@@ -213,30 +279,57 @@ class CoupledGame:
             nlp.state(f"{p.name}.z", p.z[n_traj:])
             nlp.state(f"{p.name}.lam", lam_o, 0.0)
             nlp.state(f"{p.name}.mu", mu_o)
-            nlp.constraint(ca.gradient(lagrangian, p.z))  # stationarity
+            grad = ca.gradient(lagrangian, p.z)
+            nlp.constraint(grad)  # stationarity
             nlp.constraint(g)
             nlp.constraint(h, 0.0, np.inf)
-            nlp.constraint(eps - ca.sum1(lam_o * h), 0.0, np.inf)  # relaxed complementarity
-            products += [ca.substitute(p.products, sub_from, sub_to), lam_o * h]
+            if formulation != "penalty":
+                nlp.constraint(relaxed_complementarity(lam_o, h, eps, pairwise), 0.0, np.inf)
+            duals += [p.duals, lam_o]
+            rows += [ca.substitute(p.rows, sub_from, sub_to), h]
+            stationarity += [grad, g[p.n_dynamics:]]
+            dynamics.append(g[:p.n_dynamics])
+            inequalities += [h, lam_o]
+            levels += p.levels
         if h_s.numel():
             nlp.state("shared.lam", lam_s, 0.0)
             nlp.constraint(h_s, 0.0, np.inf)
-            nlp.constraint(eps - ca.sum1(lam_s * h_s), 0.0, np.inf)
-            products.append(lam_s * h_s)
+            if formulation != "penalty":
+                nlp.constraint(relaxed_complementarity(lam_s, h_s, eps, pairwise), 0.0, np.inf)
+            duals.append(lam_s)
+            rows.append(h_s)
+            inequalities.append(lam_s)
         w = nlp.variables
         w_ref = ca.SX.sym("w_ref", w.numel())
-        params = ca.vertcat(*[p.x0 for p in players], eps, w_ref)
-        self.nlp = nlp.build("coupled_goop", "ipopt", 0.5 * self.rho * ca.sumsqr(w - w_ref), params,
-                             merge_options(_GAME_OPTIONS, options))
+        params = ca.vertcat(*[p.x0 for p in players], eps, pi, scales, w_ref)
+        objective = 0.5 * self.rho * ca.sumsqr(w - w_ref)
+        if formulation == "penalty":
+            objective += pi * ca.dot(ca.vertcat(*duals), ca.vertcat(*rows))
+        self.nlp = nlp.build("coupled_goop", "ipopt", objective, params, merge_options(_GAME_OPTIONS, options))
         self.solver, self.nw, self.ng = self.nlp.solver, self.nlp.nw, self.nlp.ng
-        self._products = self.nlp.function("products", ca.vertcat(*products))
+        self._residuals = self.nlp.function(
+            "residuals", ca.vertcat(*stationarity), ca.vertcat(*dynamics), ca.vertcat(*inequalities),
+            ca.vertcat(*duals), ca.vertcat(*rows))
+        self.dual_names = [str(d) for d in ca.vertsplit(ca.vertcat(*duals))]  # for diagnostics
+        traj = ca.vertcat(*[ca.vertcat(*p.x, *p.u) for p in players])
+        self._levels = ca.Function("levels", [traj], [ca.vertcat(*levels)])
         self.ix = {a: self.nlp.index[f"{a}.x"].reshape(T + 1, n) for a in self.agents}
         self.iu = {a: self.nlp.index[f"{a}.u"].reshape(T, self.m) for a in self.agents}
         self.level_sizes = {a: p.sizes for a, p in zip(self.agents, players)}
         self.build_time = time.perf_counter() - t0
 
-    def params(self, x0: np.ndarray, eps: float, w_ref: np.ndarray) -> np.ndarray:
-        return np.concatenate([np.asarray(x0, float).reshape(-1), [float(eps)], np.asarray(w_ref, float)])
+    def params(self, x0: np.ndarray, eps: float, w_ref: np.ndarray, pi: float = 0.0,
+               scales: np.ndarray | None = None) -> np.ndarray:
+        """Pack the parameters (``scales`` ``(sum K,)``, default 1)."""
+        scales = np.ones(sum(self.K)) if scales is None else np.asarray(scales, float).reshape(-1)
+        return np.concatenate([np.asarray(x0, float).reshape(-1), [float(eps), float(pi)], scales,
+                               np.asarray(w_ref, float)])
+
+    def scales(self, w: np.ndarray) -> np.ndarray:
+        """The level scales ``1 / max(1, f_k)`` of every player's levels at the trajectories of
+        ``w`` (players in order, levels in order), as IBR scales its levels."""
+        traj = np.concatenate([np.concatenate([w[self.ix[a]].ravel(), w[self.iu[a]].ravel()]) for a in self.agents])
+        return 1.0 / np.maximum(1.0, np.asarray(self._levels(traj)).ravel())
 
     def initial_guess(self, x0: np.ndarray, U: Mapping[str, np.ndarray] | None = None) -> np.ndarray:
         """A primal guess: the trajectories rolled out from ``x0`` ``(N, n)`` with controls ``U``
@@ -255,22 +348,32 @@ class CoupledGame:
     def trajectories(self, w: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         return ({a: w[self.ix[a]].copy() for a in self.agents}, {a: w[self.iu[a]].copy() for a in self.agents})
 
-    def complementarity(self, w: np.ndarray, x0: np.ndarray) -> float:
-        """The largest exact complementarity product ``lam * h`` at ``w`` (``eps = 0``)."""
-        values = np.asarray(self._products(w, self.params(x0, 0.0, w))).ravel()
-        return float(np.max(np.abs(values))) if values.size else 0.0
+    def residuals(self, w: np.ndarray, x0: np.ndarray, scales: np.ndarray | None = None) -> Residuals:
+        """The exact KKT residuals of the game at ``w`` (see :class:`Residuals`), with ``eps = 0``
+        and the level ``scales`` the point was solved with."""
+        stat, dyn, ineq, lam, h = (np.asarray(v).ravel() for v in
+                                   self._residuals(w, self.params(x0, 0.0, w, 0.0, scales)))
+        return Residuals(stationarity=_max_abs(stat),
+                         feasibility=max(_max_abs(dyn), float(np.max(-ineq, initial=0.0))),
+                         complementarity=_max_abs(np.maximum(lam, 0.0) * np.maximum(h, 0.0)))
 
-    def solve(self, x0: np.ndarray, eps: float, w0: np.ndarray,
-              lam_g: np.ndarray | None = None, lam_x: np.ndarray | None = None) -> GameSolution:
-        """One relaxed solve at ``eps`` from the primal guess ``w0`` (and dual guesses)."""
-        call = self.nlp.call(w0, self.params(x0, eps, w0), lam_g=lam_g, lam_x=lam_x)
+    def solve(self, x0: np.ndarray, eps: float, w0: np.ndarray, lam_g: np.ndarray | None = None,
+              lam_x: np.ndarray | None = None, *, pi: float = 0.0, scales: np.ndarray | None = None) -> GameSolution:
+        """One solve at relaxation ``eps`` and penalty ``pi`` from the primal guess ``w0`` (and
+        dual guesses), with level ``scales`` (default 1)."""
+        call = self.nlp.call(w0, self.params(x0, eps, w0, pi, scales), lam_g=lam_g, lam_x=lam_x)
         if call.sol is None:
             X, U = self.trajectories(w0)
-            return GameSolution(X, U, w0, None, None, False, call.status, 0, call.time, np.inf)
+            inf = Residuals(np.inf, np.inf, np.inf)
+            return GameSolution(X, U, w0, None, None, False, call.status, 0, call.time, inf)
         sol, stats = call.sol, call.stats
         w = np.asarray(sol["x"]).ravel()
         X, U = self.trajectories(w)
         success = bool(stats.get("success", False)) or call.status == "Solved_To_Acceptable_Level"
         return GameSolution(X, U, w, np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
                             success, call.status, int(stats.get("iter_count", 0)), call.time,
-                            self.complementarity(w, x0))
+                            self.residuals(w, x0, scales))
+
+
+def _max_abs(values: np.ndarray) -> float:
+    return float(np.max(np.abs(values))) if values.size else 0.0

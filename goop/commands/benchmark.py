@@ -29,9 +29,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         p, ("L", "T", "T_l", "T_g"),
         L={"nargs": "+", "dest": "L_values",
            "note": f"one IBR run per value; default {list(study.FULL_L)}, quick {list(quick['L_values'])}"},
-        T={"note": "for every method; default 5, quick 4"},
-        T_l={"note": "default 3, quick 2"},
-        T_g={"note": "default 15, quick 6"},
+        T={"note": f"for every method; default {study.StudyConfig.T}, quick {quick['T']}"},
+        T_l={"note": f"default {study.StudyConfig.T_l}, quick {quick['T_l']}"},
+        T_g={"note": f"default {study.StudyConfig.T_g}, quick {quick['T_g']}"},
     )
     p.add_argument("--with-1000", action="store_true", help="also run IBR with L = 1000 (slow)")
     p.add_argument("--K", type=int, nargs="+", choices=sorted(study.SCENARIOS_BY_K), default=None, dest="K_values",
@@ -73,14 +73,20 @@ def config_from_args(args: argparse.Namespace) -> study.StudyConfig:
 def run(args: argparse.Namespace) -> int:
     import signal
 
-    previous = signal.signal(signal.SIGTERM, _interrupt)  # `kill` stops the workers and keeps the CSV
+    stopped: list[int] = []
+
+    def interrupt(signum: int, frame: Any) -> None:
+        stopped.append(signum)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)  # `kill` stops the workers and keeps the CSV
     try:
-        return _run(args)
+        return _run(args, stop=lambda: bool(stopped))
     finally:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _run(args: argparse.Namespace) -> int:
+def _run(args: argparse.Namespace, stop: Any = None) -> int:
     from goop.table1 import write_plot, write_table
 
     config = config_from_args(args)
@@ -94,13 +100,9 @@ def _run(args: argparse.Namespace) -> int:
         write_plot(rows, folder / "table1.png")
     else:
         study.run_study(config, folder, workers=args.workers, backend=args.backend, ray_address=args.ray_address,
-                        progress=not args.quiet)
+                        progress=not args.quiet, stop=stop)
     if not args.quiet:
         print((folder / "table1.md").read_text())
         print(f"study settings: {asdict(config)}; {time.perf_counter() - t0:.1f} s")
     print(f"wrote {folder / 'results.csv'}, {folder / 'table1.md'}, {folder / 'table1.png'}")
     return 0
-
-
-def _interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt
