@@ -15,6 +15,7 @@ from goop_env.rollout import rollout
 from goop_env.scenarios import get_scenario
 
 from agents.base import make_policies
+from goop.result1 import criteria
 from agents.lexibr import (LexIBR, LexIBRPlanner, LexicographicBestResponse, PlannerConfig, make_lexibr,
                            shift_and_pad)
 from agents.lexibr.problem import LevelProblem, player_pieces
@@ -304,16 +305,15 @@ def test_result1_no_collisions_and_the_ambulance_passes(result1):
         assert S[-1, 0, 0] > S[-1, 1, 0] + 5.0, name  # the ambulance ends ahead of car_0
 
 
-def test_result1_highway_ambulance_keeps_its_speed_and_may_leave_the_road(result1):
-    """Highway: reach_goal above stay_on_road, so the ambulance never slows down, and passes
-    car_0 off the road rather than wait (its second level is violated, its first is not given up)."""
+def test_result1_highway_ambulance_keeps_its_speed_within_the_hard_limit(result1):
+    """Highway: reach_goal above stay_on_road, so the ambulance never slows down; the road's hard
+    limit (road + verge) keeps it from driving round car_0 on the open ground (as it did before the
+    drivable area was a hard constraint), so nobody goes beyond it."""
     record, env = result1["highway"]
     S = record.states_array
     speed = np.hypot(S[:, 0, 2], S[:, 0, 3])
     assert speed.min() >= 12.0 - 1e-6
-    assert record.total_violations()["ambulance"][1] > 1.0  # stay_on_road given up for reach_goal
-    y = _y(record, "ambulance")
-    assert np.any((y < env.road.y_min) | (y > env.road.y_max))
+    assert criteria(record)["nobody beyond the hard limit"]
 
 
 def test_result1_city_nobody_leaves_the_road_car0_at_its_lane_edge_overtake_in_opposite_lane(result1):
@@ -329,13 +329,13 @@ def test_result1_city_nobody_leaves_the_road_car0_at_its_lane_edge_overtake_in_o
     assert y_amb.size and y_amb.max() > env.road.lane_centre(0) + env.road.widths[0] / 2  # in the opposite lane
 
 
-@pytest.mark.xfail(strict=True, reason="not reproduced: with the ambulance best-responding first it passes car_0 "
-                   "off the road itself, so neither car has to move (see the planner's report)")
+@pytest.mark.xfail(strict=True, reason="not reproduced: the ambulance (best-responding first) weaves through the "
+                   "opposite lane round the cars' predictions, so neither car has to move (README, Result 1)")
 def test_result1_highway_cars_make_way(result1):
     record, env = result1["highway"]
     assert np.abs(_y(record, "car_0")).max() > 1.0  # car_0 leaves its lane (beyond the margin)
-    y1 = _y(record, "car_1")
-    assert np.any(y1 > env.road.y_max)  # car_1 leaves the road for a while
+    met = criteria(record)
+    assert met["car_0 leaves its lane"] and met["car_1 leaves the road"]
 
 
 def test_backup_solver_takes_over_when_the_first_fails():
