@@ -11,8 +11,11 @@ observations are used unnormalised.
 
 Actions: a model whose action space is the unit box ``[-1, 1]^m`` (the
 :class:`~goop_env.wrappers.SingleAgentEnv` route) is rescaled to the scenario's control bounds
-with :func:`~goop_env.wrappers.from_unit_action`; a model whose action space is the scenario's
-control box itself (the SuperSuit parameter-sharing route) acts in control units directly.
+with :func:`~goop_env.actions.from_unit_action`; a model whose action space is the scenario's
+control box itself (the SuperSuit parameter-sharing route) acts in control units directly;
+either control is then given to the environment in its action type
+(:func:`~goop_env.actions.control_as_action`). A model with discrete actions needs an
+environment with the discrete meta-actions, and its action is passed on as is.
 
 A model whose observation or action space does not fit the scenario is refused with a
 ``ValueError`` naming the file and both shapes; a missing file with a ``ValueError`` naming it.
@@ -28,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from goop_env.wrappers import from_unit_action
+from goop_env.actions import control_as_action, from_unit_action
 
 __all__ = ["ALGOS", "SB3Policy", "load_model", "make_sb3", "config_path"]
 
@@ -83,7 +86,9 @@ class SB3Policy:
         self.agent, self.path, self.model, self.config = agent, str(path), model, config
         self.low = np.asarray(env.model.control_low, dtype=float)
         self.high = np.asarray(env.model.control_high, dtype=float)
-        self.unit_actions = _check_spaces(env, agent, self.path, model, config)
+        self.env = env
+        self.actions = _check_spaces(env, agent, self.path, model, config)  # "unit", "control" or "discrete"
+        self.unit_actions = self.actions == "unit"
         _warn_if_another_game(env, self.path, config)
         norm = config.get("obs_normalization")
         self._mean = self._scale = None
@@ -96,16 +101,18 @@ class SB3Policy:
     def reset(self, seed: int | None = None) -> None:
         self.decisions = 0  # deterministic actions: nothing to seed
 
-    def act(self, observation: np.ndarray) -> np.ndarray:
+    def act(self, observation: np.ndarray) -> Any:
+        """The model's deterministic action, as an action of the environment's action type."""
         obs = np.asarray(observation, dtype=float)
         if self._mean is not None:
             obs = np.clip((obs - self._mean) * self._scale, -self._clip, self._clip)
         action, _ = self.model.predict(obs.astype(np.float32), deterministic=True)
         self.decisions += 1
+        if self.actions == "discrete":
+            return np.int64(np.asarray(action).reshape(-1)[0])
         action = np.asarray(action, dtype=float).reshape(-1)
-        if self.unit_actions:
-            return from_unit_action(action, self.low, self.high)
-        return np.clip(action, self.low, self.high)
+        u = from_unit_action(action, self.low, self.high) if self.unit_actions else np.clip(action, self.low, self.high)
+        return control_as_action(self.env, self.agent, u)
 
     def stats(self) -> dict[str, Any]:
         return {"model": self.path, "algo": self.config.get("algo"), "decisions": self.decisions}
@@ -156,11 +163,21 @@ def _algo_from_zip(path: Path) -> str | None:
     return None
 
 
-def _check_spaces(env: Any, agent: str, path: str, model: Any, config: dict[str, Any]) -> bool:
-    """Refuse a model that does not fit ``env``; return whether its actions are unit actions."""
+def _check_spaces(env: Any, agent: str, path: str, model: Any, config: dict[str, Any]) -> str:
+    """Refuse a model that does not fit ``env``; return what its actions are: ``"unit"`` (the
+    unit box), ``"control"`` (the control box) or ``"discrete"`` (the environment's discrete
+    meta-actions)."""
     obs_shape = tuple(env.observation_space(agent).shape)
-    act_space = env.action_space(agent)
     m_obs, m_act = model.observation_space, model.action_space
+    env_act = env.action_space(agent)
+    if hasattr(m_act, "n"):
+        if not (hasattr(env_act, "n") and int(env_act.n) == int(m_act.n)) or tuple(m_obs.shape) != obs_shape:
+            raise ValueError(
+                f"sb3 model {path!r} does not fit scenario {env.base_scenario.name!r} (agent {agent!r}): model observation "
+                f"shape {tuple(m_obs.shape)}, {m_act.n} discrete actions; environment observation shape {obs_shape}, "
+                f"action space {env_act}")
+        return "discrete"
+    act_space = _ControlBox(env.model)
     unit = m_act.shape == act_space.shape and np.allclose(m_act.low, -1.0) and np.allclose(m_act.high, 1.0)
     native = m_act.shape == act_space.shape and np.allclose(m_act.low, act_space.low) and np.allclose(m_act.high, act_space.high)
     if tuple(m_obs.shape) != obs_shape or not (unit or native):
@@ -184,4 +201,12 @@ def _check_spaces(env: Any, agent: str, path: str, model: Any, config: dict[str,
             f"sb3 model config {str(config_path(path))!r}: observation normalisation has {len(norm['mean'])} values, "
             f"scenario observation shape is {obs_shape}"
         )
-    return bool(unit and not native)
+    return "unit" if unit and not native else "control"
+
+
+class _ControlBox:
+    """The model's control box, as the bounds a Box-action model is checked against."""
+
+    def __init__(self, model: Any):
+        self.low, self.high = np.asarray(model.control_low, float), np.asarray(model.control_high, float)
+        self.shape = (model.control_dim,)

@@ -22,7 +22,8 @@ from typing import Any, ClassVar, Mapping, Sequence
 
 import numpy as np
 
-from goop_env.env import joint_state
+from goop_env.actions import control_as_action
+from goop_env.env import measured_state
 
 __all__ = ["SOLVERS", "PADDINGS", "shift_and_pad", "braking_controls", "PlannerPolicy", "RecedingConfig",
            "RecedingHorizonPlanner", "StagePlan"]
@@ -241,21 +242,27 @@ class RecedingHorizonPlanner:
                           "predictions": result.predictions}
         return {a: X[a].copy() for a in self.controlled}
 
-    def act(self, agent: str, observation: np.ndarray) -> np.ndarray:
-        """The control of ``agent`` for the step of ``observation`` (re-plans at decision stages)."""
+    def act(self, agent: str, observation: np.ndarray) -> Any:
+        """The action of ``agent`` for the step of ``observation`` (re-plans at decision stages).
+
+        The game is one of complete information: with the environment it was built with
+        (``env``) the planner reads the exact joint state and step from it, whatever the
+        observation type; without one it decodes a ``full`` observation
+        (:func:`goop_env.env.measured_state`). The plan's control is returned in the
+        environment's action type (``env.action_type.from_control``: itself for continuous
+        actions, mapped to ``[-1, 1]`` for unit actions, the nearest meta-action for discrete
+        ones, which is lossy), in control units without an environment."""
         if agent not in self._policies:
             raise ValueError(f"agent {agent!r} is not controlled by this {self.label} (controlled: {self.controlled})")
-        x = joint_state(observation, agent, self.agents, self.model.state_dim)
-        t = int(round(float(np.asarray(observation)[-1]) / self.scenario.dt))
+        x, t = measured_state(self.env, observation, agent, self.agents, self.model.state_dim, self.scenario.dt)
         if self._plan_step is None or t >= self._plan_step + self.T_l or t < self._plan_step:
             self.plan(x, t, self._observed_actions(x, t))
         if self._prev_step != t:
             self._prev_state, self._prev_step = x, t
         k = t - self._plan_step
         U = self._plan_U[agent]
-        if 0 <= k < U.shape[0]:
-            return U[k].copy()
-        return self.model.braking_control(x[self._index[agent]])
+        u = U[k].copy() if 0 <= k < U.shape[0] else self.model.braking_control(x[self._index[agent]])
+        return control_as_action(self.env, agent, u)
 
     def stats(self) -> dict[str, Any]:
         """``build_time`` [s], ``config`` (with the resolved ``T`` and ``T_l``), ``controlled``,

@@ -4,6 +4,12 @@ Policy names (kind ``scripted``): ``scripted:constant``, ``scripted:lane`` (the 
 ``scripted``) and ``scripted:yield``. They work with either dynamics model: the desired
 longitudinal acceleration and lateral correction are turned into the model's controls.
 
+The game is one of complete information: a driver reads the exact joint state from the
+environment it was built with (``env.joint_state()``), whatever the observation type, and
+returns its control in the environment's action type (``env.action_type.from_control``: the
+control itself for continuous actions, mapped to ``[-1, 1]`` for unit actions, the nearest
+meta-action for discrete ones).
+
 - ``constant``: zero control (the double integrator keeps its velocity; the bicycle its speed
   and heading).
 - ``lane``: keeps the centre of its own lane (PD on the lateral offset) at ``target_speed``
@@ -22,7 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from goop_env.env import joint_state
+from goop_env.actions import control_as_action
+from goop_env.env import measured_state
 
 __all__ = ["ScriptedDriver", "DriverConfig", "make_scripted", "BEHAVIOURS"]
 
@@ -65,10 +72,11 @@ class ScriptedDriver:
         self._target_speed = None
         self.yielding_steps = 0
 
-    def act(self, observation: np.ndarray) -> np.ndarray:
+    def act(self, observation: np.ndarray) -> Any:
+        """The action for this step, in the environment's action type (module docstring)."""
         if self.behaviour == "constant":
-            return np.zeros(self.model.control_dim)
-        x = joint_state(observation, self.agent, self.agents, self.model.state_dim)
+            return control_as_action(self.env, self.agent, np.zeros(self.model.control_dim))
+        x, _ = measured_state(self.env, observation, self.agent, self.agents, self.model.state_dim, self.env.dt)
         me = x[self.index]
         lane = self.env.scenario.player(self.agent).lane
         direction = float(self.road.directions[lane])
@@ -90,7 +98,8 @@ class ScriptedDriver:
             desired = c.min_gap + c.headway * max(speed, 0.0)
             a_long = min(a_long, c.speed_gain * (gap - desired) + (lead_speed - speed))
         a_lat = c.lateral_gain * (target_offset - offset) - c.lateral_damping * lateral_speed
-        return self.model.control_from_acceleration(me, a_long, a_lat, direction)
+        u = self.model.control_from_acceleration(me, a_long, a_lat, direction)
+        return control_as_action(self.env, self.agent, u)
 
     def stats(self) -> dict[str, Any]:
         return {"behaviour": self.behaviour, "yielding_steps": self.yielding_steps}

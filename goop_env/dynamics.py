@@ -108,6 +108,30 @@ class _Semantics:
         it neither reverses nor exceeds its top speed. Unbounded components are ``-inf``/``inf``."""
         raise NotImplementedError
 
+    def reachable_box(self, low: Any, high: Any, steps: int, bounds: tuple[np.ndarray, np.ndarray] | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """A box ``(low, high)``, each ``(n,)`` and finite, that holds every state reached in at
+        most ``steps`` steps from a start state in the box ``[low, high]`` under any controls in
+        the control box, each step clipped to ``bounds`` as :meth:`clip_state` does (the start
+        state itself is not clipped: the box also holds it). Conservative, not tight: what the
+        environment's observation bounds are made of."""
+        raise NotImplementedError
+
+    def speed_bound(self, low: Any, high: Any) -> float:
+        """The largest speed [m/s] of a state in the box ``[low, high]`` (at a corner: the speed
+        is convex in the state), at least 1 m/s (a scale to normalise by)."""
+        n = self.state_dim
+        corners = np.array(np.meshgrid(*[[low[i], high[i]] for i in range(n)], indexing="ij")).reshape(n, -1)
+        return max(float(np.max(self.speed(corners))), 1.0)
+
+    def _bounded(self, start_low: np.ndarray, start_high: np.ndarray, low: np.ndarray, high: np.ndarray,
+                 bounds: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+        """The reached range ``[low, high]`` cut to ``bounds`` (and the model's own state bounds),
+        joined with the start box."""
+        b_low, b_high = (self.state_low, self.state_high) if bounds is None else bounds
+        b_low, b_high = np.maximum(b_low, self.state_low), np.minimum(b_high, self.state_high)
+        return (np.minimum(start_low, np.maximum(low, b_low)), np.maximum(start_high, np.minimum(high, b_high)))
+
     def clip_control(self, u: Any) -> np.ndarray:
         """``u`` clipped to ``[control_low, control_high]``, shape ``(m,)`` (or ``(T, m)``)."""
         return np.clip(np.asarray(u, dtype=float), self.control_low, self.control_high)
@@ -198,6 +222,24 @@ class DoubleIntegrator(_Semantics):
         low, high = self.state_low, self.state_high
         low[2], high[2] = (0.0, top) if direction > 0 else (-top, 0.0)
         return low, high
+
+    def reachable_box(self, low: Any, high: Any, steps: int, bounds: tuple[np.ndarray, np.ndarray] | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`_Semantics.reachable_box`: each velocity component changes by at most
+        ``accel_max * dt`` per step (then is clipped to ``bounds``), and a step moves each position
+        component by at most ``dt * (|v| + accel_max * dt / 2)`` with ``|v|`` that component's
+        largest reachable magnitude."""
+        low, high = np.array(low, float), np.array(high, float)
+        dv = self.accel_max * self.dt * steps
+        reached_low, reached_high = low.copy(), high.copy()
+        reached_low[2:] -= dv
+        reached_high[2:] += dv
+        v_low, v_high = self._bounded(low, high, reached_low, reached_high, bounds)
+        speed = np.maximum(np.abs(v_low[2:]), np.abs(v_high[2:]))
+        reach = steps * self.dt * (speed + 0.5 * self.accel_max * self.dt)
+        out_low, out_high = v_low.copy(), v_high.copy()
+        out_low[:2], out_high[:2] = low[:2] - reach, high[:2] + reach
+        return out_low, out_high
 
     def braking_control(self, x: Any) -> np.ndarray:
         """The control ``(m,)`` that slows the vehicle down as hard as allowed without reversing:
@@ -304,6 +346,25 @@ class KinematicBicycle(_Semantics):
         if max_speed is not None:
             high[3] = min(high[3], float(max_speed))
         return low, high
+
+    def reachable_box(self, low: Any, high: Any, steps: int, bounds: tuple[np.ndarray, np.ndarray] | None = None
+                      ) -> tuple[np.ndarray, np.ndarray]:
+        """See :meth:`_Semantics.reachable_box`: the speed changes by at most ``accel_max * dt``
+        per step (then is clipped to ``bounds``), a step moves each position component by at most
+        ``dt * v`` and turns the heading by at most ``dt * v / lr * sin(beta_max)``, with ``v``
+        the largest reachable speed and ``beta_max`` the slip angle at full steer."""
+        low, high = np.array(low, float), np.array(high, float)
+        dv = self.accel_max * self.dt * steps
+        reached_low, reached_high = low.copy(), high.copy()
+        reached_low[3] -= dv
+        reached_high[3] += dv
+        out_low, out_high = self._bounded(low, high, reached_low, reached_high, bounds)
+        v = max(abs(float(out_low[3])), abs(float(out_high[3])))
+        beta = math.atan(self.lr / (self.lf + self.lr) * math.tan(self.steer_max))
+        turn, reach = steps * self.dt * v / self.lr * math.sin(beta), steps * self.dt * v
+        out_low[:3] = low[:3] - [reach, reach, turn]
+        out_high[:3] = high[:3] + [reach, reach, turn]
+        return out_low, out_high
 
     def braking_control(self, x: Any) -> np.ndarray:
         """Full deceleration (down to standstill in one step at most) and no steering."""

@@ -14,10 +14,12 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
+from goop_env.actions import ActionType, make_action
+from goop_env.observations import ObservationType, make_observation
 from goop_env.preferences import colliding
 from goop_env.scenarios import Scenario, get_scenario
 
-__all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state"]
+__all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state", "measured_state"]
 
 
 class GoopEnv(ParallelEnv):
@@ -82,6 +84,8 @@ class GoopEnv(ParallelEnv):
         render_mode: str | None = None,
         perturb: bool = False,
         max_cycles: int | None = None,
+        observation: str | ObservationType | None = None,
+        action: str | ActionType | None = None,
     ):
         self.base_scenario = get_scenario(scenario) if isinstance(scenario, str) else scenario
         if not isinstance(self.base_scenario, Scenario):
@@ -98,17 +102,28 @@ class GoopEnv(ParallelEnv):
         self.road = self.base_scenario.make_road()
         self.possible_agents = self.base_scenario.agents
         self.agents: list[str] = []
-        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self.agent_index = {a: i for i, a in enumerate(self.possible_agents)}
+        self._index = self.agent_index
         n, m, N = self.model.state_dim, self.model.control_dim, len(self.possible_agents)
         self._n, self._m, self._N = n, m, N
-        obs_dim = N * (n + 1) + 3
-        self._observation_space = spaces.Box(-np.inf, np.inf, (obs_dim,), np.float64)
-        self._action_space = spaces.Box(self.model.control_low, self.model.control_high, (m,), np.float64)
+        players = self.base_scenario.players
+        self.roles = np.array([1.0 if p.role == "ambulance" else 0.0 for p in players])
+        self.goals = np.array([p.goal for p in players], dtype=float)
+        self.directions = np.array([float(self.road.directions[p.lane]) for p in players])
+        self.vehicle_box = _vehicle_box(self.base_scenario, self.model, self.road, self.T_g)
+        self.speed_bound = self.model.speed_bound(*self.vehicle_box)
+        self.scenario = self.base_scenario  # the episode's scenario (a variation when perturbing), set by reset
+        self.observation_type = make_observation(observation or self.base_scenario.observation)
+        self.action_type = make_action(action or self.base_scenario.action)
+        self._observation_space = self.observation_type.space(self)
+        self._action_space = self.action_type.space(self)
         self.observation_spaces = {a: self._observation_space for a in self.possible_agents}
         self.action_spaces = {a: self._action_space for a in self.possible_agents}
-        self.state_space = spaces.Box(-np.inf, np.inf, (N * n + 1,), np.float64)
-        self._order = [np.array([i] + [j for j in range(N) if j != i]) for i in range(N)]
-        self._roles = np.array([1.0 if p.role == "ambulance" else 0.0 for p in self.base_scenario.players])
+        v_low, v_high = self.vehicle_box
+        self._state_low = np.append(np.tile(v_low, N), 0.0).astype(np.float32)
+        self._state_high = np.append(np.tile(v_high, N), self.T_g * self.base_scenario.dt).astype(np.float32)
+        self.state_space = spaces.Box(self._state_low, self._state_high, dtype=np.float32)
+        self._K_max = max(p.preference.K for p in players)
         self._low_list, self._high_list = self.model.control_low.tolist(), self.model.control_high.tolist()
         self._rng = np.random.default_rng()
         self._renderer = None
@@ -139,6 +154,7 @@ class GoopEnv(ParallelEnv):
         self.overlays = {}
         self.last_actions = np.zeros((self._N, self._m))
         self.last_violations = {a: np.zeros(self._K[a]) for a in self.agents}
+        self.action_type.reset(self)
         xs = self.x.tolist()
         infos = {a: self._info(a, xs[self._index[a]], np.zeros(self._K[a]), False) for a in self.agents}
         return self._observations(), infos
@@ -169,7 +185,7 @@ class GoopEnv(ParallelEnv):
                 reward -= float(1 << pref.K) * (self.T_g - self.t + 1)
             rewards[a] = reward
             violations[a] = np.array(v)
-            infos[a] = self._info(a, xs[i], violations[a], collided[i], rows[i], off_limits[i])
+            infos[a] = self._info(a, xs[i], violations[a], collided[i], rows[i], off_limits[i], v)
         self.last_violations = violations
         observations = self._observations()
         terminations = {a: any_crash for a in self.agents}
@@ -181,9 +197,11 @@ class GoopEnv(ParallelEnv):
         return observations, rewards, terminations, truncations, infos
 
     def state(self) -> np.ndarray:
-        """Global state: every vehicle's state in ``possible_agents`` order, then the time [s];
-        shape ``(N * n + 1,)``."""
-        return np.concatenate((self.x.ravel(), [self.t * self.scenario.dt]))
+        """Global state (``float32``, in :attr:`state_space`): every vehicle's state in
+        ``possible_agents`` order, then the time [s]; shape ``(N * n + 1,)``. The exact joint
+        state (``float64``) is :meth:`joint_state`."""
+        s = np.append(self.x.ravel(), self.t * self.scenario.dt).astype(np.float32)
+        return np.clip(s, self._state_low, self._state_high)
 
     def render(self):
         if self.render_mode is None:
@@ -235,17 +253,6 @@ class GoopEnv(ParallelEnv):
         self._prefs = {p.name: p.preference for p in scenario.players}
         self._K = {a: pref.K for a, pref in self._prefs.items()}
         self._goal_list = [p.goal for p in scenario.players]
-        N, n1 = len(scenario.players), self._n + 1
-        # one flat buffer [vehicles (N * (n + 1)), goals (N * 2), time] and, per agent, the
-        # indices that lay it out as that agent's observation (ego first)
-        self._obs_buffer = np.zeros(N * n1 + 2 * N + 1)
-        self._obs_buffer[: N * n1].reshape(N, n1)[:, -1] = self._roles
-        self._obs_buffer[N * n1 : N * n1 + 2 * N] = np.ravel(self._goal_list)
-        self._obs_index = [
-            np.concatenate([np.arange(j * n1, (j + 1) * n1) for j in self._order[i]]
-                           + [N * n1 + 2 * i + np.arange(2), [N * n1 + 2 * N]])
-            for i in range(N)
-        ]
         self._goal_tol = {
             p.name: next((o.params["tolerance"] for o in p.preference.objectives if o.name == "reach_goal"), 1.0)
             for p in scenario.players
@@ -265,37 +272,16 @@ class GoopEnv(ParallelEnv):
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"missing action(s) for live agent(s) {missing}")
-        us = [[0.0] * self._m for _ in range(self._N)]
-        for agent, action in actions.items():
-            if type(action) is np.ndarray and action.shape == (self._m,) and action.dtype.kind == "f":
-                a = action.tolist()
-            else:
-                try:
-                    arr = np.asarray(action, dtype=float)
-                except (TypeError, ValueError):
-                    raise ValueError(f"action for agent {agent!r} must be numeric, got {action!r}") from None
-                if arr.shape != (self._m,):
-                    raise ValueError(
-                        f"action for agent {agent!r} must have shape ({self._m},), got shape {arr.shape}: {action!r}"
-                    )
-                a = arr.tolist()
-            for v in a:
-                if not math.isfinite(v):
-                    raise ValueError(f"action for agent {agent!r} must be finite, got {a!r}")
-            us[self._index[agent]] = a
+        us = self.action_type.controls(self, actions)
         low, high = self._low_list, self._high_list
         return [[hi if v > hi else lo if v < lo else v for v, lo, hi in zip(u, low, high)] for u in us]
 
     def _observations(self) -> dict[str, np.ndarray]:
-        flat = self._obs_buffer
-        n1 = self._n + 1
-        flat[: self._N * n1].reshape(self._N, n1)[:, : self._n] = self.x
-        flat[-1] = self.t * self.scenario.dt
-        return {a: flat[self._obs_index[self._index[a]]] for a in self.agents}
+        return self.observation_type.observe_all(self)
 
     def _info(
         self, agent: str, x: list[float], violations: np.ndarray, collision: bool, previous: list[float] | None = None,
-        off_limits: bool = False,
+        off_limits: bool = False, levels: list[float] | None = None,
     ) -> dict[str, Any]:
         """The info of one agent at state ``x``; ``previous`` is its state before the step, so
         that a vehicle passing through its goal between two samples counts as reaching it."""
@@ -311,8 +297,10 @@ class GoopEnv(ParallelEnv):
             if length2 > 0.0:
                 f = min(1.0, max(0.0, ((gx - qx) * sx + (gy - qy) * sy) / length2))
                 passed = ((qx + f * sx - gx) ** 2 + (qy + f * sy - gy) ** 2) ** 0.5
+        levels = violations.tolist() if levels is None else levels
         return {
             "violations": violations,
+            "violations_padded": np.array(levels + [0.0] * (self._K_max - len(levels))),
             "collision": collision,
             "goal_distance": distance,
             "goal_reached": passed <= self._goal_tol[agent],
@@ -337,6 +325,19 @@ def joint_state(obs: np.ndarray, agent: str, agents: list[str], state_dim: int) 
     return out
 
 
+def measured_state(env: Any, observation: np.ndarray, agent: str, agents: list[str], state_dim: int, dt: float
+                   ) -> tuple[np.ndarray, int]:
+    """What a policy of a game of complete information measures: the joint state ``(N, n)`` and
+    the step ``t``. Read exactly from ``env`` (its ``joint_state()`` and ``t``) when the policy
+    has the environment it acts in, whatever the observation type; else decoded from a ``full``
+    observation of ``agent`` (:func:`joint_state`, ``float32`` precision; the time is its last
+    entry)."""
+    if env is not None and hasattr(env, "joint_state"):
+        return env.joint_state(), int(env.t)
+    x = joint_state(observation, agent, agents, state_dim)
+    return x, int(round(float(np.asarray(observation)[-1]) / dt))
+
+
 def parallel_env(scenario: str | Scenario = "highway", **kwargs: Any) -> GoopEnv:
     """The parallel environment (same as ``GoopEnv``)."""
     return GoopEnv(scenario, **kwargs)
@@ -350,3 +351,27 @@ def raw_env(scenario: str | Scenario = "highway", **kwargs: Any):
 def env(scenario: str | Scenario = "highway", **kwargs: Any):
     """The AEC environment (PettingZoo's conversion, with its order-enforcing wrapper)."""
     return parallel_to_aec(GoopEnv(scenario, **kwargs))
+
+
+def _vehicle_box(scenario: Scenario, model: Any, road: Any, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds ``(low, high)``, each ``(n,)`` and finite, of every vehicle's state at every step of
+    an episode of ``steps`` steps: from every player's initial states (any Monte Carlo
+    variation) the states reachable in ``steps`` steps under any controls, clipped as the step
+    clips them (``model.reachable_box``); the lateral position further to the drivable area
+    widened by one step, since a vehicle that leaves it ends the episode. The union over the
+    players (one box for every vehicle, so every agent has the same observation space)."""
+    starts = scenario.initial_state_box(model)
+    contexts = scenario.contexts(model, road)
+    lows, highs = [], []
+    for p, start_low, start_high in zip(scenario.players, *starts):
+        bounds = contexts[p.name].clip_bounds()
+        low, high = model.reachable_box(start_low, start_high, steps, bounds)
+        # within an episode every state but the last is in the drivable area: one step beyond it
+        inside_low, inside_high = low.copy(), high.copy()
+        inside_low[1] = max(low[1], min(road.limit_low, start_low[1]))
+        inside_high[1] = min(high[1], max(road.limit_high, start_high[1]))
+        step_low, step_high = model.reachable_box(inside_low, inside_high, 1, bounds)
+        low[1], high[1] = max(low[1], step_low[1]), min(high[1], step_high[1])
+        lows.append(low)
+        highs.append(high)
+    return np.min(lows, axis=0), np.max(highs, axis=0)

@@ -3,8 +3,10 @@
 A :class:`Scenario` states the road, the dynamics model, the time step ``dt`` [s], the game
 length ``T_g`` (steps; the episode length), the collision radius [m], the players (name, role,
 initial position and velocity, lane, goal, preference order), the planner defaults ``T``
-(horizon, steps) and ``T_l`` (turn length, steps), and the half-widths of the uniform Monte Carlo
-perturbation of initial positions and speeds.
+(horizon, steps) and ``T_l`` (turn length, steps), the half-widths of the uniform Monte Carlo
+perturbation of initial positions and speeds, and the environment's default ``observation`` and
+``action`` types (``"full"`` and ``"continuous"``; see :mod:`goop_env.observations` and
+:mod:`goop_env.actions`; the environment's own options override them).
 
 Built-in scenarios (see :data:`SCENARIOS`): ``highway``, ``city`` (the paper's qualitative
 study: the same road and initial states, different preference orders), ``overtake`` (the
@@ -24,7 +26,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from goop_env.actions import ACTION_TYPES
 from goop_env.dynamics import MODELS, Model, make_model
+from goop_env.observations import OBSERVATION_TYPES
 from goop_env.preferences import Context, Preference
 from goop_env.road import Road, RoadSpec
 
@@ -148,6 +152,8 @@ class Scenario:
     dynamics_params: Mapping[str, float] = field(default_factory=dict)
     planner: PlannerDefaults = PlannerDefaults()
     perturbation: Perturbation = Perturbation()
+    observation: str = "full"
+    action: str = "continuous"
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -180,6 +186,11 @@ class Scenario:
                              f"got {list(self.planner.order)}")
         if self.planner.T_l > self.T_g:
             raise ValueError(f"scenario field 'planner.T_l' must be <= T_g = {self.T_g}, got {self.planner.T_l!r}")
+        if self.observation not in OBSERVATION_TYPES:
+            raise ValueError(f"scenario field 'observation' must be one of {sorted(OBSERVATION_TYPES)}, "
+                             f"got {self.observation!r}")
+        if self.action not in ACTION_TYPES:
+            raise ValueError(f"scenario field 'action' must be one of {sorted(ACTION_TYPES)}, got {self.action!r}")
         object.__setattr__(self, "dynamics_params", dict(self.dynamics_params))
 
     # -- derived objects -------------------------------------------------------------------
@@ -210,6 +221,22 @@ class Scenario:
         """Initial joint state, shape ``(N, n)`` in player order."""
         model = model or self.make_model()
         return np.array([model.state_from_velocity(*p.position, *p.velocity) for p in self.players])
+
+    def initial_state_box(self, model: Model | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Bounds ``(low, high)``, each ``(N, n)`` in player order, of every initial state that
+        :meth:`sample` can give (the exact initial states lie inside)."""
+        model = model or self.make_model()
+        road = self.make_road()
+        dpx, dpy = self.perturbation.position
+        lows, highs = [], []
+        for p in self.players:
+            dv = float(road.directions[p.lane]) * self.perturbation.speed
+            corners = np.array([model.state_from_velocity(p.position[0] + sx * dpx, p.position[1] + sy * dpy,
+                                                          p.velocity[0] + sv * dv, p.velocity[1])
+                                for sx in (-1, 1) for sy in (-1, 1) for sv in (-1, 0, 1)])
+            lows.append(corners.min(axis=0))
+            highs.append(corners.max(axis=0))
+        return np.array(lows), np.array(highs)
 
     def sample(self, rng: np.random.Generator) -> "Scenario":
         """A Monte Carlo variation: positions and speeds perturbed uniformly within the
@@ -246,6 +273,9 @@ class Scenario:
             "planner": {"T": self.planner.T, "T_l": self.planner.T_l,
                         **({} if self.planner.order is None else {"order": list(self.planner.order)})},
             "perturbation": {"position": list(self.perturbation.position), "speed": self.perturbation.speed},
+            # the interface defaults, written only when not the environment's defaults
+            **({} if self.observation == "full" else {"observation": self.observation}),
+            **({} if self.action == "continuous" else {"action": self.action}),
             "players": [
                 {
                     "name": p.name,
@@ -269,7 +299,7 @@ class Scenario:
 
 
 _TOP_KEYS = {"name", "description", "dt", "T_g", "collision_radius", "dynamics", "dynamics_params", "road",
-             "planner", "perturbation", "players"}
+             "planner", "perturbation", "players", "observation", "action"}
 _PLAYER_KEYS = {"name", "role", "position", "velocity", "lane", "goal", "preference", "max_speed"}
 _REQUIRED_PLAYER_KEYS = _PLAYER_KEYS - {"max_speed"}
 
@@ -302,7 +332,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
             raise ValueError(f"scenario field 'players[{i}].preference' must be a list, got {p['preference']!r}")
         p["preference"] = Preference.of(*p["preference"])
         players.append(PlayerSpec(**p))
-    kwargs: dict[str, Any] = {k: data[k] for k in ("dt", "T_g", "collision_radius", "dynamics") if k in data}
+    kwargs: dict[str, Any] = {k: data[k] for k in ("dt", "T_g", "collision_radius", "dynamics", "observation", "action")
+                              if k in data}
     if "dynamics_params" in data:
         kwargs["dynamics_params"] = _table("dynamics_params", data["dynamics_params"], set(data["dynamics_params"]))
     if "planner" in data:

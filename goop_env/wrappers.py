@@ -53,9 +53,10 @@ from typing import Any, Callable, Mapping
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
+from goop_env.actions import ActionType, from_unit_action, to_unit_action
 from goop_env.env import GoopEnv
+from goop_env.observations import ObservationType
 from goop_env.policy import Policy
 from goop_env.scenarios import Scenario
 
@@ -63,17 +64,6 @@ __all__ = ["SingleAgentEnv", "Others", "shared_vec_env", "to_unit_action", "from
 
 # the other agents' policies: a mapping agent -> Policy, or a callable building it from the GoopEnv
 Others = Mapping[str, Policy] | Callable[[GoopEnv], Mapping[str, Policy]]
-
-
-def from_unit_action(a: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """Map an action in ``[-1, 1]^m`` (clipped) to control units in ``[low, high]``."""
-    a = np.clip(np.asarray(a, dtype=float), -1.0, 1.0)
-    return low + 0.5 * (a + 1.0) * (high - low)
-
-
-def to_unit_action(u: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`from_unit_action`: control units to ``[-1, 1]^m``."""
-    return 2.0 * (np.asarray(u, dtype=float) - low) / (high - low) - 1.0
 
 
 class SingleAgentEnv(gym.Env):
@@ -86,6 +76,11 @@ class SingleAgentEnv(gym.Env):
         perturb: sample a Monte Carlo variation of the initial states at every reset.
         max_cycles: overrides the game length ``T_g`` [steps].
         render_mode: ``None`` or ``"rgb_array"``.
+        observation: the observation type (:mod:`goop_env.observations`; None: the scenario's,
+            ``"full"`` unless it says otherwise).
+        action: the action type of the learner and of the game (:mod:`goop_env.actions`; default
+            ``"unit"``).
+        progress_shaping, shaping_gamma: the optional potential-based shaping (module docstring).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -101,13 +96,16 @@ class SingleAgentEnv(gym.Env):
         render_mode: str | None = None,
         progress_shaping: float = 0.0,
         shaping_gamma: float = 1.0,
+        observation: str | ObservationType | None = None,
+        action: str | ActionType = "unit",
     ):
         if not (np.isfinite(progress_shaping) and progress_shaping >= 0.0):
             raise ValueError(f"progress_shaping must be a finite number >= 0, got {progress_shaping!r}")
         if not (0.0 < shaping_gamma <= 1.0):
             raise ValueError(f"shaping_gamma must be in (0, 1], got {shaping_gamma!r}")
         self.progress_shaping, self.shaping_gamma = float(progress_shaping), float(shaping_gamma)
-        self.game = GoopEnv(scenario, render_mode=render_mode, perturb=perturb, max_cycles=max_cycles)
+        self.game = GoopEnv(scenario, render_mode=render_mode, perturb=perturb, max_cycles=max_cycles,
+                            observation=observation, action=action)
         if agent not in self.game.possible_agents:
             raise ValueError(f"unknown learner agent {agent!r}; expected one of {self.game.possible_agents}")
         self.agent = agent
@@ -117,9 +115,8 @@ class SingleAgentEnv(gym.Env):
         self.others = self._build_others(others)
         self.low = np.asarray(self.game.model.control_low, dtype=float)
         self.high = np.asarray(self.game.model.control_high, dtype=float)
-        m = self.game.model.control_dim
-        self.action_space = spaces.Box(-1.0, 1.0, (m,), np.float32)
-        self.observation_space = spaces.Box(-np.inf, np.inf, self.game.observation_space(agent).shape, np.float32)
+        self.action_space = self.game.action_space(agent)
+        self.observation_space = self.game.observation_space(agent)
         self._last_obs: dict[str, np.ndarray] = {}
 
     @property
@@ -139,12 +136,7 @@ class SingleAgentEnv(gym.Env):
     def step(self, action: Any):
         if not self.game.agents:
             raise ValueError(f"episode of agent {self.agent!r} is over; call reset() before step()")
-        a = np.asarray(action, dtype=float)
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action for agent {self.agent!r} must have shape {self.action_space.shape}, got {a.shape}: {action!r}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action for agent {self.agent!r} must be finite, got {a.tolist()!r}")
-        actions = {self.agent: from_unit_action(a, self.low, self.high)}
+        actions = {self.agent: action}  # validated and mapped by the game's action type
         for other, policy in self.others.items():
             actions[other] = policy.act(self._last_obs[other])
         observations, rewards, terminations, truncations, infos = self.game.step(actions)
@@ -173,7 +165,7 @@ class SingleAgentEnv(gym.Env):
     # -- helpers ----------------------------------------------------------------------------
 
     def _obs(self, observation: np.ndarray) -> np.ndarray:
-        return np.asarray(observation, dtype=np.float32)
+        return observation  # already float32, in the space
 
     def _build_others(self, others: Others) -> dict[str, Policy]:
         if callable(others) and not isinstance(others, Mapping):

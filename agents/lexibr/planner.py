@@ -1,10 +1,12 @@
 """The receding-horizon lexicographic IBR-over-time planner (the paper's Algorithm 1).
 
 One :class:`LexIBRPlanner` serves every agent it controls in an episode. Every ``T_l``
-environment steps (a *decision stage*) it reads the joint state from an observation
-(:func:`goop_env.env.joint_state`), predicts every player by shift and pad, runs IBR over time
-(:class:`~agents.lexibr.ibr.LexIBR`) and stores the plans; in between, each controlled agent's
-policy returns its next control from the stored plan.
+environment steps (a *decision stage*) it measures the joint state (exactly, from the
+environment it was built with, whatever the observation type; else decoded from a ``full``
+observation: :func:`goop_env.env.measured_state`), predicts every player by shift and pad, runs
+IBR over time (:class:`~agents.lexibr.ibr.LexIBR`) and stores the plans; in between, each
+controlled agent's policy returns its next control from the stored plan, in the environment's
+action type (:func:`goop_env.actions.control_as_action`).
 
 Agents it does not control are predicted from their observed past: their most recent observed
 action (the environment's ``last_actions`` when the planner was given the environment, else

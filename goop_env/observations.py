@@ -1,0 +1,285 @@
+"""Observation types: what an agent of :class:`~goop_env.env.GoopEnv` observes.
+
+``GoopEnv(scenario, observation=NAME)`` (or an instance, for options; also the scenario field
+``observation``) picks one of :data:`OBSERVATION_TYPES`:
+
+- ``"full"`` (:class:`FullObservation`, the default): the exact joint state, ego first, with role
+  flags, the ego goal and the time, in metres and seconds, unscaled. What planners decode
+  (:func:`goop_env.env.joint_state`).
+- ``"kinematics"`` (:class:`KinematicsObservation`): highway-env's idea, ego-relative and
+  normalised to about ``[-1, 1]``: the ego's own lateral position, velocity, goal and the time,
+  then ``n_slots`` slots for the nearest other vehicles (presence flag, role, relative position
+  and velocity), zero-padded, so that the number of vehicles may vary.
+- ``"occupancy"`` (:class:`OccupancyObservation`): an ego-centred grid of fixed-size cells,
+  channels first, with presence, velocity, ambulance, drivable area and goal channels.
+
+Every type gives one ``float32`` ``Box`` with finite bounds, the same object for every agent.
+The bounds come from the game (:attr:`GoopEnv.vehicle_box`: what any vehicle's state can reach
+within the game length from any initial state of the scenario's Monte Carlo variations, and the
+drivable area whose leaving ends the episode), so that an observation of an episode is always
+inside; as a last safety net (e.g. a state set by hand) observations are clipped into the box.
+
+The ego frame (``kinematics`` and ``occupancy``) is the world frame rotated by the direction of
+the ego's lane: "forward" is the lane's direction of travel (+x for a lane driving +x, -x for
+one driving -x) and "left" is to the left of it. So a car driving -x sees the road as a car
+driving +x does, and one shared policy can drive both.
+
+A type is an object with ``space(env)`` (called once by the environment, which may prepare
+arrays for itself there: an instance serves one environment; the environment copies an
+instance it is given) and ``observe(env, agent)``; ``observe_all(env)`` gives every live agent's
+observation at once (the environment's step uses it). The computations are array operations on
+the joint state ``env.x`` ``(N, n)`` and the environment's per-player arrays (``env.goals``
+``(N, 2)``, ``env.roles`` ``(N,)``, ``env.directions`` ``(N,)``), every ego at once.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium import spaces
+
+__all__ = ["OBSERVATION_TYPES", "ObservationType", "FullObservation", "KinematicsObservation",
+           "OccupancyObservation", "make_observation"]
+
+
+class ObservationType:
+    """The interface of an observation type (see the module docstring)."""
+
+    name: ClassVar[str] = ""
+
+    def space(self, env: Any) -> spaces.Box:
+        """The observation space of every agent of ``env`` (prepares the type for ``env``)."""
+        raise NotImplementedError
+
+    def observe(self, env: Any, agent: str) -> np.ndarray:
+        """The observation of ``agent`` at the environment's current state."""
+        return self.observe_all(env, [agent])[agent]
+
+    def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
+        """``{agent: observation}`` for ``agents`` (default: the live agents ``env.agents``)."""
+        raise NotImplementedError
+
+
+class FullObservation(ObservationType):
+    """The joint state, exact up to ``float32``: shape ``(N * (n + 1) + 3,)``.
+
+    For every vehicle, ego first and then the others in ``possible_agents`` order, its state
+    (``n`` values, see the model) and a role flag (1.0 for the ambulance, 0.0 for a car); then
+    the ego goal ``(gx, gy)`` [m] and the time [s]. Bounds: each vehicle's state in
+    ``env.vehicle_box``, the role in ``[0, 1]``, the goal within the players' goals, the time in
+    ``[0, T_g * dt]``."""
+
+    name = "full"
+
+    def space(self, env: Any) -> spaces.Box:
+        N, n = len(env.possible_agents), env.model.state_dim
+        n1 = n + 1
+        v_low, v_high = env.vehicle_box
+        goals = env.goals
+        # one flat buffer [vehicles (N * (n + 1)), goals (N * 2), time] and, per agent, the
+        # indices that lay it out as that agent's observation (ego first)
+        self._n1, self._N = n1, N
+        low = np.concatenate([np.tile(np.append(v_low, 0.0), N), np.tile(goals.min(axis=0), N), [0.0]])
+        high = np.concatenate([np.tile(np.append(v_high, 1.0), N), np.tile(goals.max(axis=0), N), [env.T_g * env.dt]])
+        self._low, self._high = low.astype(np.float32), high.astype(np.float32)
+        self._buffer = np.zeros(N * n1 + 2 * N + 1, dtype=np.float32)
+        self._buffer[: N * n1].reshape(N, n1)[:, -1] = env.roles
+        self._buffer[N * n1: N * n1 + 2 * N] = goals.ravel()
+        self._index = {
+            a: np.concatenate([np.arange(j * n1, (j + 1) * n1) for j in [i] + [j for j in range(N) if j != i]]
+                              + [N * n1 + 2 * i + np.arange(2), [N * n1 + 2 * N]])
+            for i, a in enumerate(env.possible_agents)
+        }
+        layout = self._index[env.possible_agents[0]]  # the same bounds for every agent
+        return spaces.Box(self._low[layout], self._high[layout], dtype=np.float32)
+
+    def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
+        flat, n1, N = self._buffer, self._n1, self._N
+        flat[: N * n1].reshape(N, n1)[:, : n1 - 1] = env.x
+        flat[-1] = env.t * env.dt
+        np.minimum(flat, self._high, out=flat)  # the last safety net (see the module docstring)
+        np.maximum(flat, self._low, out=flat)
+        index = self._index
+        return {a: flat[index[a]] for a in (env.agents if agents is None else agents)}
+
+
+class KinematicsObservation(ObservationType):
+    """Ego-relative kinematics of the nearest vehicles, normalised: shape ``(7 + 6 * n_slots,)``.
+
+    In the ego frame (module docstring), with the scales ``L`` = the road length [m], ``W`` = the
+    width of the drivable area [m], ``V`` = the largest speed any vehicle can reach in the game
+    [m/s] (from ``env.vehicle_box``) and the game length ``T_g`` [steps]:
+
+    - ego (7 values): role (1 ambulance, 0 car); lateral position ``(y - y_c) / (W / 2)`` with
+      ``y_c`` the centre of the drivable area, to the left positive (``[-1, 1]`` on the drivable
+      area); velocity forward and to the left ``/ V``; the goal relative to the ego, forward
+      ``/ L`` and to the left ``/ W``; the time ``2 t / T_g - 1``;
+    - ``n_slots`` slots (6 values each), the other vehicles nearest first (Euclidean distance
+      between centres, ties in ``possible_agents`` order): presence (1; an empty slot is all
+      zeros), role, relative position forward ``/ L`` and to the left ``/ W``, relative velocity
+      forward and to the left ``/ (2 V)``.
+
+    The bounds are what these features can reach (a little beyond ``[-1, 1]`` where vehicles can
+    drive past the road's ends or its edges before the episode ends).
+
+    Args:
+        n_slots: the number of other-vehicle slots (default 5; vehicles beyond it are not seen).
+    """
+
+    name = "kinematics"
+    EGO, SLOT = 7, 6
+
+    def __init__(self, n_slots: int = 5):
+        if isinstance(n_slots, bool) or not isinstance(n_slots, (int, np.integer)) or n_slots < 1:
+            raise ValueError(f"kinematics observation n_slots must be a positive integer, got {n_slots!r}")
+        self.n_slots = int(n_slots)
+
+    def space(self, env: Any) -> spaces.Box:
+        road, model = env.road, env.model
+        low, high = env.vehicle_box
+        self._L = float(road.length)
+        self._W = float(road.limit_high - road.limit_low)
+        self._yc = 0.5 * float(road.limit_low + road.limit_high)
+        self._V = env.speed_bound
+        self._T = float(env.T_g)
+        (pxl, pyl), (pxh, pyh) = model.position(low), model.position(high)
+        goals = env.goals
+        span_x, span_y = (float(pxh - pxl) / self._L, float(pyh - pyl) / self._W)
+        goal_x = max(abs(goals[:, 0].max() - pxl), abs(goals[:, 0].min() - pxh)) / self._L
+        goal_y = max(abs(goals[:, 1].max() - pyl), abs(goals[:, 1].min() - pyh)) / self._W
+        lateral = max(abs(pyl - self._yc), abs(pyh - self._yc)) / (self._W / 2)
+        ego = [1.0, lateral, 1.0, 1.0, goal_x, goal_y, 1.0]
+        slot = [1.0, 1.0, span_x, span_y, 1.0, 1.0]
+        bound = np.array(ego + slot * self.n_slots, dtype=np.float32)
+        self._high = bound
+        self._low = -bound
+        self._low[0] = 0.0
+        self._low[self.EGO::self.SLOT] = 0.0  # presence
+        self._low[self.EGO + 1::self.SLOT] = 0.0  # role
+        return spaces.Box(self._low.copy(), self._high.copy(), dtype=np.float32)
+
+    def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
+        agents = env.agents if agents is None else agents
+        X = np.asarray(env.x, float)
+        N = X.shape[0]
+        px, py = env.model.position(X.T)
+        vx, vy = env.model.velocity(X.T)
+        pos, vel = np.stack([px, py], axis=1), np.stack([vx, vy], axis=1)  # (N, 2)
+        d = env.directions[:, None]  # the ego frame: rotation by the lane direction
+        out = np.zeros((N, self.EGO + self.SLOT * self.n_slots))
+        out[:, 0] = env.roles
+        out[:, 1] = d[:, 0] * (pos[:, 1] - self._yc) / (self._W / 2)
+        out[:, 2:4] = d * vel / self._V
+        out[:, 4:6] = d * (env.goals - pos) / [self._L, self._W]
+        out[:, 6] = 2.0 * env.t / self._T - 1.0
+        k = min(self.n_slots, N - 1)
+        if k > 0:
+            rel = (pos[None, :, :] - pos[:, None, :]) * d[:, :, None]  # (ego, other, 2)
+            rel_v = (vel[None, :, :] - vel[:, None, :]) * d[:, :, None]
+            distance = np.hypot(rel[..., 0], rel[..., 1])
+            distance[np.arange(N), np.arange(N)] = np.inf  # not oneself
+            nearest = np.argsort(distance, axis=1, kind="stable")[:, :k]  # (N, k)
+            rows = np.arange(N)[:, None]
+            slots = out[:, self.EGO: self.EGO + self.SLOT * k].reshape(N, k, self.SLOT)
+            slots[..., 0] = 1.0
+            slots[..., 1] = env.roles[nearest]
+            slots[..., 2:4] = rel[rows, nearest] / [self._L, self._W]
+            slots[..., 4:6] = rel_v[rows, nearest] / (2.0 * self._V)
+        out = np.clip(out.astype(np.float32), self._low, self._high)  # the last safety net
+        index = env.agent_index
+        return {a: out[index[a]] for a in agents}
+
+
+class OccupancyObservation(ObservationType):
+    """An ego-centred occupancy grid, channels first: shape ``(6, H, W)``, values in ``[-1, 1]``.
+
+    Cells of ``cell = (forward, left)`` metres cover ``x_range`` [m] forward and ``y_range`` [m]
+    to the left of the ego's centre, in the ego frame (module docstring): ``W`` columns along
+    ``x_range`` (column 0 the furthest behind), ``H`` rows along ``y_range`` (row 0 the furthest
+    to the right). Channels:
+
+    0. presence: 1 in the cell of every vehicle's centre (the ego's included), else 0;
+    1. velocity forward, 2. velocity to the left: that vehicle's velocity in the ego frame
+       ``/ V`` (``V`` the largest speed any vehicle can reach in the game), else 0 (one vehicle
+       per cell: a later one in ``possible_agents`` order overwrites);
+    3. ambulance: 1 in the cell of the ambulance;
+    4. drivable: 1 in the cells whose centre lies in the drivable area (road and verges);
+    5. goal: 1 in the cell of the ego's goal, or, when the goal is off the grid, in the border
+       cell nearest to it (a compass).
+
+    Args:
+        x_range: the forward extent ``(behind, ahead)`` [m] (default ``(-30, 50)``).
+        y_range: the lateral extent ``(right, left)`` [m] (default ``(-12, 12)``).
+        cell: the cell size ``(forward, left)`` [m] (default ``(5, 2)``); each extent must be a
+            whole number of cells.
+    """
+
+    name = "occupancy"
+    CHANNELS = ("presence", "vx", "vy", "ambulance", "drivable", "goal")
+
+    def __init__(self, x_range: tuple[float, float] = (-30.0, 50.0), y_range: tuple[float, float] = (-12.0, 12.0),
+                 cell: tuple[float, float] = (5.0, 2.0)):
+        self.x_range, self.y_range, self.cell = (tuple(float(v) for v in r) for r in (x_range, y_range, cell))
+        shape = []
+        for (lo, hi), size, what in zip((self.x_range, self.y_range), self.cell, ("x_range", "y_range")):
+            count = (hi - lo) / size if size > 0 else 0.0
+            if not (np.isfinite(count) and count >= 1 and abs(count - round(count)) < 1e-9):
+                raise ValueError(f"occupancy observation {what} {(lo, hi)!r} must be a positive whole number of "
+                                 f"cells of {size!r} m (cell {self.cell!r})")
+            shape.append(int(round(count)))
+        self.W, self.H = shape
+
+    def space(self, env: Any) -> spaces.Box:
+        self._V = env.speed_bound
+        self._lane_left = (self.y_range[0] + (np.arange(self.H) + 0.5) * self.cell[1])  # cell centres, to the left
+        shape = (len(self.CHANNELS), self.H, self.W)
+        return spaces.Box(-1.0, 1.0, shape, dtype=np.float32)
+
+    def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
+        agents = env.agents if agents is None else agents
+        X = np.asarray(env.x, float)
+        N = X.shape[0]
+        px, py = env.model.position(X.T)
+        vx, vy = env.model.velocity(X.T)
+        pos, vel = np.stack([px, py], axis=1), np.stack([vx, vy], axis=1)
+        d = env.directions[:, None]
+        grid = np.zeros((N, len(self.CHANNELS), self.H, self.W), dtype=np.float32)
+        rel = (pos[None, :, :] - pos[:, None, :]) * d[:, :, None]  # (ego, vehicle, 2), ego frame
+        col = np.floor((rel[..., 0] - self.x_range[0]) / self.cell[0]).astype(int)
+        row = np.floor((rel[..., 1] - self.y_range[0]) / self.cell[1]).astype(int)
+        inside = (col >= 0) & (col < self.W) & (row >= 0) & (row < self.H)
+        ego, other = np.nonzero(inside)
+        r, c = row[ego, other], col[ego, other]
+        grid[ego, 0, r, c] = 1.0
+        grid[ego, 1, r, c] = np.clip(d[ego, 0] * vel[other, 0] / self._V, -1.0, 1.0)
+        grid[ego, 2, r, c] = np.clip(d[ego, 0] * vel[other, 1] / self._V, -1.0, 1.0)
+        grid[ego, 3, r, c] = env.roles[other]
+        world_y = pos[:, 1:2] + d * self._lane_left[None, :]  # (ego, H): each row's centre in world y
+        drivable = (world_y >= env.road.limit_low) & (world_y <= env.road.limit_high)
+        grid[:, 4] = drivable[:, :, None]
+        goal = (env.goals - pos) * d
+        g_col = np.clip(np.floor((goal[:, 0] - self.x_range[0]) / self.cell[0]), 0, self.W - 1).astype(int)
+        g_row = np.clip(np.floor((goal[:, 1] - self.y_range[0]) / self.cell[1]), 0, self.H - 1).astype(int)
+        grid[np.arange(N), 5, g_row, g_col] = 1.0
+        index = env.agent_index
+        return {a: grid[index[a]] for a in agents}
+
+
+OBSERVATION_TYPES: dict[str, type[ObservationType]] = {
+    "full": FullObservation,
+    "kinematics": KinematicsObservation,
+    "occupancy": OccupancyObservation,
+}
+
+
+def make_observation(spec: str | ObservationType) -> ObservationType:
+    """An observation type from its name (default options) or a copy of an instance."""
+    if isinstance(spec, ObservationType):
+        return copy.deepcopy(spec)
+    if spec not in OBSERVATION_TYPES:
+        raise ValueError(f"unknown observation type {spec!r}; expected one of {sorted(OBSERVATION_TYPES)} "
+                         "or an ObservationType")
+    return OBSERVATION_TYPES[spec]()
+
