@@ -22,12 +22,13 @@ controls, emit through the environment's type).
 
 from __future__ import annotations
 
-import copy
 import math
 from typing import Any, ClassVar, Mapping
 
 import numpy as np
 from gymnasium import spaces
+
+from goop_env.observations import make_type
 
 __all__ = ["ACTION_TYPES", "ActionType", "ContinuousAction", "UnitAction", "DiscreteMetaAction", "make_action",
            "from_unit_action", "to_unit_action", "control_as_action", "META_ACTIONS"]
@@ -152,14 +153,14 @@ class DiscreteMetaAction(ActionType):
         road = env.road
         self._top = env.speed_bound
         self._scale = 1.0 / (np.asarray(env.model.control_high, float) - np.asarray(env.model.control_low, float))
-        # per lane, the lane on its left and on its right in its direction of travel (-1: none)
-        by_y = list(np.argsort(road.centres_y))
+        # per lane, the adjacent lanes above and below it in y (-1: none); an agent's left is above
+        # when it drives +x, below when it drives -x (whatever the target lane's own direction)
+        by_y = [int(i) for i in np.argsort(road.centres_y)]
         self._neighbours = []
         for lane in range(road.n_lanes):
-            k, d = by_y.index(lane), int(road.directions[lane])
-            above = int(by_y[k + 1]) if k + 1 < len(by_y) else -1
-            below = int(by_y[k - 1]) if k > 0 else -1
-            self._neighbours.append((above, below) if d > 0 else (below, above))
+            k = by_y.index(lane)
+            self._neighbours.append((by_y[k + 1] if k + 1 < len(by_y) else -1, by_y[k - 1] if k > 0 else -1))
+        self._directions = [float(d) for d in env.directions]
         return spaces.Discrete(len(META_ACTIONS))
 
     def reset(self, env: Any) -> None:
@@ -205,7 +206,8 @@ class DiscreteMetaAction(ActionType):
     def _targets(self, i: int, a: int) -> tuple[int, float]:
         lane, speed = self._lane[i], self._speed[i]
         if a in (0, 2):
-            neighbour = self._neighbours[lane][0 if a == 0 else 1]
+            left = self._directions[i] > 0
+            neighbour = self._neighbours[lane][0 if (a == 0) == left else 1]
             lane = lane if neighbour < 0 else neighbour
         elif a == 3:
             speed = min(speed + self.speed_step, self._top)
@@ -247,11 +249,7 @@ ACTION_TYPES: dict[str, type[ActionType]] = {
 
 def make_action(spec: str | ActionType) -> ActionType:
     """An action type from its name (default options) or a copy of an instance."""
-    if isinstance(spec, ActionType):
-        return copy.deepcopy(spec)
-    if spec not in ACTION_TYPES:
-        raise ValueError(f"unknown action type {spec!r}; expected one of {sorted(ACTION_TYPES)} or an ActionType")
-    return ACTION_TYPES[spec]()
+    return make_type(spec, ACTION_TYPES, ActionType, "action")
 
 
 def _box_action(agent: str, action: Any, m: int) -> list[float]:

@@ -41,7 +41,7 @@ import numpy as np
 from gymnasium import spaces
 
 __all__ = ["OBSERVATION_TYPES", "ObservationType", "FullObservation", "KinematicsObservation",
-           "OccupancyObservation", "make_observation"]
+           "OccupancyObservation", "make_observation", "make_type"]
 
 
 class ObservationType:
@@ -61,6 +61,14 @@ class ObservationType:
         """``{agent: observation}`` for ``agents`` (default: the live agents ``env.agents``)."""
         raise NotImplementedError
 
+    def _clipped(self, values: np.ndarray) -> np.ndarray:
+        """``values`` (``float32``, laid out as the type's ``_low``/``_high``) clipped into the
+        bounds in place: the last safety net (module docstring; a test turns it off to hold that
+        it never acts within an episode)."""
+        np.minimum(values, self._high, out=values)
+        np.maximum(values, self._low, out=values)
+        return values
+
 
 class FullObservation(ObservationType):
     """The joint state, exact up to ``float32``: shape ``(N * (n + 1) + 3,)``.
@@ -68,8 +76,8 @@ class FullObservation(ObservationType):
     For every vehicle, ego first and then the others in ``possible_agents`` order, its state
     (``n`` values, see the model) and a role flag (1.0 for the ambulance, 0.0 for a car); then
     the ego goal ``(gx, gy)`` [m] and the time [s]. Bounds: each vehicle's state in
-    ``env.vehicle_box``, the role in ``[0, 1]``, the goal within the players' goals, the time in
-    ``[0, T_g * dt]``."""
+    ``env.vehicle_box``, the role in ``[0, 1]``, the goal within the players' goals and the
+    vehicles' positions, the time in ``[0, T_g * dt]``."""
 
     name = "full"
 
@@ -81,8 +89,11 @@ class FullObservation(ObservationType):
         # one flat buffer [vehicles (N * (n + 1)), goals (N * 2), time] and, per agent, the
         # indices that lay it out as that agent's observation (ego first)
         self._n1, self._N = n1, N
-        low = np.concatenate([np.tile(np.append(v_low, 0.0), N), np.tile(goals.min(axis=0), N), [0.0]])
-        high = np.concatenate([np.tile(np.append(v_high, 1.0), N), np.tile(goals.max(axis=0), N), [env.T_g * env.dt]])
+        # goals within the positions' bounds (never a zero-width interval, which normalisers divide by)
+        goal_low = np.minimum(goals.min(axis=0), env.model.position(v_low))
+        goal_high = np.maximum(goals.max(axis=0), env.model.position(v_high))
+        low = np.concatenate([np.tile(np.append(v_low, 0.0), N), np.tile(goal_low, N), [0.0]])
+        high = np.concatenate([np.tile(np.append(v_high, 1.0), N), np.tile(goal_high, N), [env.T_g * env.dt]])
         self._low, self._high = low.astype(np.float32), high.astype(np.float32)
         self._buffer = np.zeros(N * n1 + 2 * N + 1, dtype=np.float32)
         self._buffer[: N * n1].reshape(N, n1)[:, -1] = env.roles
@@ -99,8 +110,7 @@ class FullObservation(ObservationType):
         flat, n1, N = self._buffer, self._n1, self._N
         flat[: N * n1].reshape(N, n1)[:, : n1 - 1] = env.x
         flat[-1] = env.t * env.dt
-        np.minimum(flat, self._high, out=flat)  # the last safety net (see the module docstring)
-        np.maximum(flat, self._low, out=flat)
+        self._clipped(flat)
         index = self._index
         return {a: flat[index[a]] for a in (env.agents if agents is None else agents)}
 
@@ -162,12 +172,8 @@ class KinematicsObservation(ObservationType):
 
     def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
         agents = env.agents if agents is None else agents
-        X = np.asarray(env.x, float)
-        N = X.shape[0]
-        px, py = env.model.position(X.T)
-        vx, vy = env.model.velocity(X.T)
-        pos, vel = np.stack([px, py], axis=1), np.stack([vx, vy], axis=1)  # (N, 2)
-        d = env.directions[:, None]  # the ego frame: rotation by the lane direction
+        pos, vel, d, rel = _ego_frame(env)
+        N = pos.shape[0]
         out = np.zeros((N, self.EGO + self.SLOT * self.n_slots))
         out[:, 0] = env.roles
         out[:, 1] = d[:, 0] * (pos[:, 1] - self._yc) / (self._W / 2)
@@ -176,7 +182,6 @@ class KinematicsObservation(ObservationType):
         out[:, 6] = 2.0 * env.t / self._T - 1.0
         k = min(self.n_slots, N - 1)
         if k > 0:
-            rel = (pos[None, :, :] - pos[:, None, :]) * d[:, :, None]  # (ego, other, 2)
             rel_v = (vel[None, :, :] - vel[:, None, :]) * d[:, :, None]
             distance = np.hypot(rel[..., 0], rel[..., 1])
             distance[np.arange(N), np.arange(N)] = np.inf  # not oneself
@@ -187,7 +192,7 @@ class KinematicsObservation(ObservationType):
             slots[..., 1] = env.roles[nearest]
             slots[..., 2:4] = rel[rows, nearest] / [self._L, self._W]
             slots[..., 4:6] = rel_v[rows, nearest] / (2.0 * self._V)
-        out = np.clip(out.astype(np.float32), self._low, self._high)  # the last safety net
+        out = self._clipped(out.astype(np.float32))
         index = env.agent_index
         return {a: out[index[a]] for a in agents}
 
@@ -234,27 +239,23 @@ class OccupancyObservation(ObservationType):
     def space(self, env: Any) -> spaces.Box:
         self._V = env.speed_bound
         self._lane_left = (self.y_range[0] + (np.arange(self.H) + 0.5) * self.cell[1])  # cell centres, to the left
+        self._low, self._high = np.float32(-1.0), np.float32(1.0)
         shape = (len(self.CHANNELS), self.H, self.W)
         return spaces.Box(-1.0, 1.0, shape, dtype=np.float32)
 
     def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
         agents = env.agents if agents is None else agents
-        X = np.asarray(env.x, float)
-        N = X.shape[0]
-        px, py = env.model.position(X.T)
-        vx, vy = env.model.velocity(X.T)
-        pos, vel = np.stack([px, py], axis=1), np.stack([vx, vy], axis=1)
-        d = env.directions[:, None]
+        pos, vel, d, rel = _ego_frame(env)
+        N = pos.shape[0]
         grid = np.zeros((N, len(self.CHANNELS), self.H, self.W), dtype=np.float32)
-        rel = (pos[None, :, :] - pos[:, None, :]) * d[:, :, None]  # (ego, vehicle, 2), ego frame
         col = np.floor((rel[..., 0] - self.x_range[0]) / self.cell[0]).astype(int)
         row = np.floor((rel[..., 1] - self.y_range[0]) / self.cell[1]).astype(int)
         inside = (col >= 0) & (col < self.W) & (row >= 0) & (row < self.H)
         ego, other = np.nonzero(inside)
         r, c = row[ego, other], col[ego, other]
         grid[ego, 0, r, c] = 1.0
-        grid[ego, 1, r, c] = np.clip(d[ego, 0] * vel[other, 0] / self._V, -1.0, 1.0)
-        grid[ego, 2, r, c] = np.clip(d[ego, 0] * vel[other, 1] / self._V, -1.0, 1.0)
+        grid[ego, 1, r, c] = d[ego, 0] * vel[other, 0] / self._V
+        grid[ego, 2, r, c] = d[ego, 0] * vel[other, 1] / self._V
         grid[ego, 3, r, c] = env.roles[other]
         world_y = pos[:, 1:2] + d * self._lane_left[None, :]  # (ego, H): each row's centre in world y
         drivable = (world_y >= env.road.limit_low) & (world_y <= env.road.limit_high)
@@ -263,6 +264,7 @@ class OccupancyObservation(ObservationType):
         g_col = np.clip(np.floor((goal[:, 0] - self.x_range[0]) / self.cell[0]), 0, self.W - 1).astype(int)
         g_row = np.clip(np.floor((goal[:, 1] - self.y_range[0]) / self.cell[1]), 0, self.H - 1).astype(int)
         grid[np.arange(N), 5, g_row, g_col] = 1.0
+        self._clipped(grid[:, 1:3])
         index = env.agent_index
         return {a: grid[index[a]] for a in agents}
 
@@ -276,10 +278,28 @@ OBSERVATION_TYPES: dict[str, type[ObservationType]] = {
 
 def make_observation(spec: str | ObservationType) -> ObservationType:
     """An observation type from its name (default options) or a copy of an instance."""
-    if isinstance(spec, ObservationType):
+    return make_type(spec, OBSERVATION_TYPES, ObservationType, "observation")
+
+
+def make_type(spec: Any, registry: dict[str, type], base: type, what: str) -> Any:
+    """An interface type (observation or action) from its name in ``registry`` (default
+    options) or a copy of an instance of ``base`` (an instance serves one environment)."""
+    if isinstance(spec, base):
         return copy.deepcopy(spec)
-    if spec not in OBSERVATION_TYPES:
-        raise ValueError(f"unknown observation type {spec!r}; expected one of {sorted(OBSERVATION_TYPES)} "
-                         "or an ObservationType")
-    return OBSERVATION_TYPES[spec]()
+    if not isinstance(spec, str) or spec not in registry:
+        raise ValueError(f"unknown {what} type {spec!r}; expected one of {sorted(registry)} or a {base.__name__}")
+    return registry[spec]()
+
+
+def _ego_frame(env: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Every vehicle's position ``(N, 2)`` and velocity ``(N, 2)`` [world frame], the lane
+    directions ``(N, 1)`` that rotate the world into each ego's frame, and the positions relative
+    to each ego in its frame ``(ego, vehicle, 2)``."""
+    X = np.asarray(env.x, float)
+    px, py = env.model.position(X.T)
+    vx, vy = env.model.velocity(X.T)
+    pos, vel = np.stack([px, py], axis=1), np.stack([vx, vy], axis=1)
+    d = env.directions[:, None]
+    rel = (pos[None, :, :] - pos[:, None, :]) * d[:, :, None]
+    return pos, vel, d, rel
 

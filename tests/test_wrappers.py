@@ -5,7 +5,8 @@ import warnings
 import numpy as np
 import pytest
 
-from goop_env.wrappers import SingleAgentEnv, from_unit_action, shared_vec_env, to_unit_action
+from goop_env.actions import from_unit_action, to_unit_action
+from goop_env.wrappers import SingleAgentEnv, shared_vec_env
 
 from agents.base import others_from
 from agents.scripted import make_scripted
@@ -30,6 +31,24 @@ def test_sb3_check_env_passes():
     _quiet_check(check_env, SingleAgentEnv("overtake", "car_0", others_from("scripted:lane", "car_0")))
 
 
+@pytest.mark.parametrize("observation", ["full", "kinematics", "occupancy"])
+@pytest.mark.parametrize("action", ["unit", "continuous", "discrete"])
+def test_gymnasium_check_env_passes_for_every_type(observation, action):
+    from gymnasium.utils.env_checker import check_env
+
+    env = SingleAgentEnv("overtake", "ambulance", others_from("car_0=scripted:yield,car_1=lexibr", "ambulance"),
+                         perturb=True, observation=observation, action=action, max_cycles=12)
+    _quiet_check(check_env, env)
+    assert env.observation_space is env.game.observation_space("ambulance")
+
+
+def test_sb3_check_env_passes_on_kinematics_and_meta_actions():
+    from stable_baselines3.common.env_checker import check_env
+
+    _quiet_check(check_env, SingleAgentEnv("highway", "ambulance", others_from("scripted:yield", "ambulance"),
+                                           observation="kinematics", action="discrete"))
+
+
 def test_spaces_are_float32_and_unit_box():
     env = SingleAgentEnv("highway", "ambulance", others_from("scripted:lane", "ambulance"))
     assert env.action_space.dtype == np.float32 and env.observation_space.dtype == np.float32
@@ -37,7 +56,8 @@ def test_spaces_are_float32_and_unit_box():
     assert env.observation_space.shape == env.game.observation_space("ambulance").shape
     obs, _ = env.reset(seed=0)
     game_obs = env.game._observations()["ambulance"]
-    np.testing.assert_allclose(obs, game_obs.astype(np.float32))
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    np.testing.assert_array_equal(obs, game_obs)
 
 
 @pytest.mark.parametrize("unit, expected", [(-1.0, "low"), (1.0, "high"), (0.0, "mid"), (3.0, "high")])
