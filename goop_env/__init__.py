@@ -4,16 +4,19 @@
 >>> env = parallel_env("highway")
 >>> observations, infos = env.reset(seed=0)
 
-Submodules: ``goop_env.env``, ``scenarios``, ``dynamics``, ``road``, ``preferences``,
+Submodules: ``goop_env.env``, ``observations`` and ``actions`` (the observation and action
+types), ``scenarios``, ``dynamics``, ``road``, ``preferences``,
 ``rollout`` (the episode loop and its record), ``wrappers`` (learner views), ``files``,
 ``policy`` are loaded with the package; ``goop_env.rendering`` (pygame, highway-env) on first
 ``render()`` or import.
 
-Registered IDs (``pettingzoo.make("parallel", ID)``): ``goop/Highway-v0``, ``goop/City-v0``,
+Registered IDs (``pettingzoo.make("parallel", ID)``, pettingzoo 1.27 or later; older versions
+have no registry and the environment works without it): ``goop/Highway-v0``, ``goop/City-v0``,
 ``goop/Overtake-v0``, ``goop/OvertakeK2-v0``.
 """
 
-from goop_env import dynamics, files, policy, preferences, road, rollout, scenarios, wrappers  # noqa: F401
+from goop_env import (actions, dynamics, files, observations, policy, preferences, road, rollout,  # noqa: F401
+                      scenarios, wrappers)
 from goop_env.env import GoopEnv, env, joint_state, parallel_env, raw_env
 from goop_env.scenarios import SCENARIOS, Scenario, get_scenario, load_scenario
 

@@ -1,7 +1,8 @@
 """The PettingZoo parallel environment of a game of ordered preference on the road:
 :class:`GoopEnv` (its docstring states the spaces, the step, the reward and the termination),
-the constructors PettingZoo expects (:func:`parallel_env`, :func:`env`, :func:`raw_env`) and
-:func:`joint_state`, which decodes an observation."""
+the constructors PettingZoo expects (:func:`parallel_env`, :func:`env`, :func:`raw_env`),
+:func:`joint_state`, which decodes a ``full`` observation, and :func:`measured_state`, what a
+policy of this game of complete information measures."""
 
 from __future__ import annotations
 
@@ -29,16 +30,30 @@ class GoopEnv(ParallelEnv):
     scenario's players, e.g. ``ambulance``, ``car_0``, ``car_1``) drives one vehicle with the
     scenario's dynamics model.
 
-    Spaces (identical for every agent, so parameter sharing needs no padding):
+    Spaces (identical for every agent, so parameter sharing needs no padding; ``float32`` Boxes
+    with finite bounds, or ``Discrete``):
 
-    - **action**: the model's control, ``Box(control_low, control_high, (m,), float64)``. For the
-      double integrator ``(ax, ay)`` [m/s^2] each in ``[-accel_max, accel_max]``; for the kinematic
-      bicycle ``(accel [m/s^2], steer [rad])``. Finite actions outside the box are clipped to it.
-    - **observation**: ``Box(-inf, inf, (N * (n + 1) + 3,), float64)``: for every vehicle, ego first
-      and then the others in ``possible_agents`` order, its state (``n`` values, see the model) and a
-      role flag (1.0 for the ambulance, 0.0 for a car); then the ego goal ``(gx, gy)`` [m] and the
-      time [s]. The game is one of complete information: the observation holds the full joint
-      state. :func:`joint_state` decodes it.
+    - **action**: the ``action`` type (:mod:`goop_env.actions`): ``"continuous"`` (default) the
+      model's control ``Box(control_low, control_high, (m,))`` (for the double integrator
+      ``(ax, ay)`` [m/s^2] each in ``[-accel_max, accel_max]``; for the kinematic bicycle
+      ``(accel [m/s^2], steer [rad])``; finite actions outside the box are clipped), ``"unit"``
+      ``Box(-1, 1, (m,))`` mapped affinely to it, ``"discrete"`` ``Discrete(5)`` meta-actions
+      (lane left, idle, lane right, faster, slower) executed by a low-level controller.
+    - **observation**: the ``observation`` type (:mod:`goop_env.observations`): ``"full"``
+      (default) ``(N * (n + 1) + 3,)``: for every vehicle, ego first and then the others in
+      ``possible_agents`` order, its state (``n`` values, see the model) and a role flag (1.0 for
+      the ambulance, 0.0 for a car); then the ego goal ``(gx, gy)`` [m] and the time [s] (the game
+      is one of complete information: :func:`joint_state` decodes it); ``"kinematics"`` the
+      ego-relative kinematics of the nearest vehicles, normalised; ``"occupancy"`` an
+      ego-centred occupancy grid.
+    - Bounds: :attr:`vehicle_box` bounds every vehicle's state at every step of an episode (the
+      states reachable within the game length from any initial state of the Monte Carlo
+      variations, clipped as the step clips them, the lateral position within the drivable area
+      and one step); the observation bounds are derived from it, so an observation of an episode
+      is always inside its space. Observations are clipped into the box as a last safety net (a
+      state set by hand). :attr:`speed_bound` [m/s] is the largest speed in it.
+    - **state** (:meth:`state`, ``state_space``): every vehicle's state and the time, ``float32``;
+      :meth:`joint_state` is the exact joint state (``float64``), what planners read.
 
     Step: controls are clipped, all vehicles advance one step ``dt`` with the model, each state is
     clipped to its player's bounds (no reversing, the player's top speed ``max_speed``; see
@@ -46,7 +61,9 @@ class GoopEnv(ParallelEnv):
 
     - ``violations``: the per-level violation of the step (``numpy`` array of length K, level 1
       first), the squared hinge of the objective's residuals at the new state and applied control
-      (see :mod:`goop_env.preferences`);
+      (see :mod:`goop_env.preferences`); ``violations_padded``: the same, padded with zeros to
+      the scenario's largest K (a fixed shape for libraries that stack agents; a level the
+      player does not have is never violated);
     - ``collision``: whether it is within ``collision_radius`` of another vehicle;
     - ``goal_distance`` [m], ``goal_reached`` (within the ``reach_goal`` tolerance of the goal at
       some point of this step's straight segment, so a fast vehicle cannot skip over it),
@@ -64,8 +81,8 @@ class GoopEnv(ParallelEnv):
     (the scenario's, or ``max_cycles``) truncates every agent. Either ends the episode
     (``agents`` becomes empty).
 
-    Bad input (a wrong action shape, NaN or infinite values, an action for an unknown or finished
-    agent, a missing action) raises ``ValueError`` naming the agent and the value, before anything
+    Bad input (a wrong action shape, NaN or infinite values, a discrete action out of range, an
+    action for an unknown or finished agent, a missing action) raises ``ValueError`` naming the agent and the value, before anything
     changes: the environment stays usable.
 
     Args:
@@ -74,6 +91,10 @@ class GoopEnv(ParallelEnv):
         perturb: sample a Monte Carlo variation of the initial states at every ``reset`` from the
             seeded generator (also ``reset(options={"perturb": True})``).
         max_cycles: overrides the scenario's game length ``T_g`` [steps].
+        observation: the observation type, a name or an instance (None: the scenario's field,
+            ``"full"`` by default).
+        action: the action type, a name or an instance (None: the scenario's field,
+            ``"continuous"`` by default).
     """
 
     metadata = {"name": "goop_v0", "render_modes": ["human", "rgb_array"], "render_fps": 10, "is_parallelizable": True}
@@ -184,8 +205,13 @@ class GoopEnv(ParallelEnv):
             if crashed[i]:
                 reward -= float(1 << pref.K) * (self.T_g - self.t + 1)
             rewards[a] = reward
-            violations[a] = np.array(v)
-            infos[a] = self._info(a, xs[i], violations[a], collided[i], rows[i], off_limits[i], v)
+            pad = self._pads[a]
+            if pad:  # one array: violations is a view of its first K entries
+                padded = np.array(v + pad)
+                violations[a] = padded[: len(v)]
+            else:
+                violations[a] = padded = np.array(v)
+            infos[a] = self._info(a, xs[i], violations[a], collided[i], rows[i], off_limits[i], padded)
         self.last_violations = violations
         observations = self._observations()
         terminations = {a: any_crash for a in self.agents}
@@ -252,6 +278,7 @@ class GoopEnv(ParallelEnv):
                                 if np.isfinite(low[k]) or np.isfinite(high[k])])
         self._prefs = {p.name: p.preference for p in scenario.players}
         self._K = {a: pref.K for a, pref in self._prefs.items()}
+        self._pads = {a: [0.0] * (self._K_max - K) for a, K in self._K.items()}  # violations_padded's zeros
         self._goal_list = [p.goal for p in scenario.players]
         self._goal_tol = {
             p.name: next((o.params["tolerance"] for o in p.preference.objectives if o.name == "reach_goal"), 1.0)
@@ -281,7 +308,7 @@ class GoopEnv(ParallelEnv):
 
     def _info(
         self, agent: str, x: list[float], violations: np.ndarray, collision: bool, previous: list[float] | None = None,
-        off_limits: bool = False, levels: list[float] | None = None,
+        off_limits: bool = False, padded: np.ndarray | None = None,
     ) -> dict[str, Any]:
         """The info of one agent at state ``x``; ``previous`` is its state before the step, so
         that a vehicle passing through its goal between two samples counts as reaching it."""
@@ -297,10 +324,11 @@ class GoopEnv(ParallelEnv):
             if length2 > 0.0:
                 f = min(1.0, max(0.0, ((gx - qx) * sx + (gy - qy) * sy) / length2))
                 passed = ((qx + f * sx - gx) ** 2 + (qy + f * sy - gy) ** 2) ** 0.5
-        levels = violations.tolist() if levels is None else levels
+        if padded is None:
+            padded = np.append(violations, self._pads[agent])
         return {
             "violations": violations,
-            "violations_padded": np.array(levels + [0.0] * (self._K_max - len(levels))),
+            "violations_padded": padded,
             "collision": collision,
             "goal_distance": distance,
             "goal_reached": passed <= self._goal_tol[agent],

@@ -88,7 +88,6 @@ class FullObservation(ObservationType):
         goals = env.goals
         # one flat buffer [vehicles (N * (n + 1)), goals (N * 2), time] and, per agent, the
         # indices that lay it out as that agent's observation (ego first)
-        self._n1, self._N = n1, N
         # goals within the positions' bounds (never a zero-width interval, which normalisers divide by)
         goal_low = np.minimum(goals.min(axis=0), env.model.position(v_low))
         goal_high = np.maximum(goals.max(axis=0), env.model.position(v_high))
@@ -98,6 +97,7 @@ class FullObservation(ObservationType):
         self._buffer = np.zeros(N * n1 + 2 * N + 1, dtype=np.float32)
         self._buffer[: N * n1].reshape(N, n1)[:, -1] = env.roles
         self._buffer[N * n1: N * n1 + 2 * N] = goals.ravel()
+        self._states = self._buffer[: N * n1].reshape(N, n1)[:, :n]  # a view: where the joint state goes
         self._index = {
             a: np.concatenate([np.arange(j * n1, (j + 1) * n1) for j in [i] + [j for j in range(N) if j != i]]
                               + [N * n1 + 2 * i + np.arange(2), [N * n1 + 2 * N]])
@@ -107,8 +107,8 @@ class FullObservation(ObservationType):
         return spaces.Box(self._low[layout], self._high[layout], dtype=np.float32)
 
     def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
-        flat, n1, N = self._buffer, self._n1, self._N
-        flat[: N * n1].reshape(N, n1)[:, : n1 - 1] = env.x
+        flat = self._buffer
+        self._states[:] = env.x
         flat[-1] = env.t * env.dt
         self._clipped(flat)
         index = self._index

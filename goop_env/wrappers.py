@@ -7,20 +7,21 @@ mapping ``{agent: policy}`` or as a callable ``others(game) -> {agent: policy}``
 for the wrapped :class:`~goop_env.env.GoopEnv` (``agents.base.others_from("scripted:yield",
 learner)`` builds one from policy names).
 
-Spaces:
+Spaces: the game's own (:class:`~goop_env.env.GoopEnv`), for the learner's agent:
 
-- **action**: ``Box(-1, 1, (m,), float32)``, rescaled affinely to the model's control bounds:
+- **action**: the ``action`` type (default ``"unit"``: ``Box(-1, 1, (m,), float32)``, rescaled
+  affinely to the model's control bounds by :func:`~goop_env.actions.from_unit_action`,
   ``u = low + (a + 1) / 2 * (high - low)``, so ``a = -1`` is ``control_low``, ``a = +1`` is
-  ``control_high`` and ``a = 0`` their midpoint (zero control for the symmetric bounds of both
-  built-in models: ``(ax, ay)`` in ``[-accel_max, accel_max]`` [m/s^2] for the double
-  integrator, ``(accel [m/s^2], steer [rad])`` for the bicycle). Actions outside ``[-1, 1]`` are
-  clipped; a wrong shape or a non-finite value raises ``ValueError`` naming the agent.
-- **observation**: the learner's observation exactly as :class:`~goop_env.env.GoopEnv` gives
-  it (its own vehicle first, then the others, role flags, its goal and the time; shape
-  ``(N * (n + 1) + 3,)``), as ``float32``. SB3 casts observations to ``float32`` tensors anyway
-  and recommends ``float32`` spaces; positions up to a few hundred metres keep ~1e-5 m precision.
-  No scaling happens here: training normalises observations with ``VecNormalize`` and ships its
-  statistics beside the model (see ``goop train``).
+  ``control_high`` and ``a = 0`` their midpoint, zero control for the symmetric bounds of both
+  built-in models; actions outside ``[-1, 1]`` are clipped). ``action="discrete"`` gives the
+  meta-actions (DQN), ``"continuous"`` control units. The whole game uses this type: the other
+  agents' scripted drivers and planners emit it too. A wrong shape, a non-finite value or a
+  discrete action out of range raises ``ValueError`` naming the agent.
+- **observation**: the ``observation`` type (default: the scenario's, ``"full"``: its own
+  vehicle first, then the others, role flags, its goal and the time, shape ``(N * (n + 1) + 3,)``;
+  ``"kinematics"`` and ``"occupancy"`` are normalised, ego-relative views), ``float32`` with
+  finite bounds. No scaling happens here: training normalises observations with
+  ``VecNormalize`` and ships its statistics beside the model (see ``goop train``).
 
 Reward: the learner's environment reward unchanged (:meth:`~goop_env.preferences.Preference.reward`):
 ``-sum_k 2^(K-k) h_k / (h_k + c_k)`` per step, with ``h_k = sqrt(v_k)`` the size of its level-k
@@ -198,7 +199,8 @@ def shared_vec_env(
     """Parameter sharing through SuperSuit: ``n_envs`` copies of the parallel env, each agent an
     entry of one vector env (``n_envs * N`` entries) acting with one shared policy.
 
-    Observations and actions are the parallel env's own (float64, actions in control units).
+    Observations and actions are the parallel env's own (``float32``, the default types: full
+    observations, actions in control units).
     ``base_class="stable_baselines3"`` returns an SB3 ``VecEnv``."""
     if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
         raise ValueError(f"n_envs must be a positive integer, got {n_envs!r}")

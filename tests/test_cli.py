@@ -256,3 +256,12 @@ def test_rollout_compare_bad_input_is_one_line(in_tmp, capsys, extra, message):
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1
     assert not Path("c.png").exists() and not Path("c.mp4").exists()
+
+
+def test_rollout_with_observation_and_action_types(in_tmp, capsys):
+    argv = ["rollout", "--scenario", "overtake", "--policy", "all=scripted:yield", "--observation", "kinematics",
+            "--action", "discrete", "-n", "5", "--quiet", "--record", "t.json"]
+    assert main(argv) == 0
+    assert json.loads(Path("t.json").read_text())["steps"] == 5
+    assert main(["rollout", "--observation", "lidar", "--quiet"]) == 2
+    assert "lidar" in capsys.readouterr().err

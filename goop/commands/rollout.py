@@ -13,6 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from goop.cli import UsageError
+from goop_env.actions import ACTION_TYPES
+from goop_env.observations import OBSERVATION_TYPES
 from goop.commands.common import (
     RECORD_SUFFIXES,
     add_planner_flags,
@@ -64,6 +66,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     game.add_argument("--seed", type=int, default=0, help="seed of the episode and the policies (default: 0)")
     game.add_argument("--perturb", action="store_true",
                       help="play a Monte Carlo variation of the initial states, drawn from the seed")
+    game.add_argument("--observation", choices=sorted(OBSERVATION_TYPES), default=None, metavar="TYPE",
+                      help=f"observation type of every agent: {', '.join(sorted(OBSERVATION_TYPES))} "
+                           "(default: the scenario's, full)")
+    game.add_argument("--action", choices=sorted(ACTION_TYPES), default=None, metavar="TYPE",
+                      help=f"action type of every agent: {', '.join(sorted(ACTION_TYPES))} (default: the scenario's, "
+                           "continuous; planners and scripted drivers emit it, the nearest meta-action for discrete)")
     game.add_argument("-n", "--n-steps", type=positive_int, metavar="N",
                       help="stop after at most N steps (default: the scenario's game length T_g)")
     planner = p.add_argument_group("planner options (None = the scenario's / planner's defaults)")
@@ -90,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     outputs = _outputs(args, scenario.name)
     n_steps = min(args.n_steps, scenario.T_g) if args.n_steps else None
     env = GoopEnv(scenario, render_mode="rgb_array" if outputs["video"] else None, perturb=args.perturb,
-                  max_cycles=n_steps)
+                  max_cycles=n_steps, observation=args.observation, action=args.action)
     policies, names = _policies(env, args)
     progress = show_progress(args)
 
@@ -149,7 +157,8 @@ def _compare(args: argparse.Namespace) -> int:
     records = []
     for scenario in scenarios:
         n_steps = min(args.n_steps, scenario.T_g) if args.n_steps else None
-        env = GoopEnv(scenario, perturb=args.perturb, max_cycles=n_steps)
+        env = GoopEnv(scenario, perturb=args.perturb, max_cycles=n_steps, observation=args.observation,
+                      action=args.action)
         policies, assigned = _policies(env, args)
         start = time.perf_counter()
         record = rollout(env, policies, seed=args.seed, policy_names=assigned, progress=show_progress(args))
