@@ -168,3 +168,37 @@ def test_bad_config_is_a_value_error():
         BaselinePlanner(env.base_scenario, ["nobody"], BaselineConfig(T=2, T_l=1))
     with pytest.raises(ValueError, match="option"):
         make_baseline(env, ["ambulance"], "fast")
+
+
+def _one_car_k2():
+    base = get_scenario("overtake-k2")
+    car = replace(base.player("car_0"), velocity=(7.5, 0.0),
+                  preference=Preference.of({"name": "speed_limit", "v_max": 8.0}, "reach_goal"))
+    return replace(base, players=(car,))
+
+
+def test_kanzow_schwartz_relaxation_is_the_complementarity_at_zero_and_l_shaped_above():
+    import casadi as ca
+
+    from agents.baseline.kkt import relaxed_complementarity
+
+    a, b, t = ca.SX.sym("a"), ca.SX.sym("b"), ca.SX.sym("t")
+    ks = ca.Function("ks", [a, b, t], [relaxed_complementarity(a, b, t, "ks")])
+    assert float(ks(2.0, 3.0, 0.0)) == pytest.approx(-6.0)  # -a b at t = 0
+    assert float(ks(0.1, 5.0, 0.1)) == pytest.approx(0.0)  # on the shifted branch a = t
+    assert float(ks(0.05, 0.05, 0.1)) > 0  # below both branches: feasible (>= 0)
+    assert float(ks(0.2, 0.2, 0.1)) < 0  # beyond the corner: infeasible
+
+
+def test_fischer_burmeister_formulation_is_square_and_checked_exactly():
+    scenario = _one_car_k2()
+    game = CoupledGame(scenario, 3, formulation="fb")
+    assert game.nw == game.ng  # every complementarity an equation: Newton/LM on a square system
+    x0 = scenario.initial_states()
+    w = game.initial_guess(x0)
+    scales = game.scales(w)
+    smooth = game.solve(x0, 1e-2, w, scales=scales)
+    assert smooth.success  # the smoothed system (a b = mu = 1e-2 per pair) is solved ...
+    assert smooth.residuals.complementarity > 1e-3 and not smooth.residuals.converged(1e-6)  # ... not the exact one
+    tighter = game.solve(x0, 1e-4, smooth.w, scales=scales)
+    assert tighter.residuals.complementarity < smooth.residuals.complementarity / 10

@@ -39,7 +39,17 @@ enter in one of three :data:`FORMULATIONS`:
 - ``"penalty"``: "elastic mode", an exact l1 penalty ``pi * sum_j lam_j h_j`` in the objective
   (every product is >= 0 on the feasible set, so the sum is the l1 norm of the complementarity);
   the inner levels keep the summed relaxation at ``eps`` inside their constraints, where it is
-  inactive once the penalty drives the products to zero.
+  inactive once the penalty drives the products to zero;
+- ``"ks"``: Kanzow-Schwartz's relaxation ``phi_KS(lam_j, h_j; eps) <= 0`` pair by pair, at every
+  level (:func:`relaxed_complementarity`), the same schedule;
+- ``"fb"``: every complementarity pair, inner and outer, as the smoothed Fischer-Burmeister
+  equation ``phi_mu(lam_j, h_j) = 0`` with ``mu = eps`` (:func:`fischer_burmeister`; the inner
+  levels in :func:`flatten_player`'s ``inner="fb"`` form), so that the whole KKT system is one
+  square system of equations ``F(w; mu) = 0``, solved by Levenberg-Marquardt
+  (:meth:`CoupledGame.solve`) along ``mu -> 0``, every multiplier warm-started with the primal.
+
+Which converges how often, at what cost, is measured in the README's Table I section (``penalty``
+is the default: the others did not do better).
 
 :meth:`CoupledGame.residuals` measures the exact (``eps = 0``) KKT residuals of a returned point
 (stationarity, primal and dual feasibility, complementarity); a stage is converged when all are
@@ -62,10 +72,20 @@ from goop_env.preferences import collision_residual
 from goop_env.scenarios import Scenario
 
 from agents.baseline.planner import FORMULATIONS
+
+# how an inner level's complementarity is written into the next level (flatten_player's ``inner``)
+INNER = ("summed", "pairwise", "ks", "fb")
 from agents.lexibr.problem import player_pieces
 from agents.nlp import StageNLP, merge_options
 
-__all__ = ["FORMULATIONS", "FlatPlayer", "flatten_player", "CoupledGame", "GameSolution", "Residuals"]
+__all__ = ["FORMULATIONS", "INNER", "FlatPlayer", "flatten_player", "CoupledGame", "GameSolution", "Residuals"]
+
+# the inner-level form of each formulation (flatten_player's ``inner``)
+_INNER_OF = {"summed": "summed", "pairwise": "pairwise", "penalty": "summed", "ks": "ks", "fb": "fb"}
+# the fb formulation's Levenberg-Marquardt solve (CoupledGame.solve): stop at max|F| <= tol, at
+# most max_iter Jacobians, damping lambda from lambda0 (x 0.1 after an accepted step, x 10 after a
+# rejected one, at most lambda_max)
+_LM_OPTIONS = {"tol": 1e-10, "max_iter": 100, "lambda0": 1e-4, "lambda_max": 1e8, "max_wall_time": None}
 
 # the level problems' IPOPT defaults (agents.nlp.default_solver_options), with more iterations and
 # tighter tolerances: the point must pass the residual check (1e-6) of CoupledGame.residuals
@@ -113,13 +133,24 @@ def flatten_player(
     radius: float | None = None,
     scales: Any | None = None,
     pairwise: bool = False,
+    inner: str | None = None,
 ) -> FlatPlayer:
     """Flatten player ``name``'s nested lexicographic problem over horizon ``T`` (see module doc).
 
     ``eps`` is the (symbolic) relaxation parameter; ``others`` ``(2 * n_others, T)`` the other
     players' positions at steps ``1 .. T`` (expressions or a symbol); ``radius`` [m] the
     collision radius (default: the scenario's); ``scales`` ``(K,)`` the level scales ``w_k``
-    (default 1); ``pairwise`` relaxes the inner complementarities pair by pair (else summed)."""
+    (default 1); ``inner`` how the inner levels' complementarities enter the next level (see
+    :data:`INNER`): ``"summed"`` (default; ``pairwise=True`` is ``"pairwise"``), ``"pairwise"``,
+    ``"ks"`` (Kanzow-Schwartz), all three as inequality rows beside ``h_k >= 0`` and
+    ``lam_k >= 0``; or ``"fb"``: the smoothed Fischer-Burmeister equations
+    ``phi_eps(lam_k, h_k) = 0`` (rows of ``g``, see :func:`fischer_burmeister`), which imply
+    ``h_k >= 0`` and ``lam_k >= 0``, so those rows are not repeated in the next level's ``h``
+    (repeating them would duplicate an active row's gradient and break the constraint
+    qualification that this form is meant to keep)."""
+    inner = ("pairwise" if pairwise else "summed") if inner is None else inner
+    if inner not in INNER:
+        raise ValueError(f"inner complementarity must be one of {INNER}, got {inner!r}")
     model = scenario.make_model()
     ctx = scenario.contexts(model)[name]
     spec = scenario.player(name)
@@ -147,6 +178,7 @@ def flatten_player(
     h_col = ca.vertcat(*[-c for c in pieces.collision]) if n_others else ca.SX(0, 1)
     n_bounds, n_col = int(h_bounds.numel()), int(h_col.numel())
     z, h = traj, ca.vertcat(h_bounds, h_col)
+    collision_rows = (n_bounds, n_bounds + n_col)  # where the own collision rows are in h (None: gone)
     duals, rows, sizes, levels = [], [], [], []
     f = None
     for k in range(K):
@@ -164,18 +196,47 @@ def flatten_player(
         lagrangian = f - ca.dot(lam, h) - ca.dot(mu, g)
         duals.append(lam)
         rows.append(h)
-        g = ca.vertcat(g, ca.gradient(lagrangian, z))
-        h = ca.vertcat(h, lam, relaxed_complementarity(lam, h, eps, pairwise))
+        if inner == "fb":
+            g = ca.vertcat(g, ca.gradient(lagrangian, z), fischer_burmeister(lam, h, eps))
+            h = ca.SX(0, 1)
+            collision_rows = None
+        else:
+            g = ca.vertcat(g, ca.gradient(lagrangian, z))
+            h = ca.vertcat(h, lam, relaxed_complementarity(lam, h, eps, inner))
         z = ca.vertcat(z, lam, mu)
-    keep = [r for r in range(int(h.numel())) if not n_bounds <= r < n_bounds + n_col]
+    lo_c, hi_c = collision_rows if collision_rows is not None else (0, 0)
+    keep = [r for r in range(int(h.numel())) if not lo_c <= r < hi_c]
     return FlatPlayer(name, z, f, g, h[keep], h_col,
                       ca.vertcat(*duals) if duals else ca.SX(0, 1), ca.vertcat(*rows) if rows else ca.SX(0, 1),
                       pieces.x, pieces.u, pieces.x0, n_dynamics, levels, sizes)
 
 
-def relaxed_complementarity(lam: Any, h: Any, eps: Any, pairwise: bool) -> Any:
-    """Rows ``>= 0`` relaxing ``lam * h = 0``: ``eps - lam * h`` pair by pair, or summed."""
-    return eps - lam * h if pairwise else eps - ca.sum1(lam * h)
+def relaxed_complementarity(lam: Any, h: Any, eps: Any, mode: Any = "summed") -> Any:
+    """Rows ``>= 0`` relaxing ``lam * h = 0`` (with ``lam >= 0``, ``h >= 0`` kept as rows of
+    their own): ``"summed"`` ``eps - sum(lam * h)`` (one row), ``"pairwise"`` (Scholtes)
+    ``eps - lam_j h_j``, ``"ks"`` (Kanzow-Schwartz 2013) ``-phi_KS(lam_j, h_j; eps)`` with
+    ``phi_KS(a, b; t) = (a - t)(b - t)`` if ``a + b >= 2t``, else ``-((a - t)^2 + (b - t)^2) / 2``
+    (a C^1 function whose zero set is the L-shaped boundary ``{a = t, b >= t} u {b = t, a >= t}``:
+    the feasible set keeps the kink of the complementarity, shifted by ``t``, instead of
+    Scholtes' hyperbola). At ``eps = 0`` all three are ``-lam * h`` (summed or pair by pair).
+    ``mode`` ``True``/``False`` are ``"pairwise"``/``"summed"`` (the old flag)."""
+    mode = {True: "pairwise", False: "summed"}.get(mode, mode) if isinstance(mode, bool) else mode
+    if mode == "summed":
+        return eps - ca.sum1(lam * h)
+    if mode == "pairwise":
+        return eps - lam * h
+    if mode == "ks":
+        a, b = lam - eps, h - eps
+        return -ca.if_else(a + b >= 0, a * b, -0.5 * (a * a + b * b))
+    raise ValueError(f"unknown relaxation mode {mode!r}")
+
+
+def fischer_burmeister(a: Any, b: Any, mu: Any) -> Any:
+    """The smoothed Fischer-Burmeister function ``a + b - sqrt(a^2 + b^2 + 2 mu)`` (elementwise):
+    zero iff ``a > 0, b > 0, a b = mu`` (``mu > 0``), or ``a >= 0, b >= 0, a b = 0`` (``mu = 0``).
+    A floor of 1e-30 under the root keeps its derivative finite at ``a = b = mu = 0`` (there it
+    is ``(1, 1)``, an element of the generalised Jacobian), at a cost of 1e-15 in the value."""
+    return a + b - ca.sqrt(a * a + b * b + 2 * mu + 1e-30)
 
 
 @dataclass
@@ -223,12 +284,14 @@ class CoupledGame:
     """The coupled, KKT-flattened game of ordered preference of ``scenario`` over horizon
     ``T``, as one parametric NLP (see the module docstring), keeping ``radius`` [m] between
     players (default: the scenario's collision radius), with the complementarities in
-    ``formulation`` (one of :data:`FORMULATIONS`). Built once (``build_time`` [s]);
+    ``formulation`` (one of :data:`FORMULATIONS`), ``lm_options`` the ``fb`` formulation's
+    Levenberg-Marquardt settings (over ``_LM_OPTIONS``). Built once (``build_time`` [s]);
     :meth:`solve` solves it for the measured joint state ``x0`` ``(N, n)`` at relaxation ``eps``
     and penalty ``pi`` from a guess; :meth:`residuals` checks a point."""
 
     def __init__(self, scenario: Scenario, T: int, *, radius: float | None = None, rho: float = 1e-4,
-                 formulation: str = "penalty", options: Mapping[str, Any] | None = None):
+                 formulation: str = "penalty", options: Mapping[str, Any] | None = None,
+                 lm_options: Mapping[str, Any] | None = None):
         if not isinstance(T, int) or isinstance(T, bool) or T < 1:
             raise ValueError(f"baseline horizon T must be an integer >= 1, got {T!r}")
         if formulation not in FORMULATIONS:
@@ -241,7 +304,9 @@ class CoupledGame:
         n, N = self.model.state_dim, len(self.agents)
         self.n, self.m, self.N = n, self.model.control_dim, N
         self.K = [scenario.player(a).preference.K for a in self.agents]
-        pairwise = formulation == "pairwise"
+        inner = _INNER_OF[formulation]
+        fb = formulation == "fb"
+        self.lm_options = {**_LM_OPTIONS, **(lm_options or {})}
         eps, pi = ca.SX.sym("eps"), ca.SX.sym("pi")
         scales = ca.SX.sym("scales", sum(self.K))
         offsets = np.cumsum([0] + self.K)
@@ -252,7 +317,7 @@ class CoupledGame:
         for i, name in enumerate(self.agents):
             others = ca.vertcat(*[pos[j] for j in range(N) if j != i]) if N > 1 else None
             players.append(flatten_player(scenario, name, T, eps, others=others, n_others=N - 1, radius=self.radius,
-                                          scales=scales[offsets[i]:offsets[i + 1]], pairwise=pairwise))
+                                          scales=scales[offsets[i]:offsets[i + 1]], inner=inner))
         actual = [ca.horzcat(*[ca.vertcat(*self.model.position(p.x[t + 1])) for t in range(T)]) for p in players]
         sub_from = ca.vertcat(*[ca.vec(q) for q in pos])
         sub_to = ca.vertcat(*[ca.vec(q) for q in actual])
@@ -277,25 +342,33 @@ class CoupledGame:
             nlp.state(f"{p.name}.x", ca.vertcat(*p.x))
             nlp.state(f"{p.name}.u", ca.vertcat(*p.u))
             nlp.state(f"{p.name}.z", p.z[n_traj:])
-            nlp.state(f"{p.name}.lam", lam_o, 0.0)
+            nlp.state(f"{p.name}.lam", lam_o, -np.inf if fb else 0.0)
             nlp.state(f"{p.name}.mu", mu_o)
             grad = ca.gradient(lagrangian, p.z)
             nlp.constraint(grad)  # stationarity
             nlp.constraint(g)
-            nlp.constraint(h, 0.0, np.inf)
-            if formulation != "penalty":
-                nlp.constraint(relaxed_complementarity(lam_o, h, eps, pairwise), 0.0, np.inf)
+            if fb:  # every complementarity an equation: the system is square
+                nlp.constraint(fischer_burmeister(lam_o, h, eps))
+            else:
+                nlp.constraint(h, 0.0, np.inf)
+            if formulation not in ("penalty", "fb"):
+                nlp.constraint(relaxed_complementarity(lam_o, h, eps, inner), 0.0, np.inf)
             duals += [p.duals, lam_o]
             rows += [ca.substitute(p.rows, sub_from, sub_to), h]
             stationarity += [grad, g[p.n_dynamics:]]
             dynamics.append(g[:p.n_dynamics])
             inequalities += [h, lam_o]
+            if fb:  # the inner pairs' signs (in the other forms they are rows of h)
+                inequalities += [ca.substitute(p.rows, sub_from, sub_to), p.duals]
             levels += p.levels
         if h_s.numel():
-            nlp.state("shared.lam", lam_s, 0.0)
-            nlp.constraint(h_s, 0.0, np.inf)
-            if formulation != "penalty":
-                nlp.constraint(relaxed_complementarity(lam_s, h_s, eps, pairwise), 0.0, np.inf)
+            nlp.state("shared.lam", lam_s, -np.inf if fb else 0.0)
+            if fb:
+                nlp.constraint(fischer_burmeister(lam_s, h_s, eps))
+            else:
+                nlp.constraint(h_s, 0.0, np.inf)
+            if formulation not in ("penalty", "fb"):
+                nlp.constraint(relaxed_complementarity(lam_s, h_s, eps, inner), 0.0, np.inf)
             duals.append(lam_s)
             rows.append(h_s)
             inequalities.append(lam_s)
@@ -306,6 +379,9 @@ class CoupledGame:
         if formulation == "penalty":
             objective += pi * ca.dot(ca.vertcat(*duals), ca.vertcat(*rows))
         self.nlp = nlp.build("coupled_goop", "ipopt", objective, params, merge_options(_GAME_OPTIONS, options))
+        if fb:  # the square system F(w; p) = 0 and its Jacobian, for the Levenberg-Marquardt solve
+            self._F = self.nlp.function("F", self.nlp.g)
+            self._J = self.nlp.function("J", ca.jacobian(self.nlp.g, self.nlp.w))
         self.solver, self.nw, self.ng = self.nlp.solver, self.nlp.nw, self.nlp.ng
         self._residuals = self.nlp.function(
             "residuals", ca.vertcat(*stationarity), ca.vertcat(*dynamics), ca.vertcat(*inequalities),
@@ -360,7 +436,11 @@ class CoupledGame:
     def solve(self, x0: np.ndarray, eps: float, w0: np.ndarray, lam_g: np.ndarray | None = None,
               lam_x: np.ndarray | None = None, *, pi: float = 0.0, scales: np.ndarray | None = None) -> GameSolution:
         """One solve at relaxation ``eps`` and penalty ``pi`` from the primal guess ``w0`` (and
-        dual guesses), with level ``scales`` (default 1)."""
+        dual guesses), with level ``scales`` (default 1). The ``fb`` formulation solves its square
+        system ``F(w) = 0`` at smoothing ``mu = eps`` by Levenberg-Marquardt from ``w0`` (which
+        carries the multipliers: every dual is a variable) instead; ``lam_g``/``lam_x`` unused."""
+        if self.formulation == "fb":
+            return self._solve_lm(x0, eps, w0, scales)
         call = self.nlp.call(w0, self.params(x0, eps, w0, pi, scales), lam_g=lam_g, lam_x=lam_x)
         if call.sol is None:
             X, U = self.trajectories(w0)
@@ -373,6 +453,67 @@ class CoupledGame:
         return GameSolution(X, U, w, np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel(),
                             success, call.status, int(stats.get("iter_count", 0)), call.time,
                             self.residuals(w, x0, scales))
+
+    def _solve_lm(self, x0: np.ndarray, mu: float, w0: np.ndarray, scales: np.ndarray | None) -> GameSolution:
+        """Levenberg-Marquardt on ``F(w; mu) = 0``: the step ``d`` minimises
+        ``|F + J d|^2 + lambda |d|^2``, solved as the sparse system ``[[J, -I], [lambda I, J']]
+        [d; r] = [-F; 0]`` (no normal equations: J's conditioning is not squared); a step is kept
+        when it decreases ``|F|``. Tends to Newton's step as ``lambda -> 0``; converges where
+        the solution set is not isolated (e.g. two players' copies of one active collision row)."""
+        import scipy.sparse as sp
+        from scipy.sparse.linalg import spsolve
+
+        opts = self.lm_options
+        p = self.params(x0, mu, w0, 0.0, scales)
+        t0 = time.perf_counter()
+        w = np.asarray(w0, float).copy()
+        F = np.asarray(self._F(w, p)).ravel()
+        norm = float(F @ F)
+        lam, jacobians, status = float(opts["lambda0"]), 0, "Maximum_Iterations_Exceeded"
+        n = w.size
+        eye = sp.identity(n, format="csc")
+        while True:
+            if not np.all(np.isfinite(F)):
+                status = "Invalid_Number_Detected"
+                break
+            if np.max(np.abs(F), initial=0.0) <= opts["tol"]:
+                status = "Solve_Succeeded"
+                break
+            if jacobians >= opts["max_iter"]:
+                break
+            if opts["max_wall_time"] is not None and time.perf_counter() - t0 > opts["max_wall_time"]:
+                status = "Maximum_WallTime_Exceeded"
+                break
+            J = _csc(self._J(w, p))
+            jacobians += 1
+            while lam <= opts["lambda_max"]:
+                A = sp.bmat([[J, -eye], [lam * eye, J.T]], format="csc")
+                step = spsolve(A, np.concatenate([-F, np.zeros(n)]))[:n]
+                trial = w + step
+                F_trial = np.asarray(self._F(trial, p)).ravel()
+                norm_trial = float(F_trial @ F_trial)
+                if np.isfinite(norm_trial) and norm_trial < norm:
+                    w, F, norm = trial, F_trial, norm_trial
+                    lam = max(lam * 0.1, 1e-12)
+                    break
+                lam *= 10.0
+            else:
+                status = "Search_Direction_Becomes_Too_Small"
+                break
+        elapsed = time.perf_counter() - t0
+        X, U = self.trajectories(w)
+        success = status == "Solve_Succeeded"
+        return GameSolution(X, U, w, np.zeros(self.ng), np.zeros(self.nw), success, status, jacobians, elapsed,
+                            self.residuals(w, x0, scales))
+
+
+def _csc(matrix: Any) -> Any:
+    """A CasADi sparse DM as a SciPy CSC matrix."""
+    import scipy.sparse as sp
+
+    rows, cols = matrix.shape
+    colind, row = matrix.sparsity().get_ccs()
+    return sp.csc_matrix((np.asarray(matrix.nonzeros(), float), row, colind), shape=(rows, cols))
 
 
 def _max_abs(values: np.ndarray) -> float:

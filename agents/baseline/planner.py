@@ -34,7 +34,7 @@ from goop_env.scenarios import Scenario
 from agents.receding import RecedingConfig, RecedingHorizonPlanner, StagePlan
 
 # the complementarity formulations of agents.baseline.kkt (here: the config loads without CasADi)
-FORMULATIONS = ("summed", "pairwise", "penalty")
+FORMULATIONS = ("summed", "pairwise", "penalty", "ks", "fb")
 # a point the solver did not call a success is still executed if its dynamics and constraints
 # hold to this (max-norm) while its KKT residuals do not
 USABLE_FEASIBILITY = 1e-4
@@ -46,7 +46,9 @@ __all__ = ["FORMULATIONS", "BaselineConfig", "BaselinePlanner", "make_baseline"]
 class BaselineConfig(RecedingConfig):
     """Baseline settings. ``T`` horizon and ``T_l`` turn length [steps] (None: the scenario's
     defaults); ``formulation`` of the complementarities (:data:`agents.baseline.kkt.FORMULATIONS`;
-    ``"penalty"``, the one that converges, see the README's Table I section); the schedule over
+    ``"penalty"``, the one that converges most often, see the README's Table I section; ``"ks"``
+    Kanzow-Schwartz and ``"fb"`` smoothed Fischer-Burmeister with ``mu = eps``, measured there,
+    want longer schedules, e.g. ``eps0=1e-2, kappa=1e-2, max_rounds=6`` for ``fb``); the schedule over
     rounds ``r = 0 .. max_rounds - 1``: relaxation ``eps0 * kappa**r`` and penalty weight
     ``penalty0 * penalty_growth**r`` (the penalty formulation's); a stage stops at the first round
     whose point passes the residual check at ``tolerance`` (:meth:`CoupledGame.residuals`:
