@@ -241,6 +241,13 @@ class DoubleIntegrator(_Semantics):
         out_low[:2], out_high[:2] = low[:2] - reach, high[:2] + reach
         return out_low, out_high
 
+    def lateral_stop(self, x: Any) -> Any:
+        """The lateral position ``py`` [m] at which the vehicle's sideways motion can be stopped
+        at the full lateral deceleration: ``py + vy |vy| / (2 accel_max)`` (numeric or symbolic;
+        ``|vy|`` smoothed by 1e-6 m^2/s^2). Planners keep it within the drivable area at the end
+        of the horizon, so that re-planning stays feasible."""
+        return x[1] + x[3] * (x[3] * x[3] + 1e-6) ** 0.5 / (2.0 * self.accel_max)
+
     def braking_control(self, x: Any) -> np.ndarray:
         """The control ``(m,)`` that slows the vehicle down as hard as allowed without reversing:
         the velocity's opposite, capped at ``accel_max`` [m/s^2] in norm."""
@@ -365,6 +372,11 @@ class KinematicBicycle(_Semantics):
         out_low[:3] = low[:3] - [reach, reach, turn]
         out_high[:3] = high[:3] + [reach, reach, turn]
         return out_low, out_high
+
+    def lateral_stop(self, x: Any) -> Any:
+        """None: the bicycle's sideways motion is its heading's, stopped by steering, not by a
+        lateral acceleration bound; planners add no terminal condition for it."""
+        return None
 
     def braking_control(self, x: Any) -> np.ndarray:
         """Full deceleration (down to standstill in one step at most) and no steering."""

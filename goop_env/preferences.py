@@ -75,6 +75,14 @@ class Context:
         ``max_speed`` (``model.velocity_bounds``)."""
         return self.model.velocity_bounds(self.direction, self.max_speed)
 
+    def terminal_conditions(self, x: Any) -> list[tuple[Any, float, float]]:
+        """``(expression, low, high)`` conditions on the last planned state ``x`` (symbolic):
+        the vehicle can still stop moving sideways inside the drivable area
+        (``model.lateral_stop``), so that the next stage's problem has a feasible point; empty
+        when the model has no such notion."""
+        stop = self.model.lateral_stop(x)
+        return [] if stop is None else [(stop, *self.road.lateral_limits())]
+
     def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """The player's hard state bounds ``(low, high)``, each ``(n,)``, that every planner problem
         keeps: :meth:`clip_bounds`, with the centre's lateral position ``py`` (state 1: every state

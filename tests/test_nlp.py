@@ -122,9 +122,9 @@ def test_level_problem_layout_is_the_documented_one():
     np.testing.assert_array_equal(problem.ub_rows, np.arange(problem.ng - nc, problem.ng))
     assert problem.nlp.structure == {
         "structure_detection": "manual", "N": T, "nx": [n + nc] * (T + 1), "nu": [m + ns] * T + [0],
-        "ng": [n + nc + ns + no] + [ns + no] * (T - 1) + [nc]}
+        "ng": [n + nc + ns + no] + [ns + no] * (T - 1) + [nc + 1]}  # + the terminal condition (lateral stop)
     safety = SafetyProblem(pieces, "fatrop")
-    assert safety.nlp.structure["ng"] == [n + no] + [no] * (T - 1) + [0]
+    assert safety.nlp.structure["ng"] == [n + no] + [no] * (T - 1) + [1]
 
 
 def test_state_bounds_are_the_players_hard_bounds():
@@ -151,7 +151,9 @@ def test_state_bounds_are_the_players_hard_bounds():
     one_level = replace(sc, players=(replace(sc.player("car_0"), preference=Preference.of("reach_goal")),))
     rows = {name: int(flatten_player(s, "car_0", T, eps).h.numel())
             for name, s in (("bicycle", one_level), ("integrator", replace(one_level, dynamics="double_integrator")))}
-    assert rows["bicycle"] - rows["integrator"] == T * (finite - 1)
+    # per step: the bicycle's 2 speed bounds against the integrator's 1 forward-velocity bound; the
+    # integrator also has the 2 rows of its terminal condition (it can stop sideways in the drivable area)
+    assert rows["bicycle"] - rows["integrator"] == T * (finite - 1) - 2
     no_verge = replace(one_level, dynamics="double_integrator", road=replace(one_level.road, verge=0.0))
     assert int(flatten_player(no_verge, "car_0", T, eps).h.numel()) == rows["integrator"]  # still 2 rows per step
 

@@ -234,8 +234,10 @@ def test_mixed_team_plays_a_full_episode_under_every_type(observation, action):
 
 
 def test_planner_trajectory_under_full_continuous_is_unchanged():
-    """The seed-0 highway episodes of main's code before the types (all lexibr; lexibr with
-    scripted cars), recorded in tests/data: the same states, exactly."""
+    """The seed-0 highway episodes (all lexibr; lexibr with scripted cars) recorded in tests/data
+    (first from the code before the observation and action types, so that they were shown not to
+    change the game): the same states, exactly. A change of the game on purpose regenerates them:
+    ``python tests/test_spaces.py``."""
     reference = json.loads(REFERENCE.read_text())
     for key in ("all_lexibr", "mixed"):
         env = GoopEnv("highway")
@@ -276,3 +278,16 @@ def test_reachable_box_holds_every_state_of_long_extreme_runs(model_name):
             u = u if hold else corners[int(rng.integers(4))]
             x = model.clip_state(np.asarray(model.step(x, u), float), bounds)
             assert np.all((x >= low) & (x <= high)), (run, x, low, high)
+
+
+def _record_reference() -> None:
+    """Write tests/data's reference episodes from the current code (see the test above)."""
+    data = json.loads(REFERENCE.read_text())
+    for key in ("all_lexibr", "mixed"):
+        env = GoopEnv("highway")
+        data[key]["states"] = rollout(env, make_policies(env, data[key]["policies"]), seed=0).states_array.tolist()
+    REFERENCE.write_text(json.dumps(data))
+
+
+if __name__ == "__main__":
+    _record_reference()

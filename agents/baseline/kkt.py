@@ -174,6 +174,8 @@ def flatten_player(
                 bounds.append(pieces.x[t + 1][i] - float(x_lo[i]))
             if np.isfinite(x_hi[i]):
                 bounds.append(float(x_hi[i]) - pieces.x[t + 1][i])
+    for expr, low, high in ctx.terminal_conditions(pieces.x[T]):  # can still stop sideways in the drivable area
+        bounds += [expr - float(low), float(high) - expr]
     h_bounds = ca.vertcat(*bounds)
     h_col = ca.vertcat(*[-c for c in pieces.collision]) if n_others else ca.SX(0, 1)
     n_bounds, n_col = int(h_bounds.numel()), int(h_col.numel())

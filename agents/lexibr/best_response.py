@@ -213,8 +213,8 @@ class LexicographicBestResponse:
         """Numeric evaluation of a trajectory ``X`` ``(T + 1, n)``, ``U`` ``(T, m)`` against the
         others' positions ``(n_others, T, 2)``: the K level values (squared hinges, exactly the
         environment's), the largest hard-constraint violation (``<= 0`` is feasible: the
-        collision residual ``radius^2 - d^2`` [m^2] and the state bounds' excess, e.g. beyond
-        the drivable area [m]) and the stage residuals ``(T, sum_k R_k)``."""
+        collision residual ``radius^2 - d^2`` [m^2], the state bounds' excess, e.g. beyond the
+        drivable area [m], and the terminal condition's) and the stage residuals ``(T, sum_k R_k)``."""
         R = np.asarray(self._residual_fn(X[:-1].ravel(), U.ravel())).T
         hinge = np.maximum(R, 0.0) ** 2
         values = np.array([hinge[:, sl].sum() for sl in self._slices])
@@ -223,8 +223,12 @@ class LexicographicBestResponse:
             collision = float(self.pieces.radius**2 - d2.min())
         else:
             collision = -np.inf
-        excess = np.maximum(self.pieces.state_low - X[1:], X[1:] - self.pieces.state_high)
-        return values, max(collision, float(excess.max())), R
+        excess = float(np.maximum(self.pieces.state_low - X[1:], X[1:] - self.pieces.state_high).max())
+        stop = self.model.lateral_stop(X[-1])  # the terminal condition (Context.terminal_conditions)
+        if stop is not None:
+            low, high = self.pieces.ctx.road.lateral_limits()
+            excess = max(excess, low - float(stop), float(stop) - high)
+        return values, max(collision, excess), R
 
     def respond(self, x0: np.ndarray, others: np.ndarray, U_guess: np.ndarray) -> BestResponse:
         """Best response from the measured state ``x0`` ``(n,)`` to the others' positions

@@ -37,7 +37,9 @@ Two layers:
 
 Variable layout (stage-major, as fatrop expects; assembled by :class:`agents.nlp.StageNLP`): for
 ``t = 0 .. T-1`` the block ``[x_t (n), c_t (k), u_t (m), s_t (ns)]``, then ``[x_T (n), c_T (k)]``.
-The state bounds ``x_low``/``x_high`` are the player's hard bounds
+The last state must satisfy the player's terminal conditions (``Context.terminal_conditions``:
+it can still stop moving sideways inside the drivable area), so that the next stage's problem
+keeps a feasible point. The state bounds ``x_low``/``x_high`` are the player's hard bounds
 (:meth:`goop_env.preferences.Context.state_bounds`: the model's, e.g. the bicycle's speed, and the
 road's drivable area for the lateral position).
 """
@@ -232,6 +234,7 @@ class LevelProblem:
             f += ca.sumsqr(s[t][self._slice(k)])
         nlp.state("x", pieces.x[T], pieces.state_low, pieces.state_high, stage=T)
         nlp.state("c", c[T], stage=T)
+        _terminal_stage(nlp, pieces)
         nlp.constraint(c[T], -np.inf, np.inf, stage=T, name="bounds")  # upper bounds given at solve time
         self._p = ca.vertcat(pieces.x0, ca.vec(pieces.others), scale)
         self.nlp = nlp.build(f"level{k}", solver, scale[k] * f, self._p, options)
@@ -353,6 +356,7 @@ class SafetyProblem:
             nlp.constraint(s[t] - pieces.collision[t], 0.0, np.inf, stage=t)
             f += ca.sumsqr(s[t])
         nlp.state("x", pieces.x[T], pieces.state_low, pieces.state_high, stage=T)
+        _terminal_stage(nlp, pieces)
         p = ca.vertcat(pieces.x0, ca.vec(pieces.others))
         self.nlp = nlp.build("safety", solver, f, p, options)
         self.solver, self.nw = self.nlp.solver, self.nlp.nw
@@ -386,6 +390,12 @@ def _trajectory_stage(nlp: StageNLP, pieces: PlayerPieces, t: int) -> None:
     nlp.gap(pieces.defects[t], stage=t)
     if t == 0:
         nlp.constraint(pieces.x[0] - pieces.x0, stage=0)
+
+
+def _terminal_stage(nlp: StageNLP, pieces: PlayerPieces) -> None:
+    """The player's terminal conditions on ``x_T`` (``Context.terminal_conditions``)."""
+    for expr, low, high in pieces.ctx.terminal_conditions(pieces.x[pieces.T]):
+        nlp.constraint(expr, low, high, stage=pieces.T)
 
 
 def _state_and_others(pieces: PlayerPieces, x0: np.ndarray, others: np.ndarray) -> np.ndarray:
