@@ -193,7 +193,7 @@ class RecedingHorizonPlanner:
             raise ValueError(f"{self.label} T_l = {self.T_l} must be <= T = {self.T}")
         self.model = scenario.make_model()
         self.clip_bounds = {a: ctx.clip_bounds() for a, ctx in scenario.contexts(self.model).items()}
-        self.radius = scenario.collision_radius + config.collision_margin
+        self.radius, self.width = scenario.collision_shape(config.collision_margin)
         self._index = {a: i for i, a in enumerate(self.agents)}
         self._null = self.model.clip_control(np.zeros(self.model.control_dim))
         self._policies = {a: PlannerPolicy(self, a) for a in self.controlled}

@@ -120,7 +120,7 @@ def draw_road_panel(ax: Any, record: Any) -> None:
         ax.plot(xy[::every_second, 0], xy[::every_second, 1], "o", color=colors[agent], ms=3)
         ax.plot(*xy[-1], "s", color=colors[agent], ms=8, mec="k")
         ax.plot(*scenario.player(agent).goal, "x", color=colors[agent], ms=10, mew=2.5)
-    _mark_collisions(ax, states, scenario.collision_radius)
+    _mark_collisions(ax, states, scenario.collision_radius, scenario.collision_width)
     xs = states[:, :, 0]
     x_lo, x_hi = float(xs.min()) - 10.0, float(xs.max()) + 10.0
     ax.set_xlim(max(x_lo, -5.0), min(x_hi, road.length + 5.0))
@@ -198,11 +198,11 @@ def _draw_predictions(ax: Any, record: Any, colors: dict[str, tuple[float, ...]]
             ax.plot(path[:, 0], path[:, 1], "--", color=colors[agent], lw=1.0, alpha=0.6)
 
 
-def _mark_collisions(ax: Any, states: np.ndarray, radius: float) -> None:
+def _mark_collisions(ax: Any, states: np.ndarray, radius: float, width: float | None) -> None:
     """A star at the first step with a collision (the environment's test), between the vehicles
     in it."""
     for positions in states[:, :, :2]:
-        hit = colliding(positions, radius)
+        hit = colliding(positions, radius, width)
         if any(hit):
             ax.plot(*positions[np.array(hit)].mean(axis=0), "*", color="red", ms=16, mec="k", label="collision",
                     zorder=5)

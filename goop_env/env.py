@@ -6,7 +6,6 @@ policy of this game of complete information measures."""
 
 from __future__ import annotations
 
-import math
 from typing import Any, Mapping
 
 import numpy as np
@@ -64,7 +63,8 @@ class GoopEnv(ParallelEnv):
       (see :mod:`goop_env.preferences`); ``violations_padded``: the same, padded with zeros to
       the scenario's largest K (a fixed shape for libraries that stack agents; a level the
       player does not have is never violated);
-    - ``collision``: whether it is within ``collision_radius`` of another vehicle;
+    - ``collision``: whether another vehicle's centre is inside its collision ellipse
+      (``collision_radius`` along the road, ``collision_width`` across it; a disc by default);
     - ``goal_distance`` [m], ``goal_reached`` (within the ``reach_goal`` tolerance of the goal at
       some point of this step's straight segment, so a fast vehicle cannot skip over it),
       ``lane`` (nearest lane), ``on_road``, ``off_limits`` (its centre left the drivable area:
@@ -190,7 +190,7 @@ class GoopEnv(ParallelEnv):
         self.x = np.array(xs)
         self.last_actions = np.array(us)
         self.t += 1
-        collided = colliding(xs, self.scenario.collision_radius)
+        collided = colliding(xs, self.scenario.collision_radius, self.scenario.collision_width)
         road = self.road
         off_limits = [not road.limit_low <= x[1] <= road.limit_high for x in xs]  # the centre left the drivable area
         crashed = [c or o for c, o in zip(collided, off_limits)]

@@ -19,8 +19,9 @@ speed_limit     speed beyond ``v_max`` [m/s] (default 10.0)
 comfort         each control component beyond ``threshold`` (default 0.0: all effort)
 ==============  ===========================================================================
 
-``collision`` is not a preference level but the hard shared constraint
-``|p_i - p_j| >= radius`` between every pair of players.
+``collision`` is not a preference level but the hard shared constraint between every pair of
+players: each centre outside the other's ellipse of semi-axes ``collision_radius`` along the road
+and ``collision_width`` across it (a disc when the width is not given).
 
 A :class:`Preference` is an ordered tuple of objectives, highest priority first.
 """
@@ -279,25 +280,34 @@ def trajectory_violation(objective: Objective, ctx: Context, xs: np.ndarray, us:
     return float(sum(np.sum(np.maximum(np.asarray(r, dtype=float), 0.0) ** 2) for r in objective.residuals(ctx, xs, us)))
 
 
-def collision_residual(p_i: tuple[Any, Any], p_j: tuple[Any, Any], radius: float) -> Any:
-    """``radius^2 - |p_i - p_j|^2``: the shared collision constraint holds when ``<= 0``."""
+def collision_residual(p_i: tuple[Any, Any], p_j: tuple[Any, Any], radius: float, width: float | None = None) -> Any:
+    """The shared collision constraint between two vehicle centres, which holds when ``<= 0``:
+    ``radius^2 - (dx^2 + (radius / width)^2 dy^2)``, i.e. the centres stay outside an ellipse
+    with semi-axes ``radius`` along the road (x) and ``width`` across it [m] (a disc when
+    ``width`` is None). Numeric (also on arrays) or symbolic."""
     dx, dy = p_i[0] - p_j[0], p_i[1] - p_j[1]
-    return radius * radius - (dx * dx + dy * dy)
+    if width is None or width == radius:
+        return radius * radius - (dx * dx + dy * dy)
+    k = radius / width
+    return radius * radius - (dx * dx + k * k * dy * dy)
 
 
-def colliding(positions: Any, radius: float) -> list[bool]:
-    """Whether each vehicle is in a collision: closer than ``radius`` [m] to another one.
+def colliding(positions: Any, radius: float, width: float | None = None) -> list[bool]:
+    """Whether each vehicle is in a collision: another vehicle's centre inside the ellipse of
+    semi-axes ``radius`` along the road and ``width`` across it [m] (a disc of ``radius`` when
+    ``width`` is None; see :func:`collision_residual`).
     ``positions``: N rows whose first two entries are ``(px, py)`` [m] (position pairs, or whole
     states, which begin with the position: a list of lists or an array ``(N, >= 2)``). The one
     collision test of the environment, the renderer and the figures."""
     r2 = radius * radius
+    k2 = 1.0 if width is None else (radius / width) ** 2
     n = len(positions)
     out = [False] * n
     for i in range(n):
         xi, yi = positions[i][0], positions[i][1]
         for j in range(i + 1, n):
             dx, dy = xi - positions[j][0], yi - positions[j][1]
-            if dx * dx + dy * dy < r2:
+            if dx * dx + k2 * dy * dy < r2:
                 out[i] = out[j] = True
     return out
 

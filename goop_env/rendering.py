@@ -138,7 +138,7 @@ class Renderer:
             self._headings.clear()
         colors = agent_colors(scenario)
         positions = states[:, :2]
-        collided = colliding(positions, scenario.collision_radius)
+        collided = colliding(positions, scenario.collision_radius, scenario.collision_width)
         world = self._world
         world.move_display_window_to(self._camera_centre(positions))
         self._draw_road()

@@ -1,7 +1,9 @@
 """Scenarios: frozen, validated descriptions of a game, built in or loaded from TOML.
 
 A :class:`Scenario` states the road, the dynamics model, the time step ``dt`` [s], the game
-length ``T_g`` (steps; the episode length), the collision radius [m], the players (name, role,
+length ``T_g`` (steps; the episode length), the collision shape (``collision_radius`` [m] along
+the road and ``collision_width`` [m] across it: the centres stay outside that ellipse; a disc
+when the width is None), the players (name, role,
 initial position and velocity, lane, goal, preference order), the planner defaults ``T``
 (horizon, steps) and ``T_l`` (turn length, steps), the half-widths of the uniform Monte Carlo
 perturbation of initial positions and speeds, and the environment's default ``observation`` and
@@ -148,6 +150,7 @@ class Scenario:
     dt: float = 0.1
     T_g: int = 80
     collision_radius: float = 2.5
+    collision_width: float | None = None
     dynamics: str = "double_integrator"
     dynamics_params: Mapping[str, float] = field(default_factory=dict)
     planner: PlannerDefaults = PlannerDefaults()
@@ -161,6 +164,8 @@ class Scenario:
         _finite("dt", self.dt, positive=True)
         _int("T_g", self.T_g, 1)
         _finite("collision_radius", self.collision_radius, nonneg=True)
+        if self.collision_width is not None:
+            _finite("collision_width", self.collision_width, positive=True)
         if self.dynamics not in MODELS:
             raise ValueError(f"scenario field 'dynamics' must be one of {sorted(MODELS)}, got {self.dynamics!r}")
         if "dt" in self.dynamics_params:
@@ -204,6 +209,12 @@ class Scenario:
             if p.name == name:
                 return p
         raise ValueError(f"unknown agent {name!r}; scenario {self.name!r} has {self.agents}")
+
+    def collision_shape(self, margin: float = 0.0) -> tuple[float, float | None]:
+        """The collision ellipse's semi-axes ``(radius, width)`` [m] (``width`` None: a disc),
+        both widened by ``margin`` [m] (what a planner keeps beyond the environment's test)."""
+        width = None if self.collision_width is None else self.collision_width + margin
+        return self.collision_radius + margin, width
 
     def make_model(self) -> Model:
         return make_model(self.dynamics, dt=self.dt, **self.dynamics_params)
@@ -261,6 +272,7 @@ class Scenario:
             "dt": self.dt,
             "T_g": self.T_g,
             "collision_radius": self.collision_radius,
+            **({} if self.collision_width is None else {"collision_width": self.collision_width}),
             "dynamics": self.dynamics,
             "dynamics_params": dict(self.dynamics_params),
             "road": {
@@ -298,7 +310,7 @@ class Scenario:
         return f"# goop scenario {self.name!r}\n" + tomli_w.dumps(self.to_dict(), multiline_strings=False)
 
 
-_TOP_KEYS = {"name", "description", "dt", "T_g", "collision_radius", "dynamics", "dynamics_params", "road",
+_TOP_KEYS = {"name", "description", "dt", "T_g", "collision_radius", "collision_width", "dynamics", "dynamics_params", "road",
              "planner", "perturbation", "players", "observation", "action"}
 _PLAYER_KEYS = {"name", "role", "position", "velocity", "lane", "goal", "preference", "max_speed"}
 _REQUIRED_PLAYER_KEYS = _PLAYER_KEYS - {"max_speed"}
@@ -332,7 +344,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
             raise ValueError(f"scenario field 'players[{i}].preference' must be a list, got {p['preference']!r}")
         p["preference"] = Preference.of(*p["preference"])
         players.append(PlayerSpec(**p))
-    kwargs: dict[str, Any] = {k: data[k] for k in ("dt", "T_g", "collision_radius", "dynamics", "observation", "action")
+    kwargs: dict[str, Any] = {k: data[k] for k in ("dt", "T_g", "collision_radius", "collision_width", "dynamics",
+                                                   "observation", "action")
                               if k in data}
     if "dynamics_params" in data:
         kwargs["dynamics_params"] = _table("dynamics_params", data["dynamics_params"], set(data["dynamics_params"]))

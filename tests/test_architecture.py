@@ -203,3 +203,36 @@ def test_planners_infer_unobserved_actions_with_the_model():
     x1 = np.array([planner.model.step(x0[i], u[i]) for i in range(3)])
     planner._prev_state, planner._prev_step = x0, 0
     np.testing.assert_allclose(planner._observed_actions(x1, 1), u, atol=1e-9)
+
+
+def test_the_collision_shape_is_one_ellipse_everywhere():
+    from dataclasses import replace
+
+    from goop_env.preferences import collision_residual
+    from goop_env.scenarios import get_scenario
+
+    # semi-axes 5 m along the road, 2 m across: side by side at 2.5 m is safe, 4 m behind is not
+    assert colliding([(0.0, 0.0), (0.0, 2.5)], 5.0, 2.0) == [False, False]
+    assert colliding([(0.0, 0.0), (4.0, 0.0)], 5.0, 2.0) == [True, True]
+    assert collision_residual((0.0, 0.0), (0.0, 2.0), 5.0, 2.0) == pytest.approx(0.0)
+    assert collision_residual((0.0, 0.0), (3.0, 4.0), 5.0) == pytest.approx(0.0)  # the disc
+    sc = replace(get_scenario("overtake"), collision_radius=5.0, collision_width=2.0)
+    assert sc.collision_shape(0.2) == (5.2, 2.2)
+    env = GoopEnv(sc)
+    env.reset(seed=0)
+    _, _, _, _, infos = env.step({a: np.zeros(2) for a in env.agents})
+    x = env.joint_state()
+    assert [infos[a]["collision"] for a in env.possible_agents] == colliding(x[:, :2], 5.0, 2.0)
+
+
+def test_planners_keep_the_collision_ellipse():
+    from dataclasses import replace
+
+    from agents.base import make_policies
+    from goop_env.rollout import rollout
+    from goop_env.scenarios import get_scenario
+
+    sc = replace(get_scenario("overtake-k2"), collision_radius=5.0, collision_width=2.0)
+    env = GoopEnv(sc, max_cycles=30)
+    record = rollout(env, make_policies(env, {a: "lexibr" for a in env.possible_agents}), seed=0)
+    assert record.steps == 30 and not any(record.collision.values())

@@ -134,12 +134,13 @@ def flatten_player(
     scales: Any | None = None,
     pairwise: bool = False,
     inner: str | None = None,
+    width: float | None = None,
 ) -> FlatPlayer:
     """Flatten player ``name``'s nested lexicographic problem over horizon ``T`` (see module doc).
 
     ``eps`` is the (symbolic) relaxation parameter; ``others`` ``(2 * n_others, T)`` the other
-    players' positions at steps ``1 .. T`` (expressions or a symbol); ``radius`` [m] the
-    collision radius (default: the scenario's); ``scales`` ``(K,)`` the level scales ``w_k``
+    players' positions at steps ``1 .. T`` (expressions or a symbol); ``radius`` and ``width``
+    [m] the collision ellipse's semi-axes (default: the scenario's ``collision_shape()``); ``scales`` ``(K,)`` the level scales ``w_k``
     (default 1); ``inner`` how the inner levels' complementarities enter the next level (see
     :data:`INNER`): ``"summed"`` (default; ``pairwise=True`` is ``"pairwise"``), ``"pairwise"``,
     ``"ks"`` (Kanzow-Schwartz), all three as inequality rows beside ``h_k >= 0`` and
@@ -157,10 +158,11 @@ def flatten_player(
     K = spec.preference.K
     if n_others is None:
         n_others = len(scenario.players) - 1
-    radius = scenario.collision_radius if radius is None else float(radius)
+    if radius is None:
+        radius, width = scenario.collision_shape()
     scales = ca.DM.ones(K) if scales is None else scales
     pieces = player_pieces(model, ctx, spec.preference, T, n_others, radius,
-                           others=others, name=f"{name}_")
+                           others=others, name=f"{name}_", width=width)
     traj = ca.vertcat(*pieces.x, *pieces.u)
     g = ca.vertcat(pieces.x[0] - pieces.x0, *pieces.defects)
     n_dynamics = int(g.numel())
@@ -285,13 +287,15 @@ class GameSolution:
 class CoupledGame:
     """The coupled, KKT-flattened game of ordered preference of ``scenario`` over horizon
     ``T``, as one parametric NLP (see the module docstring), keeping ``radius`` [m] between
-    players (default: the scenario's collision radius), with the complementarities in
+    players (default: the scenario's collision radius; ``width`` the ellipse's semi-axis across the
+    road, see ``Scenario.collision_shape``), with the complementarities in
     ``formulation`` (one of :data:`FORMULATIONS`), ``lm_options`` the ``fb`` formulation's
     Levenberg-Marquardt settings (over ``_LM_OPTIONS``). Built once (``build_time`` [s]);
     :meth:`solve` solves it for the measured joint state ``x0`` ``(N, n)`` at relaxation ``eps``
     and penalty ``pi`` from a guess; :meth:`residuals` checks a point."""
 
-    def __init__(self, scenario: Scenario, T: int, *, radius: float | None = None, rho: float = 1e-4,
+    def __init__(self, scenario: Scenario, T: int, *, radius: float | None = None, width: float | None = None,
+                 rho: float = 1e-4,
                  formulation: str = "penalty", options: Mapping[str, Any] | None = None,
                  lm_options: Mapping[str, Any] | None = None):
         if not isinstance(T, int) or isinstance(T, bool) or T < 1:
@@ -300,7 +304,8 @@ class CoupledGame:
             raise ValueError(f"baseline formulation must be one of {FORMULATIONS}, got {formulation!r}")
         t0 = time.perf_counter()
         self.scenario, self.T, self.rho, self.formulation = scenario, T, float(rho), formulation
-        self.radius = scenario.collision_radius if radius is None else float(radius)
+        # the collision ellipse's semi-axes (default: the scenario's, no margin)
+        self.radius, self.width = scenario.collision_shape() if radius is None else (float(radius), width)
         self.agents = scenario.agents
         self.model = scenario.make_model()
         n, N = self.model.state_dim, len(self.agents)
@@ -319,7 +324,7 @@ class CoupledGame:
         for i, name in enumerate(self.agents):
             others = ca.vertcat(*[pos[j] for j in range(N) if j != i]) if N > 1 else None
             players.append(flatten_player(scenario, name, T, eps, others=others, n_others=N - 1, radius=self.radius,
-                                          scales=scales[offsets[i]:offsets[i + 1]], inner=inner))
+                                          width=self.width, scales=scales[offsets[i]:offsets[i + 1]], inner=inner))
         actual = [ca.horzcat(*[ca.vertcat(*self.model.position(p.x[t + 1])) for t in range(T)]) for p in players]
         sub_from = ca.vertcat(*[ca.vec(q) for q in pos])
         sub_to = ca.vertcat(*[ca.vec(q) for q in actual])
@@ -329,7 +334,7 @@ class CoupledGame:
                 for t in range(T):
                     shared.append(-collision_residual(self.model.position(players[i].x[t + 1]),
                                                       self.model.position(players[j].x[t + 1]),
-                                                      self.radius))
+                                                      self.radius, self.width))
         h_s = ca.vertcat(*shared) if shared else ca.SX(0, 1)
         lam_s = ca.SX.sym("lam_s", h_s.numel())
         nlp = StageNLP()  # one stage: the KKT system has no stage structure

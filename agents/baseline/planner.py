@@ -119,7 +119,7 @@ class BaselinePlanner(RecedingHorizonPlanner):
         if config.max_wall_time is not None:
             options["ipopt.max_wall_time"] = float(config.max_wall_time)
         options.update(config.solver_options or {})
-        self.game = CoupledGame(self.scenario, self.T, radius=self.radius, rho=config.rho,
+        self.game = CoupledGame(self.scenario, self.T, radius=self.radius, width=self.width, rho=config.rho,
                                 formulation=config.formulation, options=options)
         self.build_time = self.game.build_time
         self.reset()

@@ -38,7 +38,7 @@ import casadi as ca
 import numpy as np
 
 from goop_env.dynamics import Model
-from goop_env.preferences import Context, Preference
+from goop_env.preferences import Context, Preference, collision_residual
 
 from agents.lexibr.problem import FEASIBILITY_TOL, LevelProblem, LevelResult, SafetyProblem, player_pieces
 
@@ -146,7 +146,8 @@ class LexicographicBestResponse:
 
     Args:
         model, ctx, preference: the player's dynamics, objective context and preference order.
-        T: horizon [steps]; n_others: number of other players; radius: collision radius [m].
+        T: horizon [steps]; n_others: number of other players; radius, width: the collision
+            ellipse's semi-axes along and across the road [m] (width None: a disc of radius).
         solver: ``"ipopt"``, ``"fatrop"`` or ``"sqp"``; options: extra CasADi/solver options.
         rtol, atol: tolerance of the earlier levels' bounds (relative, absolute [violation units]).
         skip_satisfied: skip a level whose optimum is known to be 0 (see the module docstring).
@@ -168,6 +169,7 @@ class LexicographicBestResponse:
         n_others: int,
         radius: float,
         *,
+        width: float | None = None,
         solver: str = "ipopt",
         options: Mapping[str, Any] | None = None,
         rtol: float = 1e-3,
@@ -183,7 +185,7 @@ class LexicographicBestResponse:
         self.model, self.preference, self.T, self.name = model, preference, T, name
         self.rtol, self.atol, self.skip_satisfied, self.zero_tol = rtol, atol, skip_satisfied, zero_tol
         self.warm_duals = warm_duals
-        self.pieces = player_pieces(model, ctx, preference, T, n_others, radius, name=name)
+        self.pieces = player_pieces(model, ctx, preference, T, n_others, radius, name=name, width=width)
         self._clip_bounds = ctx.clip_bounds()  # what the environment clips this player's state to
         if warm_duals and solver == "ipopt":  # IPOPT reads the given multipliers only with these
             options = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
@@ -218,17 +220,19 @@ class LexicographicBestResponse:
         R = np.asarray(self._residual_fn(X[:-1].ravel(), U.ravel())).T
         hinge = np.maximum(R, 0.0) ** 2
         values = np.array([hinge[:, sl].sum() for sl in self._slices])
-        if others.shape[0]:
-            d2 = np.sum((X[None, 1:, :2] - others) ** 2, axis=-1)
-            collision = float(self.pieces.radius**2 - d2.min())
-        else:
-            collision = -np.inf
+        collision = float(self._collision(X, others).max()) if others.shape[0] else -np.inf
         excess = float(np.maximum(self.pieces.state_low - X[1:], X[1:] - self.pieces.state_high).max())
         stop = self.model.lateral_stop(X[-1])  # the terminal condition (Context.terminal_conditions)
         if stop is not None:
             low, high = self.pieces.ctx.road.lateral_limits()
             excess = max(excess, low - float(stop), float(stop) - high)
         return values, max(collision, excess), R
+
+    def _collision(self, X: np.ndarray, others: np.ndarray) -> np.ndarray:
+        """The collision residuals ``(n_others, T)`` of the states ``X`` ``(T + 1, n)`` against the
+        others' positions ``(n_others, T, 2)`` (``<= 0`` is safe; ``collision_residual``)."""
+        return collision_residual((X[None, 1:, 0], X[None, 1:, 1]), (others[..., 0], others[..., 1]),
+                                  self.pieces.radius, self.pieces.width)
 
     def respond(self, x0: np.ndarray, others: np.ndarray, U_guess: np.ndarray) -> BestResponse:
         """Best response from the measured state ``x0`` ``(n,)`` to the others' positions
@@ -304,8 +308,7 @@ class LexicographicBestResponse:
         safety problem's least-colliding trajectory and, if it is collision-free, level ``k``
         solved again from it (times and iterations of all three solves summed); otherwise the
         NOT_RESTORED outcome and the least-colliding trajectory."""
-        d2 = np.sum((guess.X[None, 1:, :2] - others) ** 2, axis=-1)  # (n_others, T)
-        safety = self.safety.solve(x0, others, guess.X, guess.U, (self.pieces.radius**2 - d2).T)
+        safety = self.safety.solve(x0, others, guess.X, guess.U, self._collision(guess.X, others).T)
         restored = self._plan(x0, safety.U if np.all(np.isfinite(safety.U)) else guess.U, others)
         elapsed, iterations = failed.time + safety.time, failed.iterations + safety.iterations
         if not restored.feasible:

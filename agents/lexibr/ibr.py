@@ -108,10 +108,10 @@ class LexIBR:
         self.model = scenario.make_model()
         contexts = scenario.contexts(self.model)
         self._clip_bounds = {a: ctx.clip_bounds() for a, ctx in contexts.items()}
+        radius, width = scenario.collision_shape(collision_margin)
         self.responders = {
             p.name: LexicographicBestResponse(
-                self.model, contexts[p.name], p.preference, self.T, len(self.agents) - 1,
-                scenario.collision_radius + collision_margin,
+                self.model, contexts[p.name], p.preference, self.T, len(self.agents) - 1, radius, width=width,
                 solver=solver, options=options, rtol=rtol, atol=atol, skip_satisfied=skip_satisfied,
                 warm_duals=warm_duals, backup_solver=backup_solver, restore=restore, name=p.name)
             for p in scenario.players if p.name in self.planned

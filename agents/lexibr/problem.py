@@ -99,6 +99,7 @@ class PlayerPieces:
     T: int
     n_others: int
     radius: float
+    width: float | None
     x: list[Any]
     u: list[Any]
     x0: Any
@@ -129,10 +130,13 @@ def player_pieces(
     *,
     others: Any | None = None,
     name: str = "",
+    width: float | None = None,
 ) -> PlayerPieces:
     """Symbolic pieces of one player's problem (see :class:`PlayerPieces`).
 
-    ``radius`` [m] is the collision radius the player keeps from every other player; ``others``
+    ``radius`` and ``width`` [m] are the semi-axes (along and across the road) of the collision
+    ellipse the player keeps every other player's centre out of (a disc when ``width`` is None,
+    see :func:`goop_env.preferences.collision_residual`); ``others``
     (``(2 * n_others, T)`` SX) replaces the others' position parameter, e.g. by another
     player's own position expressions in a coupled formulation."""
     if T < 1:
@@ -149,7 +153,7 @@ def player_pieces(
     xn_s = model.step(xs, us)
     step_fn = ca.Function("step", [xs, us], [xn_s])
     p_s = model.position(xn_s)
-    col_s = [collision_residual(p_s, (qs[2 * j], qs[2 * j + 1]), radius) for j in range(n_others)]
+    col_s = [collision_residual(p_s, (qs[2 * j], qs[2 * j + 1]), radius, width) for j in range(n_others)]
     col_fn = ca.Function("collision", [xs, us, qs], [ca.vertcat(*col_s) if col_s else ca.SX(0, 1)])
     res_fns = [ca.Function(f"res{k}", [xs, us], [ca.vertcat(*objective.residuals(ctx, xn_s, us))])
                for k, objective in enumerate(preference.objectives)]
@@ -163,7 +167,8 @@ def player_pieces(
         for k, fn in enumerate(res_fns):
             residuals[k].append(fn(x[t], u[t]))
     state_low, state_high = ctx.state_bounds()
-    return PlayerPieces(model, ctx, preference, T, n_others, float(radius), x, u, x0, others,
+    return PlayerPieces(model, ctx, preference, T, n_others, float(radius), None if width is None else float(width),
+                        x, u, x0, others,
                         next_states, defects, collision, residuals, state_low, state_high)
 
 
