@@ -145,3 +145,109 @@ def make_scripted(env: Any, agents: list[str], option: str | None = None, **opti
 
 
 make_scripted.options = frozenset(f.name for f in fields(DriverConfig))
+
+
+class BatchedScriptedDrivers:
+    """The scripted drivers of ``agents`` in the B games of a
+    :class:`~goop_env.vector.GoopVectorEnv` at once: :class:`ScriptedDriver`'s control law
+    (same behaviours, same :class:`DriverConfig`) on arrays ``(B,)``, one per agent.
+
+    ``drivers(game)`` returns ``{agent: (B, ...) actions}`` in the game's action type from its
+    joint states ``game.X``; ``reset(mask)`` starts a new episode in the games ``mask`` (the
+    target speed is then taken again from the next state, as a reset :class:`ScriptedDriver`
+    does). What :class:`~goop_env.vector.GoopLearnerVecEnv` takes as ``others``."""
+
+    def __init__(self, game: Any, agents: list[str], behaviour: str = "lane", config: DriverConfig = DriverConfig()):
+        for agent in agents:
+            ScriptedDriver(game, agent, behaviour, config)  # the same checks
+        self.game, self.agents, self.behaviour, self.config = game, list(agents), behaviour, config
+        self.model, self.road = game.model, game.road
+        players = {p.name: p for p in game.base_scenario.players}
+        self.index = [game.agent_index[a] for a in agents]
+        self.lanes = [players[a].lane for a in agents]
+        self.ambulance = next((game.agent_index[p.name] for p in game.base_scenario.players if p.role == "ambulance"),
+                              None)
+        self._amb_direction = None if self.ambulance is None else float(
+            self.road.directions[game.base_scenario.players[self.ambulance].lane])
+        self._target = np.full((len(agents), game.num_envs), np.nan)
+        self.yielding_steps = np.zeros((len(agents), game.num_envs), dtype=int)
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        mask = slice(None) if mask is None else mask
+        self._target[:, mask] = np.nan
+        self.yielding_steps[:, mask] = 0
+
+    def __call__(self, game: Any) -> dict[str, Any]:
+        X = game.X
+        if self.behaviour == "constant":
+            U = np.zeros((self.model.control_dim, len(self.agents), game.num_envs))
+        else:
+            U = np.stack([self._control(X, k) for k in range(len(self.agents))], axis=1)
+        return game.action_type.from_control_batch(game, X, self.agents, U)
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    def _control(self, X: np.ndarray, k: int) -> np.ndarray:
+        """Agent ``k``'s controls ``(m, B)``: :meth:`ScriptedDriver.act`'s law."""
+        c, i, lane = self.config, self.index[k], self.lanes[k]
+        direction = float(self.road.directions[lane])
+        me = X[:, i, :]
+        vx, vy = self.model.velocity(me)
+        speed = direction * vx
+        unset = np.isnan(self._target[k])
+        if unset.any():
+            start = np.full_like(speed, c.target_speed) if c.target_speed is not None else np.maximum(speed, 0.0)
+            self._target[k] = np.where(unset, start, self._target[k])
+        target_speed, target_offset = self._target[k], 0.0
+        if self.behaviour == "yield":
+            close = self._ambulance_close(X, me, lane, direction, i)
+            self.yielding_steps[k] += close
+            target_speed = np.where(close, np.minimum(target_speed, c.yield_speed), target_speed)
+            target_offset = np.where(close, ScriptedDriver._edge_offset(self, lane), 0.0)
+        offset = self.road.lateral_offset(me[0], me[1], lane)
+        lateral_speed = vy * self.road.left_y(lane)
+        a_long = c.speed_gain * (target_speed - speed)
+        gap, lead_speed = self._leader(X, me, lane, direction, i)
+        desired = c.min_gap + c.headway * np.maximum(speed, 0.0)
+        a_long = np.where(np.isfinite(gap), np.minimum(a_long, c.speed_gain * (gap - desired) + (lead_speed - speed)),
+                          a_long)
+        a_lat = c.lateral_gain * (target_offset - offset) - c.lateral_damping * lateral_speed
+        return self.model.control_from_acceleration(me, a_long, a_lat, direction)
+
+    def _ambulance_close(self, X: np.ndarray, me: np.ndarray, lane: int, direction: float, i: int) -> np.ndarray:
+        if self.ambulance is None or self.ambulance == i:
+            return np.zeros(X.shape[2], dtype=bool)
+        amb = X[:, self.ambulance, :]
+        ahead = direction * (me[0] - amb[0])
+        same_lane = self.road.lane_at(amb[0], amb[1]) == lane
+        if self._amb_direction == direction:
+            return same_lane & (0.0 < ahead) & (ahead < self.config.yield_distance)
+        return same_lane & (-self.config.yield_distance < ahead) & (ahead < 0.0)
+
+    def _leader(self, X: np.ndarray, me: np.ndarray, lane: int, direction: float, i: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Per game, the gap [m] to the nearest vehicle ahead in ``lane`` (inf: none) and its
+        speed along the lane (0.0: none); ties to the first in agent order, as the single driver."""
+        gap, lead_speed = np.full(X.shape[2], np.inf), np.zeros(X.shape[2])
+        for j in range(X.shape[1]):
+            if j == i:
+                continue
+            other = X[:, j, :]
+            ahead = direction * (other[0] - me[0])
+            nearer = (self.road.lane_at(other[0], other[1]) == lane) & (ahead > 0) & (ahead < gap)
+            gap = np.where(nearer, ahead, gap)
+            lead_speed = np.where(nearer, direction * self.model.velocity(other)[0], lead_speed)
+        return gap, lead_speed
+
+
+def batched_scripted(learner: str, option: str | None = None, **options: Any) -> Any:
+    """A builder ``game -> BatchedScriptedDrivers`` of every agent but ``learner`` with behaviour
+    ``option`` (default ``lane``) and :class:`DriverConfig` fields ``options``: what
+    :class:`~goop_env.vector.GoopLearnerVecEnv` takes as ``others``."""
+    config = DriverConfig(**options)
+
+    def build(game: Any) -> BatchedScriptedDrivers:
+        return BatchedScriptedDrivers(game, [a for a in game.possible_agents if a != learner], option or "lane", config)
+
+    build.batched_builder = True
+    return build

@@ -18,6 +18,13 @@ action validated first, a ``ValueError`` naming the agent and the value, then th
 clips them to the control box) and ``from_control(env, agent, u)``, the action of this type
 for a control ``u`` in control units (what planners and scripted drivers, which compute
 controls, emit through the environment's type).
+
+The batched environment (:mod:`goop_env.vector`) uses each type's array path on B games at once,
+with the joint states ``X`` ``(n, N, B)`` (component-first): ``controls_batch(env, actions, X)``
+(``actions[agent]`` of shape ``(B, m)``, or ``(B,)`` meta-actions; every row validated first, a
+``ValueError`` naming the env index and the agent; the controls ``(m, N, B)``),
+``reset_batch(env, X, mask)`` and ``from_control_batch(env, X, agents, U)``. The discrete type's
+single-game methods are its batch of one.
 """
 
 from __future__ import annotations
@@ -64,6 +71,26 @@ class ActionType:
     def from_control(self, env: Any, agent: str, u: Any) -> Any:
         raise NotImplementedError
 
+    def reset_batch(self, env: Any, X: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Start an episode in the games ``mask`` ``(B,)`` (None: all) of the joint states ``X``."""
+
+    def controls_batch(self, env: Any, actions: Mapping[str, Any], X: np.ndarray) -> np.ndarray:
+        """The controls ``(m, N, B)`` (zeros for agents without an action) of B games' actions
+        ``{agent: (B, m)}``, every row validated first (module docstring)."""
+        m, B = env.model.control_dim, X.shape[2]
+        U = np.zeros((m, len(env.possible_agents), B))
+        checked = {agent: _box_actions(agent, action, B, m) for agent, action in actions.items()}
+        for agent, a in checked.items():
+            U[:, env.agent_index[agent], :] = self._to_control(a).T
+        return U
+
+    def from_control_batch(self, env: Any, X: np.ndarray, agents: list[str], U: np.ndarray) -> dict[str, np.ndarray]:
+        """``{agent: (B, m) actions}`` of this type for the controls ``U`` ``(m, len(agents), B)``."""
+        return {a: np.asarray(self.from_control(env, a, U[:, k, :].T)) for k, a in enumerate(agents)}
+
+    def _to_control(self, a: np.ndarray) -> np.ndarray:
+        return a
+
 
 class ContinuousAction(ActionType):
     """The model's control in its units (module docstring)."""
@@ -102,11 +129,14 @@ class UnitAction(ActionType):
         us = [[0.0] * m for _ in env.possible_agents]
         index = env.agent_index
         for agent, action in actions.items():
-            us[index[agent]] = from_unit_action(_box_action(agent, action, m), self._low, self._high).tolist()
+            us[index[agent]] = self._to_control(_box_action(agent, action, m)).tolist()
         return us
 
     def from_control(self, env: Any, agent: str, u: Any) -> np.ndarray:
         return np.clip(to_unit_action(u, self._low, self._high), -1.0, 1.0)
+
+    def _to_control(self, a: Any) -> np.ndarray:
+        return from_unit_action(a, self._low, self._high)
 
 
 META_ACTIONS = ("lane_left", "idle", "lane_right", "faster", "slower")
@@ -161,34 +191,71 @@ class DiscreteMetaAction(ActionType):
             k = by_y.index(lane)
             self._neighbours.append((by_y[k + 1] if k + 1 < len(by_y) else -1, by_y[k - 1] if k > 0 else -1))
         self._directions = [float(d) for d in env.directions]
+        self._neighbour_table = np.array(self._neighbours, dtype=int).reshape(-1, 2)
+        self._home_lanes = np.array([p.lane for p in env.base_scenario.players], dtype=int)
         return spaces.Discrete(len(META_ACTIONS))
 
     def reset(self, env: Any) -> None:
-        self._lane = [p.lane for p in env.scenario.players]
-        self._speed = [min(max(self._forward(env, i)[0], 0.0), self._top) for i in range(len(self._lane))]
+        self.reset_batch(env, env.x.T[:, :, None])
 
     def controls(self, env: Any, actions: Mapping[str, Any]) -> list[list[float]]:
         parsed = {agent: self._parse(agent, action) for agent, action in actions.items()}  # all checked first
-        m = env.model.control_dim
-        us = [[0.0] * m for _ in env.possible_agents]
+        meta = np.full((len(env.possible_agents), 1), -1)
         for agent, a in parsed.items():
-            i = env.agent_index[agent]
-            self._lane[i], self._speed[i] = self._targets(i, a)
-            us[i] = self._control(env, i, self._lane[i], self._speed[i]).tolist()
-        return us
+            meta[env.agent_index[agent], 0] = a
+        return self._apply(env, env.x.T[:, :, None], meta)[:, :, 0].T.tolist()
 
     def from_control(self, env: Any, agent: str, u: Any) -> np.int64:
-        i = env.agent_index[agent]
-        u = np.asarray(u, dtype=float)
-        best, best_cost = 1, math.inf
+        U = np.asarray(u, dtype=float).reshape(-1, 1, 1)
+        return np.int64(self.from_control_batch(env, env.x.T[:, :, None], [agent], U)[agent][0])
+
+    # -- the array path (B games; the single game is B = 1) ----------------------------------
+
+    def reset_batch(self, env: Any, X: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Every agent's target lane back to its own and its target speed to its speed, in the
+        games ``mask``."""
+        N, B = X.shape[1:]
+        if mask is None or getattr(self, "_lane", np.empty((0, 0))).shape != (N, B):
+            self._lane, self._speed = np.zeros((N, B), dtype=int), np.zeros((N, B))
+            mask = np.ones(B, dtype=bool)
+        v_forward, _, _ = self._forward(env, X[:, :, mask])
+        self._lane[:, mask] = self._home_lanes[:, None]
+        self._speed[:, mask] = np.minimum(np.maximum(v_forward, 0.0), self._top)
+
+    def controls_batch(self, env: Any, actions: Mapping[str, Any], X: np.ndarray) -> np.ndarray:
+        B = X.shape[2]
+        parsed = {agent: self._parse_rows(agent, action, B) for agent, action in actions.items()}  # all checked first
+        meta = np.full((len(env.possible_agents), B), -1)
+        for agent, a in parsed.items():
+            meta[env.agent_index[agent]] = a
+        return self._apply(env, X, meta)
+
+    def from_control_batch(self, env: Any, X: np.ndarray, agents: list[str], U: np.ndarray) -> dict[str, np.ndarray]:
+        """The meta-action whose controller output is nearest to each control (class docstring)."""
+        rows = [env.agent_index[a] for a in agents]
+        sub = X[:, rows, :]
+        lane, speed = self._lane[rows], self._speed[rows]
+        left = (np.asarray(self._directions)[rows] > 0)[:, None]
+        scale = self._scale.reshape(-1, 1, 1)
+        best, best_cost = np.ones(lane.shape, dtype=np.int64), np.full(lane.shape, np.inf)
         for a in (1, 0, 2, 3, 4):
-            lane, speed = self._targets(i, a)
-            cost = float(np.sum(((self._control(env, i, lane, speed) - u) * self._scale) ** 2))
-            if cost < best_cost:
-                best, best_cost = a, cost
-        return np.int64(best)
+            t_lane, t_speed = self._targets(lane, speed, left, np.full(lane.shape, a))
+            cost = np.sum(((self._control(env, sub, rows, t_lane, t_speed) - U) * scale) ** 2, axis=0)
+            better = cost < best_cost
+            best, best_cost = np.where(better, a, best), np.where(better, cost, best_cost)
+        return {agent: best[k] for k, agent in enumerate(agents)}
 
     # -- helpers ----------------------------------------------------------------------------
+
+    def _apply(self, env: Any, X: np.ndarray, meta: np.ndarray) -> np.ndarray:
+        """Update the targets of the agents with a meta-action (``meta`` ``(N, B)``, -1: none)
+        and return the controls ``(m, N, B)`` (zeros where there is none)."""
+        acting = meta >= 0
+        left = (np.asarray(self._directions) > 0)[:, None]
+        lane, speed = self._targets(self._lane, self._speed, left, meta)
+        self._lane, self._speed = np.where(acting, lane, self._lane), np.where(acting, speed, self._speed)
+        U = self._control(env, X, list(range(X.shape[1])), self._lane, self._speed)
+        return np.where(acting, U, 0.0)
 
     def _parse(self, agent: str, action: Any) -> int:
         value = action
@@ -203,32 +270,53 @@ class DiscreteMetaAction(ActionType):
                              f"({', '.join(f'{k} {n}' for k, n in enumerate(META_ACTIONS))}), got {action!r}")
         return value
 
-    def _targets(self, i: int, a: int) -> tuple[int, float]:
-        lane, speed = self._lane[i], self._speed[i]
-        if a in (0, 2):
-            left = self._directions[i] > 0
-            neighbour = self._neighbours[lane][0 if (a == 0) == left else 1]
-            lane = lane if neighbour < 0 else neighbour
-        elif a == 3:
-            speed = min(speed + self.speed_step, self._top)
-        elif a == 4:
-            speed = max(speed - self.speed_step, 0.0)
+    def _parse_rows(self, agent: str, action: Any, B: int) -> np.ndarray:
+        """B meta-actions ``(B,)`` (or ``(B, 1)``) of integers in range, or a ``ValueError``
+        naming the first bad row's env index and the agent."""
+        try:
+            arr = np.asarray(action)
+        except (TypeError, ValueError):
+            raise ValueError(f"discrete actions for agent {agent!r} must be integers, got {action!r}") from None
+        if arr.shape == (B, 1):
+            arr = arr[:, 0]
+        if arr.shape != (B,):
+            raise ValueError(f"discrete actions for agent {agent!r} must have shape ({B},), got shape {arr.shape}")
+        if arr.dtype.kind not in "iuf":
+            raise ValueError(f"discrete actions for agent {agent!r} must be integers, got dtype {arr.dtype}")
+        ok = (arr >= 0) & (arr < len(META_ACTIONS)) & (arr == np.floor(arr)) if arr.dtype.kind == "f" else \
+            (arr >= 0) & (arr < len(META_ACTIONS))
+        if not ok.all():
+            i = int(np.argmin(ok))
+            raise ValueError(f"discrete action for agent {agent!r} in env {i} must be an integer in "
+                             f"0..{len(META_ACTIONS) - 1}, got {arr[i]!r}")
+        return arr.astype(int)
+
+    def _targets(self, lane: np.ndarray, speed: np.ndarray, left: np.ndarray, a: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """The targets after meta-actions ``a`` from ``lane``, ``speed`` (arrays of one shape;
+        ``left``: whether each agent's left is +y, broadcast to it)."""
+        side = np.where((a == 0) == left, 0, 1)  # 0: the neighbour above in y, 1: below
+        neighbour = self._neighbour_table[lane, side]
+        lane = np.where(((a == 0) | (a == 2)) & (neighbour >= 0), neighbour, lane)
+        speed = np.where(a == 3, np.minimum(speed + self.speed_step, self._top),
+                         np.where(a == 4, np.maximum(speed - self.speed_step, 0.0), speed))
         return lane, speed
 
-    def _forward(self, env: Any, i: int) -> tuple[float, float, float]:
-        """Agent ``i``'s velocity forward and to the left in its lane's direction of travel, and
-        its lateral position ``y`` measured to that left (``direction * py``)."""
-        d = env.directions[i]
-        x = env.x[i]
-        vx, vy = env.model.velocity(x)
-        return d * float(vx), d * float(vy), d * float(env.model.position(x)[1])
+    def _forward(self, env: Any, X: np.ndarray, rows: list[int] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The agents' (``rows``, default all) velocity forward and to the left in their lane's
+        direction of travel, and their lateral position ``y`` measured to that left
+        (``direction * py``), each ``(len(rows), B)``, from their states ``X`` ``(n, len(rows), B)``."""
+        d = (env.directions if rows is None else env.directions[rows])[:, None]
+        vx, vy = env.model.velocity(X)
+        return d * vx, d * vy, d * env.model.position(X)[1]
 
-    def _control(self, env: Any, i: int, lane: int, speed: float) -> np.ndarray:
-        d = float(env.directions[i])
-        v_forward, v_left, y_left = self._forward(env, i)
+    def _control(self, env: Any, X: np.ndarray, rows: list[int], lane: np.ndarray, speed: np.ndarray) -> np.ndarray:
+        d = env.directions[rows][:, None]
+        v_forward, v_left, y_left = self._forward(env, X, rows)
         a_forward = self.speed_gain * (speed - v_forward)
-        a_left = self.lateral_gain * (d * env.road.lane_centre(lane) - y_left) - self.lateral_damping * v_left
-        return env.model.control_from_acceleration(env.x[i], a_forward, a_left, d)
+        a_left = self.lateral_gain * (d * env.road.centres_y[lane] - y_left) - self.lateral_damping * v_left
+        return env.model.control_from_acceleration(X, a_forward, a_left, d)
 
 
 def control_as_action(env: Any, agent: str, u: Any) -> Any:
@@ -250,6 +338,22 @@ ACTION_TYPES: dict[str, type[ActionType]] = {
 def make_action(spec: str | ActionType) -> ActionType:
     """An action type from its name (default options) or a copy of an instance."""
     return make_type(spec, ACTION_TYPES, ActionType, "action")
+
+
+def _box_actions(agent: str, action: Any, B: int, m: int) -> np.ndarray:
+    """B Box actions ``(B, m)`` of finite floats, or a ``ValueError`` naming the agent and the
+    first bad row's env index."""
+    try:
+        arr = np.asarray(action, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"actions for agent {agent!r} must be numeric, got {action!r}") from None
+    if arr.shape != (B, m):
+        raise ValueError(f"actions for agent {agent!r} must have shape ({B}, {m}), got shape {arr.shape}")
+    finite = np.isfinite(arr).all(axis=1)
+    if not finite.all():
+        i = int(np.argmin(finite))
+        raise ValueError(f"action for agent {agent!r} in env {i} must be finite, got {arr[i].tolist()!r}")
+    return arr
 
 
 def _box_action(agent: str, action: Any, m: int) -> list[float]:

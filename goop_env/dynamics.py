@@ -136,6 +136,13 @@ class _Semantics:
         """``u`` clipped to ``[control_low, control_high]``, shape ``(m,)`` (or ``(T, m)``)."""
         return np.clip(np.asarray(u, dtype=float), self.control_low, self.control_high)
 
+    def clip_components(self, items: Any) -> np.ndarray:
+        """A control given component-first, ``(m,)`` or ``(m, ...)`` (e.g. ``(m, N, B)`` for N
+        vehicles of B games), clipped to ``[control_low, control_high]``."""
+        u = np.asarray(items, dtype=float)
+        shape = (-1,) + (1,) * (u.ndim - 1)
+        return np.clip(u, self.control_low.reshape(shape), self.control_high.reshape(shape))
+
     def roll_out(self, x0: Any, U: Any, bounds: tuple[np.ndarray, np.ndarray] | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
         """States ``(T + 1, n)`` reached from ``x0`` ``(n,)`` under the controls ``U`` ``(T, m)``
@@ -259,8 +266,9 @@ class DoubleIntegrator(_Semantics):
 
     def control_from_acceleration(self, x: Any, a_forward: float, a_left: float, direction: float) -> np.ndarray:
         """The control ``(m,)`` that gives the acceleration ``a_forward`` along the road direction
-        ``direction`` (+1: +x, -1: -x) and ``a_left`` to its left [m/s^2], clipped."""
-        return self.clip_control([direction * a_forward, direction * a_left])
+        ``direction`` (+1: +x, -1: -x) and ``a_left`` to its left [m/s^2], clipped (on arrays of
+        one shape, component-first: ``(m, *shape)``)."""
+        return self.clip_components([direction * a_forward, direction * a_left])
 
     def infer_control(self, x: Any, x_next: Any) -> np.ndarray:
         """The control ``(m,)`` that took state ``x`` to ``x_next`` in one step (exact)."""
@@ -386,9 +394,11 @@ class KinematicBicycle(_Semantics):
         """The control ``(m,)`` for a longitudinal acceleration ``a_forward`` and a lateral one
         ``a_left`` (to the vehicle's left) [m/s^2]: the acceleration itself and the steering angle
         of the kinematic turn rate ``a_left / v`` (``v`` at least 1 m/s), clipped. ``direction``
-        is unused (the bicycle's controls are in its own frame)."""
-        v = max(float(x[3]), 1.0)
-        return self.clip_control([a_forward, math.atan2(a_left * (self.lf + self.lr), v * v)])
+        is unused (the bicycle's controls are in its own frame). On arrays of one shape,
+        component-first: ``(m, *shape)``."""
+        v = np.maximum(x[3], 1.0)
+        a_forward = a_forward + 0.0 * v  # the shape of the states'
+        return self.clip_components([a_forward, np.arctan2(a_left * (self.lf + self.lr), v * v)])
 
     def infer_control(self, x: Any, x_next: Any) -> np.ndarray:
         """The control ``(m,)`` that took ``x`` to ``x_next`` in one step: the speed change per

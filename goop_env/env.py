@@ -16,10 +16,10 @@ from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
 from goop_env.actions import ActionType, make_action
 from goop_env.observations import ObservationType, make_observation
-from goop_env.preferences import colliding
+from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario, get_scenario
 
-__all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state", "measured_state"]
+__all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state", "measured_state", "crash_penalty"]
 
 
 class GoopEnv(ParallelEnv):
@@ -192,7 +192,7 @@ class GoopEnv(ParallelEnv):
         self.t += 1
         collided = colliding(xs, self.scenario.collision_radius, self.scenario.collision_width)
         road = self.road
-        off_limits = [not road.limit_low <= x[1] <= road.limit_high for x in xs]  # the centre left the drivable area
+        off_limits = [not road.within_limits(x[1]) for x in xs]  # the centre left the drivable area
         crashed = [c or o for c, o in zip(collided, off_limits)]
         any_crash = any(crashed)
         truncate = self.t >= self.T_g
@@ -203,7 +203,7 @@ class GoopEnv(ParallelEnv):
             v = pref.stage_violations(self._contexts[a], xs[i], us[i])
             reward = pref.reward(v)
             if crashed[i]:
-                reward -= float(1 << pref.K) * (self.T_g - self.t + 1)
+                reward -= crash_penalty(pref.K, self.T_g, self.t)
             rewards[a] = reward
             pad = self._pads[a]
             if pad:  # one array: violations is a view of its first K entries
@@ -280,10 +280,7 @@ class GoopEnv(ParallelEnv):
         self._K = {a: pref.K for a, pref in self._prefs.items()}
         self._pads = {a: [0.0] * (self._K_max - K) for a, K in self._K.items()}  # violations_padded's zeros
         self._goal_list = [p.goal for p in scenario.players]
-        self._goal_tol = {
-            p.name: next((o.params["tolerance"] for o in p.preference.objectives if o.name == "reach_goal"), 1.0)
-            for p in scenario.players
-        }
+        self._goal_tol = {p.name: p.preference.goal_tolerance for p in scenario.players}
 
     def _check_known(self, agent: Any) -> None:
         if agent not in self._index:
@@ -312,18 +309,9 @@ class GoopEnv(ParallelEnv):
     ) -> dict[str, Any]:
         """The info of one agent at state ``x``; ``previous`` is its state before the step, so
         that a vehicle passing through its goal between two samples counts as reaching it."""
-        i = self._index[agent]
         px, py = x[0], x[1]
-        gx, gy = self._goal_list[i]
-        distance = ((px - gx) ** 2 + (py - gy) ** 2) ** 0.5
-        passed = distance
-        if previous is not None:  # distance from the goal to the segment travelled in this step
-            qx, qy = previous[0], previous[1]
-            sx, sy = px - qx, py - qy
-            length2 = sx * sx + sy * sy
-            if length2 > 0.0:
-                f = min(1.0, max(0.0, ((gx - qx) * sx + (gy - qy) * sy) / length2))
-                passed = ((qx + f * sx - gx) ** 2 + (qy + f * sy - gy) ** 2) ** 0.5
+        distance, reached = goal_test(None if previous is None else previous[:2], (px, py),
+                                      self._goal_list[self._index[agent]], self._goal_tol[agent])
         if padded is None:
             padded = np.append(violations, self._pads[agent])
         return {
@@ -331,11 +319,18 @@ class GoopEnv(ParallelEnv):
             "violations_padded": padded,
             "collision": collision,
             "goal_distance": distance,
-            "goal_reached": passed <= self._goal_tol[agent],
+            "goal_reached": reached,
             "lane": self.road.lane_at(px, py),
-            "on_road": self.road.y_min <= py <= self.road.y_max,
+            "on_road": self.road.on_road(py),
             "off_limits": off_limits,
         }
+
+
+def crash_penalty(K: int, T_g: int, t: Any) -> Any:
+    """What a crash at step ``t`` (1-based: the step just taken; an array for B games) costs a
+    player with K levels on top of the step's reward: ``2^K * (T_g - t + 1)``, more than any
+    sequence of the remaining steps could cost, so crashing never pays."""
+    return float(1 << K) * (T_g - t + 1)
 
 
 def joint_state(obs: np.ndarray, agent: str, agents: list[str], state_dim: int) -> np.ndarray:

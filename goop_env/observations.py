@@ -27,9 +27,12 @@ driving +x does, and one shared policy can drive both.
 A type is an object with ``space(env)`` (called once by the environment, which may prepare
 arrays for itself there: an instance serves one environment; the environment copies an
 instance it is given) and ``observe(env, agent)``; ``observe_all(env)`` gives every live agent's
-observation at once (the environment's step uses it). The computations are array operations on
-the joint state ``env.x`` ``(N, n)`` and the environment's per-player arrays (``env.goals``
-``(N, 2)``, ``env.roles`` ``(N,)``, ``env.directions`` ``(N,)``), every ego at once.
+observation at once (the environment's step uses it). The computation is one:
+``observe_batch(env, X, t)``, every agent's observation in B games at once, from the joint
+states ``X`` ``(n, N, B)`` (component-first, as the models step them) and the steps ``t``
+``(B,)``, with the environment's per-player arrays (``env.goals`` ``(N, 2)``, ``env.roles``
+``(N,)``, ``env.directions`` ``(N,)``); it returns ``(B, N, *shape)`` ``float32``. The single
+environment is the case B = 1 (``observe_all``), the batched one (:mod:`goop_env.vector`) any B.
 """
 
 from __future__ import annotations
@@ -58,7 +61,16 @@ class ObservationType:
         return self.observe_all(env, [agent])[agent]
 
     def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
-        """``{agent: observation}`` for ``agents`` (default: the live agents ``env.agents``)."""
+        """``{agent: observation}`` for ``agents`` (default: the live agents ``env.agents``): the
+        batch of one game (:meth:`observe_batch`)."""
+        out = self.observe_batch(env, env.x.T[:, :, None], np.array([env.t]))[0]
+        index = env.agent_index
+        return {a: out[index[a]] for a in (env.agents if agents is None else agents)}
+
+    def observe_batch(self, env: Any, X: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Every agent's observation in B games: ``X`` the joint states ``(n, N, B)``, ``t`` the
+        steps ``(B,)``; returns ``(B, N, *shape)`` ``float32`` (agents in ``possible_agents``
+        order)."""
         raise NotImplementedError
 
     def _clipped(self, values: np.ndarray) -> np.ndarray:
@@ -94,25 +106,28 @@ class FullObservation(ObservationType):
         low = np.concatenate([np.tile(np.append(v_low, 0.0), N), np.tile(goal_low, N), [0.0]])
         high = np.concatenate([np.tile(np.append(v_high, 1.0), N), np.tile(goal_high, N), [env.T_g * env.dt]])
         self._low, self._high = low.astype(np.float32), high.astype(np.float32)
-        self._buffer = np.zeros(N * n1 + 2 * N + 1, dtype=np.float32)
-        self._buffer[: N * n1].reshape(N, n1)[:, -1] = env.roles
-        self._buffer[N * n1: N * n1 + 2 * N] = goals.ravel()
-        self._states = self._buffer[: N * n1].reshape(N, n1)[:, :n]  # a view: where the joint state goes
-        self._index = {
-            a: np.concatenate([np.arange(j * n1, (j + 1) * n1) for j in [i] + [j for j in range(N) if j != i]]
-                              + [N * n1 + 2 * i + np.arange(2), [N * n1 + 2 * N]])
-            for i, a in enumerate(env.possible_agents)
-        }
-        layout = self._index[env.possible_agents[0]]  # the same bounds for every agent
+        self._N, self._n, self._roles, self._goals = N, n, np.asarray(env.roles), goals.ravel()
+        self._buffers: dict[int, np.ndarray] = {}  # per batch size, the flat buffer with roles and goals
+        # per agent, the indices that lay the flat buffer out as that agent's observation (ego first)
+        self._layout = np.array([
+            np.concatenate([np.arange(j * n1, (j + 1) * n1) for j in [i] + [j for j in range(N) if j != i]]
+                           + [N * n1 + 2 * i + np.arange(2), [N * n1 + 2 * N]])
+            for i in range(N)
+        ])
+        layout = self._layout[0]  # the same bounds for every agent
         return spaces.Box(self._low[layout], self._high[layout], dtype=np.float32)
 
-    def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
-        flat = self._buffer
-        self._states[:] = env.x
-        flat[-1] = env.t * env.dt
-        self._clipped(flat)
-        index = self._index
-        return {a: flat[index[a]] for a in (env.agents if agents is None else agents)}
+    def observe_batch(self, env: Any, X: np.ndarray, t: np.ndarray) -> np.ndarray:
+        B, N, n = X.shape[2], self._N, self._n
+        flat = self._buffers.get(B)
+        if flat is None:
+            flat = self._buffers[B] = np.zeros((B, N * (n + 1) + 2 * N + 1), dtype=np.float32)
+            flat[:, : N * (n + 1)].reshape(B, N, n + 1)[:, :, -1] = self._roles
+            flat[:, N * (n + 1): -1] = self._goals
+        flat[:, : N * (n + 1)].reshape(B, N, n + 1)[:, :, :n] = X.transpose(2, 1, 0)
+        flat[:, -1] = t * env.dt
+        self._clipped(flat)  # (goals and roles are inside their bounds: clipping keeps them)
+        return flat[:, self._layout]
 
 
 class KinematicsObservation(ObservationType):
@@ -170,31 +185,28 @@ class KinematicsObservation(ObservationType):
         self._low[self.EGO + 1::self.SLOT] = 0.0  # role
         return spaces.Box(self._low.copy(), self._high.copy(), dtype=np.float32)
 
-    def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
-        agents = env.agents if agents is None else agents
-        pos, vel, d, rel = _ego_frame(env)
-        N = pos.shape[0]
-        out = np.zeros((N, self.EGO + self.SLOT * self.n_slots))
-        out[:, 0] = env.roles
-        out[:, 1] = d[:, 0] * (pos[:, 1] - self._yc) / (self._W / 2)
-        out[:, 2:4] = d * vel / self._V
-        out[:, 4:6] = d * (env.goals - pos) / [self._L, self._W]
-        out[:, 6] = 2.0 * env.t / self._T - 1.0
+    def observe_batch(self, env: Any, X: np.ndarray, t: np.ndarray) -> np.ndarray:
+        pos, vel, d, rel = _ego_frame(env, X)
+        B, N = pos.shape[:2]
+        out = np.zeros((B, N, self.EGO + self.SLOT * self.n_slots))
+        out[..., 0] = env.roles
+        out[..., 1] = d[:, 0] * (pos[..., 1] - self._yc) / (self._W / 2)
+        out[..., 2:4] = d * vel / self._V
+        out[..., 4:6] = d * (env.goals - pos) / [self._L, self._W]
+        out[..., 6] = (2.0 * t / self._T - 1.0)[:, None]
         k = min(self.n_slots, N - 1)
         if k > 0:
-            rel_v = (vel[None, :, :] - vel[:, None, :]) * d[:, :, None]
+            rel_v = (vel[:, None, :, :] - vel[:, :, None, :]) * d[:, :, None]
             distance = np.hypot(rel[..., 0], rel[..., 1])
-            distance[np.arange(N), np.arange(N)] = np.inf  # not oneself
-            nearest = np.argsort(distance, axis=1, kind="stable")[:, :k]  # (N, k)
-            rows = np.arange(N)[:, None]
-            slots = out[:, self.EGO: self.EGO + self.SLOT * k].reshape(N, k, self.SLOT)
+            distance[:, np.arange(N), np.arange(N)] = np.inf  # not oneself
+            nearest = np.argsort(distance, axis=-1, kind="stable")[..., :k]  # (B, N, k)
+            games, rows = np.arange(B)[:, None, None], np.arange(N)[None, :, None]
+            slots = out[..., self.EGO: self.EGO + self.SLOT * k].reshape(B, N, k, self.SLOT)
             slots[..., 0] = 1.0
             slots[..., 1] = env.roles[nearest]
-            slots[..., 2:4] = rel[rows, nearest] / [self._L, self._W]
-            slots[..., 4:6] = rel_v[rows, nearest] / (2.0 * self._V)
-        out = self._clipped(out.astype(np.float32))
-        index = env.agent_index
-        return {a: out[index[a]] for a in agents}
+            slots[..., 2:4] = rel[games, rows, nearest] / [self._L, self._W]
+            slots[..., 4:6] = rel_v[games, rows, nearest] / (2.0 * self._V)
+        return self._clipped(out.astype(np.float32))
 
 
 class OccupancyObservation(ObservationType):
@@ -243,30 +255,28 @@ class OccupancyObservation(ObservationType):
         shape = (len(self.CHANNELS), self.H, self.W)
         return spaces.Box(-1.0, 1.0, shape, dtype=np.float32)
 
-    def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
-        agents = env.agents if agents is None else agents
-        pos, vel, d, rel = _ego_frame(env)
-        N = pos.shape[0]
-        grid = np.zeros((N, len(self.CHANNELS), self.H, self.W), dtype=np.float32)
+    def observe_batch(self, env: Any, X: np.ndarray, t: np.ndarray) -> np.ndarray:
+        pos, vel, d, rel = _ego_frame(env, X)
+        B, N = pos.shape[:2]
+        grid = np.zeros((B, N, len(self.CHANNELS), self.H, self.W), dtype=np.float32)
         col = np.floor((rel[..., 0] - self.x_range[0]) / self.cell[0]).astype(int)
         row = np.floor((rel[..., 1] - self.y_range[0]) / self.cell[1]).astype(int)
         inside = (col >= 0) & (col < self.W) & (row >= 0) & (row < self.H)
-        ego, other = np.nonzero(inside)
-        r, c = row[ego, other], col[ego, other]
-        grid[ego, 0, r, c] = 1.0
-        grid[ego, 1, r, c] = d[ego, 0] * vel[other, 0] / self._V
-        grid[ego, 2, r, c] = d[ego, 0] * vel[other, 1] / self._V
-        grid[ego, 3, r, c] = env.roles[other]
-        world_y = pos[:, 1:2] + d * self._lane_left[None, :]  # (ego, H): each row's centre in world y
+        game, ego, other = np.nonzero(inside)  # C order: a later vehicle overwrites an earlier one
+        r, c = row[game, ego, other], col[game, ego, other]
+        grid[game, ego, 0, r, c] = 1.0
+        grid[game, ego, 1, r, c] = d[ego, 0] * vel[game, other, 0] / self._V
+        grid[game, ego, 2, r, c] = d[ego, 0] * vel[game, other, 1] / self._V
+        grid[game, ego, 3, r, c] = env.roles[other]
+        world_y = pos[..., 1:2] + d * self._lane_left  # (B, ego, H): each row's centre in world y
         drivable = (world_y >= env.road.limit_low) & (world_y <= env.road.limit_high)
-        grid[:, 4] = drivable[:, :, None]
+        grid[:, :, 4] = drivable[..., None]
         goal = (env.goals - pos) * d
-        g_col = np.clip(np.floor((goal[:, 0] - self.x_range[0]) / self.cell[0]), 0, self.W - 1).astype(int)
-        g_row = np.clip(np.floor((goal[:, 1] - self.y_range[0]) / self.cell[1]), 0, self.H - 1).astype(int)
-        grid[np.arange(N), 5, g_row, g_col] = 1.0
-        self._clipped(grid[:, 1:3])
-        index = env.agent_index
-        return {a: grid[index[a]] for a in agents}
+        g_col = np.clip(np.floor((goal[..., 0] - self.x_range[0]) / self.cell[0]), 0, self.W - 1).astype(int)
+        g_row = np.clip(np.floor((goal[..., 1] - self.y_range[0]) / self.cell[1]), 0, self.H - 1).astype(int)
+        grid[np.arange(B)[:, None], np.arange(N), 5, g_row, g_col] = 1.0
+        self._clipped(grid[:, :, 1:3])
+        return grid
 
 
 OBSERVATION_TYPES: dict[str, type[ObservationType]] = {
@@ -291,15 +301,14 @@ def make_type(spec: Any, registry: dict[str, type], base: type, what: str) -> An
     return registry[spec]()
 
 
-def _ego_frame(env: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Every vehicle's position ``(N, 2)`` and velocity ``(N, 2)`` [world frame], the lane
-    directions ``(N, 1)`` that rotate the world into each ego's frame, and the positions relative
-    to each ego in its frame ``(ego, vehicle, 2)``."""
-    X = np.asarray(env.x, float)
-    px, py = env.model.position(X.T)
-    vx, vy = env.model.velocity(X.T)
-    pos, vel = np.stack([px, py], axis=1), np.stack([vx, vy], axis=1)
+def _ego_frame(env: Any, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """From the joint states ``X`` ``(n, N, B)`` of B games: every vehicle's position
+    ``(B, N, 2)`` and velocity ``(B, N, 2)`` [world frame], the lane directions ``(N, 1)`` that
+    rotate the world into each ego's frame, and the positions relative to each ego in its frame
+    ``(B, ego, vehicle, 2)``."""
+    px, py = env.model.position(X)
+    vx, vy = env.model.velocity(X)
+    pos, vel = np.stack([px.T, py.T], axis=-1), np.stack([vx.T, vy.T], axis=-1)
     d = env.directions[:, None]
-    rel = (pos[None, :, :] - pos[:, None, :]) * d[:, :, None]
+    rel = (pos[:, None, :, :] - pos[:, :, None, :]) * d[:, :, None]
     return pos, vel, d, rel
-

@@ -46,6 +46,7 @@ __all__ = [
     "OBJECTIVES",
     "collision_residual",
     "colliding",
+    "goal_test",
     "stage_violation",
     "trajectory_violation",
 ]
@@ -235,9 +236,16 @@ class Preference:
     def names(self) -> tuple[str, ...]:
         return tuple(o.name for o in self.objectives)
 
-    def stage_violations(self, ctx: Context, x: Any, u: Any) -> list[float]:
-        """Per-level violation of one stage, numeric (a list of K floats)."""
+    def stage_violations(self, ctx: Context, x: Any, u: Any) -> list[Any]:
+        """Per-level violation of one stage, numeric: a list of K floats, or of K arrays ``(B,)``
+        when ``x`` ``(n, B)`` and ``u`` ``(m, B)`` hold B stages (the batched environment)."""
         return [stage_violation(o.residuals(ctx, x, u)) for o in self.objectives]
+
+    @property
+    def goal_tolerance(self) -> float:
+        """The ``reach_goal`` tolerance [m] (1.0 when the preference has no ``reach_goal``): how
+        near the goal counts as reaching it (the environment's ``goal_reached``)."""
+        return next((o.params["tolerance"] for o in self.objectives if o.name == "reach_goal"), 1.0)
 
     def reward(self, violations: list[float]) -> float:
         """Lexicographic weighting of per-level violations ``v_k`` (k = 1..K)::
@@ -252,11 +260,17 @@ class Preference:
         ``reach_goal`` the term still falls steadily over a whole road (0.70 at 240 m, 0.22 at
         30 m), so progress towards the goal pays everywhere. (Only a fully violated level is
         guaranteed to outweigh the lower ones: no finite weighting is lexicographic for small
-        violations; the per-level vector in ``infos`` is the exact record.)"""
+        violations; the per-level vector in ``infos`` is the exact record.)
+
+        ``violations`` may also be K arrays ``(B,)`` (or an array ``(K, B)``) of B stages: then
+        the B rewards ``(B,)``, term by term the same arithmetic."""
         K = len(self.objectives)
         total = 0.0
         for k, (obj, v) in enumerate(zip(self.objectives, violations)):
-            if v > 0.0:
+            if isinstance(v, np.ndarray):  # B stages at once: a zero violation adds exactly 0.0
+                h = np.sqrt(v)
+                total = total + np.where(v > 0.0, (1 << (K - 1 - k)) * h / (h + obj.scale), 0.0)
+            elif v > 0.0:
                 h = math.sqrt(v)
                 total += (1 << (K - 1 - k)) * h / (h + obj.scale)
         return -total
@@ -265,11 +279,15 @@ class Preference:
         return [o.to_dict() for o in self.objectives]
 
 
-def stage_violation(residuals: list[Any]) -> float:
-    """Squared hinge ``sum max(0, r)^2`` of scalar residuals."""
+def stage_violation(residuals: list[Any]) -> Any:
+    """Squared hinge ``sum max(0, r)^2`` of scalar residuals (a float), or of residual arrays
+    ``(B,)`` of B stages (an array ``(B,)``, summed in the same order)."""
     total = 0.0
     for r in residuals:
-        if r > 0.0:
+        if isinstance(r, np.ndarray):
+            p = np.maximum(r, 0.0)
+            total = total + p * p
+        elif r > 0.0:
             total += float(r) * float(r)
     return total
 
@@ -298,16 +316,46 @@ def colliding(positions: Any, radius: float, width: float | None = None) -> list
     ``width`` is None; see :func:`collision_residual`).
     ``positions``: N rows whose first two entries are ``(px, py)`` [m] (position pairs, or whole
     states, which begin with the position: a list of lists or an array ``(N, >= 2)``). The one
-    collision test of the environment, the renderer and the figures."""
+    collision test of the environment, the batched environment, the renderer and the figures.
+    Each ``positions[i][0]`` may be an array ``(B,)`` (B games at once, e.g. ``positions`` of
+    shape ``(N, n, B)``): then each entry of the result is a boolean array ``(B,)``."""
     r2 = radius * radius
     k2 = 1.0 if width is None else (radius / width) ** 2
     n = len(positions)
-    out = [False] * n
+    out: list[Any] = [False] * n
     for i in range(n):
         xi, yi = positions[i][0], positions[i][1]
         for j in range(i + 1, n):
             dx, dy = xi - positions[j][0], yi - positions[j][1]
-            if dx * dx + k2 * dy * dy < r2:
-                out[i] = out[j] = True
+            hit = dx * dx + k2 * dy * dy < r2
+            out[i] = out[i] | hit
+            out[j] = out[j] | hit
     return out
+
+
+def goal_test(previous: Any, current: Any, goal: tuple[Any, Any], tolerance: Any) -> tuple[Any, Any]:
+    """The environment's goal rule: ``(distance, reached)``, the distance [m] from the position
+    ``current = (px, py)`` to ``goal = (gx, gy)``, and whether the goal lies within ``tolerance``
+    [m] of some point of the straight segment travelled from ``previous`` (a fast vehicle cannot
+    skip over its goal between two samples; ``previous`` None, or equal to ``current``: the
+    distance itself). Floats, or arrays of one shape (B games, or N vehicles of B games)."""
+    px, py = current
+    gx, gy = goal
+    distance = ((px - gx) ** 2 + (py - gy) ** 2) ** 0.5
+    if previous is None:
+        return distance, distance <= tolerance
+    qx, qy = previous
+    sx, sy = px - qx, py - qy
+    length2 = sx * sx + sy * sy
+    dot = (gx - qx) * sx + (gy - qy) * sy
+    if isinstance(length2, np.ndarray):
+        moving = length2 > 0.0
+        f = np.clip(dot / np.where(moving, length2, 1.0), 0.0, 1.0)
+        passed = np.where(moving, ((qx + f * sx - gx) ** 2 + (qy + f * sy - gy) ** 2) ** 0.5, distance)
+    elif length2 > 0.0:
+        f = min(1.0, max(0.0, dot / length2))
+        passed = ((qx + f * sx - gx) ** 2 + (qy + f * sy - gy) ** 2) ** 0.5
+    else:
+        passed = distance
+    return distance, passed <= tolerance
 

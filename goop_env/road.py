@@ -144,8 +144,11 @@ class Road:
         direction of travel: +1 for a lane driving +x."""
         return float(self.directions[lane])
 
-    def lane_at(self, px: float, py: float) -> int:
-        """Index of the lane whose centre is nearest to ``(px, py)`` (numeric)."""
+    def lane_at(self, px: Any, py: Any) -> Any:
+        """Index of the lane whose centre is nearest to ``(px, py)`` (numeric; ties to the lower
+        index); on arrays, an integer array of their shape."""
+        if isinstance(py, np.ndarray):
+            return np.argmin(np.abs(py[..., None] - self.centres_y), axis=-1)
         best, best_d = 0, math.inf
         for i, c in enumerate(self._centres):
             d = abs(py - c)
@@ -157,9 +160,10 @@ class Road:
         """Whether lateral position ``py`` [m] lies between the road edges (numeric)."""
         return (py >= self.y_min) & (py <= self.y_max)
 
-    def within_limits(self, py: float) -> bool:
-        """Whether lateral position ``py`` [m] lies in the drivable area (road and verges)."""
-        return self.limit_low <= py <= self.limit_high
+    def within_limits(self, py: Any) -> Any:
+        """Whether lateral position ``py`` [m] lies in the drivable area (road and verges)
+        (numeric; elementwise on arrays). A centre beyond it is a crash."""
+        return (py >= self.limit_low) & (py <= self.limit_high)
 
     def lateral_limits(self) -> tuple[float, float]:
         """The hard lateral limits ``(limit_low, limit_high)`` [m] of a vehicle's centre."""

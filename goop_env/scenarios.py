@@ -252,16 +252,31 @@ class Scenario:
     def sample(self, rng: np.random.Generator) -> "Scenario":
         """A Monte Carlo variation: positions and speeds perturbed uniformly within the
         half-widths of ``perturbation``; everything else unchanged."""
+        px, py, vx, vy = self.varied_starts(self.sample_shifts(rng))
+        players = tuple(replace(p, position=(float(px[i]), float(py[i])), velocity=(float(vx[i]), float(vy[i])))
+                        for i, p in enumerate(self.players))
+        return replace(self, players=players)
+
+    def sample_shifts(self, rng: np.random.Generator) -> np.ndarray:
+        """The random draw of one variation: ``(N, 3)`` uniform in ``[-1, 1]``, per player (in
+        order) the shifts of its position ``(x, y)`` and of its speed, in units of the
+        half-widths of ``perturbation``."""
+        return rng.uniform(-1.0, 1.0, size=(len(self.players), 3))
+
+    def varied_starts(self, shifts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The initial positions and velocities ``(px, py, vx, vy)`` [m, m/s] of the variation
+        with ``shifts`` ``(..., N, 3)`` (:meth:`sample_shifts`; leading axes: several variations
+        at once), each of shape ``(..., N)``: the speed shift is along each player's lane
+        direction."""
+        position = np.array([p.position for p in self.players])
+        velocity = np.array([p.velocity for p in self.players])
         road = self.make_road()
-        players = []
+        direction = np.array([float(road.directions[p.lane]) for p in self.players])
         dpx, dpy = self.perturbation.position
-        for p in self.players:
-            shift = rng.uniform(-1.0, 1.0, size=3)
-            direction = float(road.directions[p.lane])
-            position = (p.position[0] + dpx * shift[0], p.position[1] + dpy * shift[1])
-            velocity = (p.velocity[0] + direction * self.perturbation.speed * shift[2], p.velocity[1])
-            players.append(replace(p, position=position, velocity=velocity))
-        return replace(self, players=tuple(players))
+        px = position[:, 0] + dpx * shifts[..., 0]
+        py = position[:, 1] + dpy * shifts[..., 1]
+        vx = velocity[:, 0] + direction * self.perturbation.speed * shifts[..., 2]
+        return px, py, vx, np.broadcast_to(velocity[:, 1], px.shape)
 
     # -- serialisation ---------------------------------------------------------------------
 

@@ -1,0 +1,511 @@
+"""The same game batched: B independent copies of :class:`~goop_env.env.GoopEnv` advanced in one
+call with array operations, and its learner views.
+
+- :class:`GoopVectorEnv` ``(scenario, num_envs=B, observation=..., action=..., perturb=...)``:
+  the PettingZoo-style batched multi-agent view. ``reset`` and ``step`` take and return dicts
+  ``agent -> array`` with a leading axis of B games: actions ``(B, m)`` (``(B,)`` meta-actions),
+  observations ``(B, *shape)``, rewards ``(B,)``, terminations and truncations ``(B,)``, and
+  ``infos[agent]`` a dict of arrays ``(B, ...)`` with the single env's keys (``violations``
+  ``(B, K)``, ``violations_padded`` ``(B, K_max)``, ``collision``, ``goal_distance``,
+  ``goal_reached``, ``lane``, ``on_road``, ``off_limits``). Every agent is live in every game
+  at every step (games restart on their own: autoreset).
+- :class:`GoopLearnerVecEnv`: a Gymnasium ``VectorEnv`` of one learning agent, the others driven
+  by a batched policy (``others(game) -> {agent: (B, ...) actions}``, e.g.
+  :class:`agents.scripted.BatchedScriptedDrivers`) or by per-game policies (:func:`per_env`,
+  the slow path).
+- :func:`sb3_vec_env`: the learner view as a Stable-Baselines3 ``VecEnv``
+  (``PPO("MlpPolicy", sb3_vec_env(...))`` trains on it directly).
+
+Same game, exactly: the dynamics (``model.step`` on component-first arrays ``(n, N, B)``), each
+player's clipping (``Context.clip_bounds``), the collision test (``preferences.colliding``), the
+drivable area (``Road.within_limits``), the objectives' residuals and per-level violations
+(``Preference.stage_violations``), the rewards (``Preference.reward`` and
+:func:`~goop_env.env.crash_penalty`), the goal rule (``preferences.goal_test``), the
+observation and action types (their array paths) and the Monte Carlo variations
+(``Scenario.sample_shifts`` / ``varied_starts``) are the single env's own definitions, evaluated
+on arrays. On the same seeds and actions, B copies of ``GoopEnv`` give equal results (a test).
+
+Seeding: ``reset(seed=s)`` seeds game ``i`` with ``s + i`` (its own generator, as
+``GoopEnv.reset(seed=s + i)``); ``seed`` may also be a list of B seeds; later resets (autoreset
+or ``reset()``) go on with each game's generator, as ``GoopEnv.reset()`` does.
+
+Autoreset (Gymnasium's ``autoreset_mode``, in ``metadata["autoreset_mode"]``):
+
+- ``"next_step"`` (``AutoresetMode.NEXT_STEP``, Gymnasium's default): a game that terminated or
+  truncated is reset by the *next* ``step`` call, whose actions for it are ignored (but still
+  validated); that step returns its reset observation and reset infos, reward 0 and
+  ``terminated = truncated = False``.
+- ``"same_step"`` (``AutoresetMode.SAME_STEP``, what SB3 expects): a game that ends is reset in
+  the same call; the observation returned is the reset one, and ``infos[agent]`` adds
+  ``final_obs`` ``(B, *shape)`` and ``final_info`` (the step's infos before the reset, dense
+  ``(B, ...)`` arrays) with the masks ``_final_obs`` and ``_final_info`` (the games that ended).
+
+Bad input (as in the single env): a missing or unknown agent, a wrong shape, NaN or infinity in
+any row, a discrete action out of range raises ``ValueError`` naming the agent (and the env
+index of the first bad row) before anything changes.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable, Mapping, Sequence
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from goop_env.actions import ActionType, make_action
+from goop_env.env import GoopEnv, crash_penalty
+from goop_env.observations import ObservationType, make_observation
+from goop_env.preferences import colliding, goal_test
+from goop_env.scenarios import Scenario
+
+__all__ = ["GoopVectorEnv", "GoopLearnerVecEnv", "per_env", "sb3_vec_env", "BatchedOthers"]
+
+_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+
+# the other agents of a learner view: called with the GoopVectorEnv before every step, returns
+# {agent: (B, ...) actions} in the game's action type; an optional reset(mask) is called with
+# the games (B,) that were reset
+BatchedOthers = Callable[["GoopVectorEnv"], Mapping[str, np.ndarray]]
+
+
+class GoopVectorEnv:
+    """B independent games of ordered preference, stepped together (module docstring).
+
+    Args:
+        scenario: a built-in scenario name or a :class:`Scenario`.
+        num_envs: the number of games B.
+        perturb: sample a Monte Carlo variation at every reset of a game (also
+            ``reset(options={"perturb": ...})``).
+        max_cycles: overrides the scenario's game length ``T_g`` [steps].
+        observation, action: the observation and action types (as :class:`GoopEnv`).
+        autoreset_mode: ``"next_step"`` (default) or ``"same_step"`` (or the ``AutoresetMode``).
+    """
+
+    def __init__(
+        self,
+        scenario: str | Scenario = "highway",
+        num_envs: int = 1,
+        *,
+        perturb: bool = False,
+        max_cycles: int | None = None,
+        observation: str | ObservationType | None = None,
+        action: str | ActionType | None = None,
+        autoreset_mode: str | AutoresetMode = "next_step",
+    ):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        mode = _MODES.get(autoreset_mode, autoreset_mode)
+        if mode not in _MODES.values():
+            raise ValueError(f"autoreset_mode must be one of {sorted(_MODES)}, got {autoreset_mode!r}")
+        # one single game is the template: its spaces, bounds and per-player arrays are the batch's
+        single = GoopEnv(scenario, perturb=perturb, max_cycles=max_cycles, observation=observation, action=action)
+        self.single = single
+        self.num_envs = B = int(num_envs)
+        self.autoreset_mode = mode
+        self.metadata = {**single.metadata, "name": "goop_vector_v0", "autoreset_mode": mode}
+        self.base_scenario = self.scenario = single.base_scenario
+        self.perturb = single.perturb
+        for name in ("T_g", "model", "road", "possible_agents", "agent_index", "roles", "goals", "directions",
+                     "vehicle_box", "speed_bound", "state_space"):
+            setattr(self, name, getattr(single, name))
+        self.agents = list(self.possible_agents)
+        self.observation_type = make_observation(single.observation_type)
+        self.action_type = make_action(single.action_type)
+        self._observation_space = self.observation_type.space(self)
+        self._action_space = self.action_type.space(self)
+        self.observation_spaces = {a: self._observation_space for a in self.possible_agents}
+        self.action_spaces = {a: self._action_space for a in self.possible_agents}
+        sc, n, N = self.base_scenario, self.model.state_dim, len(self.possible_agents)
+        self._n, self._N = n, N
+        contexts = sc.contexts(self.model, self.road)
+        self._contexts = [contexts[p.name] for p in sc.players]
+        self._prefs = [p.preference for p in sc.players]
+        self._K_max = max(p.K for p in self._prefs)
+        bounds = [c.clip_bounds() for c in self._contexts]
+        self._clip_low = np.stack([b[0] for b in bounds], axis=1)[:, :, None]  # (n, N, 1)
+        self._clip_high = np.stack([b[1] for b in bounds], axis=1)[:, :, None]
+        self._goal = (self.goals[:, 0:1], self.goals[:, 1:2])  # (N, 1) each
+        self._goal_tol = np.array([[p.goal_tolerance] for p in self._prefs])
+        self._u_low = self.model.control_low.reshape(-1, 1, 1)
+        self._u_high = self.model.control_high.reshape(-1, 1, 1)
+        self._start = sc.initial_states(self.model).T[:, :, None]  # (n, N, 1)
+        self._rngs = [np.random.default_rng() for _ in range(B)]
+        self.X = np.repeat(self._start, B, axis=2)
+        self.t = np.zeros(B, dtype=np.int64)
+        self._needs_reset = np.zeros(B, dtype=bool)
+        self.last_reset = np.zeros(B, dtype=bool)  # the games the last reset/step call reset
+        self._episode_perturb = self.perturb
+
+    # -- the API ------------------------------------------------------------------------------
+
+    @property
+    def dt(self) -> float:
+        return self.base_scenario.dt
+
+    def observation_space(self, agent: str) -> gym.spaces.Space:
+        """The single-game observation space of ``agent`` (the same object for every agent)."""
+        self._check_known(agent)
+        return self._observation_space
+
+    def action_space(self, agent: str) -> gym.spaces.Space:
+        self._check_known(agent)
+        return self._action_space
+
+    def reset(self, seed: int | Sequence[int] | None = None, options: Mapping[str, Any] | None = None):
+        """Reset every game; ``seed``: game ``i`` gets ``seed + i`` (or ``seed[i]`` from a list)."""
+        if seed is not None:
+            seeds = [int(seed) + i for i in range(self.num_envs)] if np.isscalar(seed) else list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed must be an int or {self.num_envs} seeds, got {len(seeds)}")
+            self._rngs = [np.random.default_rng(s) for s in seeds]
+        self._episode_perturb = bool(dict(options or {}).get("perturb", self.perturb))
+        everything = np.ones(self.num_envs, dtype=bool)
+        self._reset_games(everything)
+        self._needs_reset[:] = False
+        self.last_reset = everything
+        stay = self.X[:2]
+        return self._observations(), self._infos(stay, self._zeros_violations(), None, None)
+
+    def step(self, actions: Mapping[str, Any]):
+        """Step every game (module docstring: autoreset); returns dicts ``agent -> (B, ...)``."""
+        U = self._validated_controls(actions)
+        B = self.num_envs
+        X = self.model.step(self.X, U)
+        np.clip(X, self._clip_low, self._clip_high, out=X)
+        previous = self.X[:2]
+        self.X, self.t = X, self.t + 1
+        collided = np.zeros((self._N, B), dtype=bool) | np.array(colliding(
+            X.transpose(1, 0, 2), self.base_scenario.collision_radius, self.base_scenario.collision_width))
+        off_limits = ~self.road.within_limits(X[1])
+        crashed = collided | off_limits
+        violations, rewards = [], {}
+        for i, a in enumerate(self.possible_agents):
+            pref = self._prefs[i]
+            v = pref.stage_violations(self._contexts[i], X[:, i, :], U[:, i, :])
+            reward = pref.reward(v)
+            rewards[a] = reward - np.where(crashed[i], crash_penalty(pref.K, self.T_g, self.t), 0.0)
+            violations.append(np.stack(v, axis=1))
+        terminated = crashed.any(axis=0)
+        truncated = self.t >= self.T_g
+        resetting = self._needs_reset if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
+        extra: dict[str, Any] | None = None
+        if resetting is not None and resetting.any():  # NEXT_STEP: these games restart instead
+            self._reset_games(resetting)
+            previous = np.where(resetting, self.X[:2], previous)  # the reset info's goal test: no segment
+            for i, a in enumerate(self.possible_agents):
+                rewards[a][resetting] = 0.0
+                violations[i][resetting] = 0.0
+            collided[:, resetting] = off_limits[:, resetting] = False
+            terminated, truncated = terminated & ~resetting, truncated & ~resetting
+        done = terminated | truncated
+        observations = self._observations()
+        infos = self._infos(previous, violations, collided, off_limits)
+        self.last_reset = resetting if resetting is not None else np.zeros(B, dtype=bool)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            if done.any():
+                extra = {"final_obs": observations, "final_info": infos}
+                self._reset_games(done)
+                observations = self._observations()
+                reset_infos = self._infos(self.X[:2], self._zeros_violations(), None, None)
+                infos = {a: {k: np.where(_column(done, v), reset_infos[a][k], v) for k, v in info.items()}
+                         for a, info in infos.items()}
+                for a in self.possible_agents:
+                    infos[a].update(final_obs=extra["final_obs"][a], _final_obs=done,
+                                    final_info=extra["final_info"][a], _final_info=done)
+            self.last_reset = done
+        else:
+            self._needs_reset = done
+        term = {a: terminated for a in self.possible_agents}
+        trunc = {a: truncated for a in self.possible_agents}
+        return observations, rewards, term, trunc, infos
+
+    def state(self) -> np.ndarray:
+        """Every game's global state, ``(B, N * n + 1)`` ``float32`` (as ``GoopEnv.state``)."""
+        s = np.concatenate([self.X.transpose(2, 1, 0).reshape(self.num_envs, -1), (self.t * self.dt)[:, None]], axis=1)
+        return np.clip(s.astype(np.float32), self.state_space.low, self.state_space.high)
+
+    def joint_state(self) -> np.ndarray:
+        """A copy of the joint states, ``(B, N, n)`` in ``possible_agents`` order."""
+        return self.X.transpose(2, 1, 0).copy()
+
+    def close(self) -> None:
+        self.single.close()
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    def _check_known(self, agent: Any) -> None:
+        if agent not in self.agent_index:
+            raise ValueError(f"unknown agent {agent!r}; expected one of {self.possible_agents}")
+
+    def _validated_controls(self, actions: Mapping[str, Any]) -> np.ndarray:
+        if not isinstance(actions, Mapping):
+            raise ValueError(f"actions must be a dict agent -> (num_envs, ...) array, got {type(actions).__name__}")
+        for agent in actions:
+            self._check_known(agent)
+        missing = [a for a in self.possible_agents if a not in actions]
+        if missing:
+            raise ValueError(f"missing action(s) for agent(s) {missing}")
+        U = self.action_type.controls_batch(self, actions, self.X)
+        return np.clip(U, self._u_low, self._u_high, out=U)
+
+    def _reset_games(self, mask: np.ndarray) -> None:
+        """Start a new episode in the games ``mask`` ``(B,)``: each game's variation drawn from its
+        own generator when perturbing (in game order), as ``GoopEnv.reset`` draws it."""
+        games = np.flatnonzero(mask)
+        if self._episode_perturb:
+            sc = self.base_scenario
+            shifts = np.array([sc.sample_shifts(self._rngs[g]) for g in games])  # (k, N, 3)
+            starts = self.model.state_from_velocity(*sc.varied_starts(shifts))  # (n, k, N)
+            self.X[:, :, games] = starts.transpose(0, 2, 1)
+        else:
+            self.X[:, :, games] = self._start
+        self.t[games] = 0
+        self.action_type.reset_batch(self, self.X, mask)
+
+    def _observations(self) -> dict[str, np.ndarray]:
+        out = self.observation_type.observe_batch(self, self.X, self.t)
+        return {a: out[:, i] for i, a in enumerate(self.possible_agents)}
+
+    def _zeros_violations(self) -> list[np.ndarray]:
+        return [np.zeros((self.num_envs, p.K)) for p in self._prefs]
+
+    def _infos(self, previous: np.ndarray, violations: list[np.ndarray], collided: np.ndarray | None,
+               off_limits: np.ndarray | None) -> dict[str, dict[str, np.ndarray]]:
+        """Every agent's infos ``(B, ...)`` at the current states; ``previous`` ``(2, N, B)`` the
+        positions before the step (the current ones at a reset); None flags: all False."""
+        X, B = self.X, self.num_envs
+        distance, reached = goal_test((previous[0], previous[1]), (X[0], X[1]), self._goal, self._goal_tol)
+        lane, on_road = self.road.lane_at(X[0], X[1]), self.road.on_road(X[1])
+        no = np.zeros((self._N, B), dtype=bool)
+        collided = no if collided is None else collided
+        off_limits = no if off_limits is None else off_limits
+        infos = {}
+        for i, a in enumerate(self.possible_agents):
+            v = violations[i]
+            padded = v if v.shape[1] == self._K_max else np.concatenate(
+                [v, np.zeros((B, self._K_max - v.shape[1]))], axis=1)
+            infos[a] = {"violations": v, "violations_padded": padded, "collision": collided[i],
+                        "goal_distance": distance[i], "goal_reached": reached[i], "lane": lane[i],
+                        "on_road": on_road[i], "off_limits": off_limits[i]}
+        return infos
+
+
+def _column(mask: np.ndarray, value: np.ndarray) -> np.ndarray:
+    """``mask`` ``(B,)`` shaped to broadcast against ``value`` ``(B, ...)``."""
+    return mask.reshape((-1,) + (1,) * (np.ndim(value) - 1))
+
+
+class per_env:
+    """The slow path for a learner view's other agents: per-game policies. ``build(game)``
+    returns ``{agent: Policy}`` for one :class:`GoopEnv` (e.g. ``agents.base.others_from(...)``);
+    it is called for B mirror games, whose joint state and time follow the batched game's before
+    every step (the policies read them, as in the single env), and each policy acts on its game's
+    observation."""
+
+    def __init__(self, build: Callable[[GoopEnv], Mapping[str, Any]]):
+        self.build = build
+        self._games: list[GoopEnv] = []
+        self._policies: list[dict[str, Any]] = []
+
+    def __call__(self, game: GoopVectorEnv) -> dict[str, np.ndarray]:
+        if not self._games:
+            self._setup(game)
+        observations = game.observation_type.observe_batch(game, game.X, game.t)
+        actions: dict[str, list[Any]] = {}
+        for g, (mirror, policies) in enumerate(zip(self._games, self._policies)):
+            mirror.x, mirror.t = game.X[:, :, g].T.copy(), int(game.t[g])
+            _mirror_action_state(game, mirror, g)
+            for agent, policy in policies.items():
+                actions.setdefault(agent, []).append(policy.act(observations[g, game.agent_index[agent]]))
+        return {a: np.asarray(v) for a, v in actions.items()}
+
+    def reset(self, mask: np.ndarray, seeds: np.ndarray | None = None) -> None:
+        for g in np.flatnonzero(mask):
+            for policy in self._policies[g].values() if self._policies else ():
+                policy.reset(None if seeds is None else int(seeds[g]))
+
+    def _setup(self, game: GoopVectorEnv) -> None:
+        for _ in range(game.num_envs):
+            mirror = GoopEnv(game.base_scenario, max_cycles=game.T_g, observation=game.observation_type,
+                             action=game.action_type)
+            mirror.reset()
+            self._games.append(mirror)
+            self._policies.append(dict(self.build(mirror)))
+        for policies in self._policies:
+            for policy in policies.values():
+                policy.reset(None)
+
+
+def _mirror_action_state(game: GoopVectorEnv, mirror: GoopEnv, g: int) -> None:
+    """A stateful action type's state (the meta-actions' targets) of game ``g`` into its mirror."""
+    lane = getattr(game.action_type, "_lane", None)
+    if lane is not None:
+        mirror.action_type._lane, mirror.action_type._speed = lane[:, g:g + 1].copy(), game.action_type._speed[:, g:g + 1].copy()
+
+
+class GoopLearnerVecEnv(VectorEnv):
+    """One agent of B batched games learns; the others follow ``others`` (module docstring).
+
+    A Gymnasium ``VectorEnv``: ``step(actions)`` with actions ``(B, m)`` (``(B,)`` for
+    meta-actions) returns observations ``(B, *shape)``, rewards, terminations and truncations
+    ``(B,)`` and the learner's infos (a dict of arrays ``(B, ...)``). Spaces, reward, termination
+    and the optional progress shaping are :class:`~goop_env.wrappers.SingleAgentEnv`'s (unit
+    actions by default).
+
+    Args:
+        scenario, num_envs, perturb, max_cycles, observation, action, autoreset_mode: as
+            :class:`GoopVectorEnv` (``action`` default ``"unit"``).
+        agent: the learner's agent id.
+        others: ``others(game) -> {agent: (B, ...) actions}`` for every other agent (optionally
+            with ``reset(mask)``; :class:`per_env` for per-game policies), or a callable building
+            one from the :class:`GoopVectorEnv` when it has a ``batched`` attribute set true.
+        progress_shaping, shaping_gamma: as :class:`~goop_env.wrappers.SingleAgentEnv`.
+    """
+
+    def __init__(
+        self,
+        scenario: str | Scenario,
+        agent: str,
+        others: BatchedOthers | Callable[[GoopVectorEnv], BatchedOthers],
+        num_envs: int = 1,
+        *,
+        perturb: bool = False,
+        max_cycles: int | None = None,
+        observation: str | ObservationType | None = None,
+        action: str | ActionType = "unit",
+        autoreset_mode: str | AutoresetMode = "next_step",
+        progress_shaping: float = 0.0,
+        shaping_gamma: float = 1.0,
+    ):
+        if not (np.isfinite(progress_shaping) and progress_shaping >= 0.0):
+            raise ValueError(f"progress_shaping must be a finite number >= 0, got {progress_shaping!r}")
+        if not (0.0 < shaping_gamma <= 1.0):
+            raise ValueError(f"shaping_gamma must be in (0, 1], got {shaping_gamma!r}")
+        self.game = GoopVectorEnv(scenario, num_envs, perturb=perturb, max_cycles=max_cycles, observation=observation,
+                                  action=action, autoreset_mode=autoreset_mode)
+        if agent not in self.game.possible_agents:
+            raise ValueError(f"unknown learner agent {agent!r}; expected one of {self.game.possible_agents}")
+        self.agent, self._learner = agent, self.game.agent_index[agent]
+        self.other_agents = [a for a in self.game.possible_agents if a != agent]
+        self.others = others(self.game) if getattr(others, "batched_builder", False) else others
+        self.progress_shaping, self.shaping_gamma = float(progress_shaping), float(shaping_gamma)
+        self.num_envs = self.game.num_envs
+        self.metadata = {"autoreset_mode": self.game.autoreset_mode, "render_fps": self.game.metadata["render_fps"]}
+        self.single_observation_space = self.game.observation_space(agent)
+        self.single_action_space = self.game.action_space(agent)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.low, self.high = self.game.model.control_low, self.game.model.control_high
+        self._distance = np.zeros(self.num_envs)
+
+    def reset(self, *, seed: int | Sequence[int] | None = None, options: Mapping[str, Any] | None = None):
+        if seed is not None:
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(int(np.ravel(seed)[0]))
+        observations, infos = self.game.reset(seed=seed, options=options)
+        self._reset_others(np.ones(self.num_envs, dtype=bool))
+        info = infos[self.agent]
+        self._distance = info["goal_distance"].copy()
+        return observations[self.agent], info
+
+    def step(self, actions: Any):
+        joint = dict(self.others(self.game))
+        unknown = sorted(set(joint) - set(self.other_agents))
+        if unknown:
+            raise ValueError(f"others gave actions for {unknown}, which are not other agents of learner {self.agent!r}")
+        joint[self.agent] = actions
+        observations, rewards, terminations, truncations, infos = self.game.step(joint)
+        info = infos[self.agent]
+        reward = rewards[self.agent]
+        if self.progress_shaping > 0.0:
+            stepped = info.get("final_info", info)["goal_distance"]  # the step's distance (before a same-step reset)
+            shaped = reward + self.progress_shaping * (self._distance - self.shaping_gamma * stepped)
+            restarted = self.game.last_reset if self.game.autoreset_mode == AutoresetMode.NEXT_STEP else None
+            reward = shaped if restarted is None else np.where(restarted, 0.0, shaped)
+            info = {**info, "env_reward": rewards[self.agent]}
+            self._distance = info["goal_distance"].copy()
+        self._reset_others(self.game.last_reset)
+        return observations[self.agent], reward, terminations[self.agent], truncations[self.agent], info
+
+    def close(self, **kwargs: Any) -> None:
+        self.game.close()
+
+    def _reset_others(self, mask: np.ndarray) -> None:
+        reset = getattr(self.others, "reset", None)
+        if reset is not None and mask.any():
+            reset(mask)
+
+
+def sb3_vec_env(scenario: str | Scenario, agent: str, others: Any, num_envs: int = 1, **kwargs: Any):
+    """The learner view as a Stable-Baselines3 ``VecEnv`` (same-step autoreset, as SB3 expects):
+    ``infos`` is a list of B dicts, empty except for the games that ended, which carry
+    ``terminal_observation``, ``TimeLimit.truncated`` and ``episode`` (return ``r``, length ``l``
+    and wall time ``t`` since construction, as SB3's ``Monitor`` records them; the reward as
+    given to the learner, shaping included). ``kwargs`` go to :class:`GoopLearnerVecEnv`."""
+    from stable_baselines3.common.vec_env import VecEnv
+
+    learner = GoopLearnerVecEnv(scenario, agent, others, num_envs, autoreset_mode="same_step", **kwargs)
+
+    class GoopSB3VecEnv(VecEnv):
+        """SB3's ``VecEnv`` over :class:`GoopLearnerVecEnv` (see :func:`sb3_vec_env`)."""
+
+        def __init__(self) -> None:
+            self.learner = learner
+            super().__init__(learner.num_envs, learner.single_observation_space, learner.single_action_space)
+            self._seed: int | None = None
+            self._actions: Any = None
+            self._returns, self._lengths = np.zeros(self.num_envs), np.zeros(self.num_envs, dtype=int)
+            self._start = time.time()
+
+        def reset(self):
+            observations, _ = self.learner.reset(seed=self._seed)
+            self._seed = None
+            self._returns[:], self._lengths[:] = 0.0, 0
+            return observations.copy()
+
+        def step_async(self, actions: np.ndarray) -> None:
+            self._actions = actions
+
+        def step_wait(self):
+            observations, rewards, terminations, truncations, info = self.learner.step(self._actions)
+            self._returns += rewards
+            self._lengths += 1
+            dones = terminations | truncations
+            infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+            elapsed = round(time.time() - self._start, 6)
+            for g in np.flatnonzero(dones):
+                infos[g] = {"terminal_observation": info["final_obs"][g].copy(),
+                            "TimeLimit.truncated": bool(truncations[g] and not terminations[g]),
+                            "episode": {"r": float(self._returns[g]), "l": int(self._lengths[g]), "t": elapsed}}
+            self._returns[dones], self._lengths[dones] = 0.0, 0
+            return observations.copy(), rewards.astype(np.float32), dones, infos
+
+        def close(self) -> None:
+            self.learner.close()
+
+        def seed(self, seed: int | None = None) -> list[int | None]:
+            self._seed = seed
+            return [None if seed is None else seed + i for i in range(self.num_envs)]
+
+        def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+            return [getattr(self.learner, attr_name)] * len(self._indices(indices))
+
+        def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+            setattr(self.learner, attr_name, value)
+
+        def env_method(self, method_name: str, *args: Any, indices: Any = None, **kwargs: Any) -> list[Any]:
+            return [getattr(self.learner, method_name)(*args, **kwargs)] * len(self._indices(indices))
+
+        def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+            from stable_baselines3.common.monitor import Monitor
+
+            return [wrapper_class is Monitor] * len(self._indices(indices))  # it records episodes as Monitor does
+
+        def _indices(self, indices: Any) -> list[int]:
+            if indices is None:
+                return list(range(self.num_envs))
+            return [indices] if isinstance(indices, int) else list(indices)
+
+    return GoopSB3VecEnv()
