@@ -349,8 +349,10 @@ def _box_actions(agent: str, action: Any, B: int, m: int) -> np.ndarray:
         raise ValueError(f"actions for agent {agent!r} must be numeric, got {action!r}") from None
     if arr.shape != (B, m):
         raise ValueError(f"actions for agent {agent!r} must have shape ({B}, {m}), got shape {arr.shape}")
-    finite = np.isfinite(arr).all(axis=1)
-    if not finite.all():
+    if not np.isfinite(arr.sum()):  # a NaN or an infinity somewhere (or an overflowing sum): find the row
+        finite = np.isfinite(arr).all(axis=1)
+        if finite.all():
+            return arr
         i = int(np.argmin(finite))
         raise ValueError(f"action for agent {agent!r} in env {i} must be finite, got {arr[i].tolist()!r}")
     return arr

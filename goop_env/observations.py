@@ -127,7 +127,7 @@ class FullObservation(ObservationType):
         flat[:, : N * (n + 1)].reshape(B, N, n + 1)[:, :, :n] = X.transpose(2, 1, 0)
         flat[:, -1] = t * env.dt
         self._clipped(flat)  # (goals and roles are inside their bounds: clipping keeps them)
-        return flat[:, self._layout]
+        return np.take(flat, self._layout, axis=1)
 
 
 class KinematicsObservation(ObservationType):

@@ -267,9 +267,9 @@ class Preference:
         K = len(self.objectives)
         total = 0.0
         for k, (obj, v) in enumerate(zip(self.objectives, violations)):
-            if isinstance(v, np.ndarray):  # B stages at once: a zero violation adds exactly 0.0
+            if isinstance(v, np.ndarray):  # B stages at once: a zero violation's term is exactly 0.0
                 h = np.sqrt(v)
-                total = total + np.where(v > 0.0, (1 << (K - 1 - k)) * h / (h + obj.scale), 0.0)
+                total = total + (1 << (K - 1 - k)) * h / (h + obj.scale)
             elif v > 0.0:
                 h = math.sqrt(v)
                 total += (1 << (K - 1 - k)) * h / (h + obj.scale)
@@ -350,7 +350,7 @@ def goal_test(previous: Any, current: Any, goal: tuple[Any, Any], tolerance: Any
     dot = (gx - qx) * sx + (gy - qy) * sy
     if isinstance(length2, np.ndarray):
         moving = length2 > 0.0
-        f = np.clip(dot / np.where(moving, length2, 1.0), 0.0, 1.0)
+        f = np.minimum(np.maximum(dot / np.where(moving, length2, 1.0), 0.0), 1.0)
         passed = np.where(moving, ((qx + f * sx - gx) ** 2 + (qy + f * sy - gy) ** 2) ** 0.5, distance)
     elif length2 > 0.0:
         f = min(1.0, max(0.0, dot / length2))

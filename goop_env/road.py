@@ -147,8 +147,13 @@ class Road:
     def lane_at(self, px: Any, py: Any) -> Any:
         """Index of the lane whose centre is nearest to ``(px, py)`` (numeric; ties to the lower
         index); on arrays, an integer array of their shape."""
-        if isinstance(py, np.ndarray):
-            return np.argmin(np.abs(py[..., None] - self.centres_y), axis=-1)
+        if isinstance(py, np.ndarray):  # the same scan, elementwise
+            best, best_d = np.zeros(py.shape, dtype=np.int64), np.full(py.shape, math.inf)
+            for i, c in enumerate(self._centres):
+                d = np.abs(py - c)
+                nearer = d < best_d
+                best[nearer], best_d = i, np.minimum(d, best_d)
+            return best
         best, best_d = 0, math.inf
         for i, c in enumerate(self._centres):
             d = abs(py - c)

@@ -127,6 +127,8 @@ class GoopVectorEnv:
         bounds = [c.clip_bounds() for c in self._contexts]
         self._clip_low = np.stack([b[0] for b in bounds], axis=1)[:, :, None]  # (n, N, 1)
         self._clip_high = np.stack([b[1] for b in bounds], axis=1)[:, :, None]
+        self._clipped_components = [k for k in range(n) if np.isfinite(self._clip_low[k]).any()
+                                    or np.isfinite(self._clip_high[k]).any()]
         self._goal = (self.goals[:, 0:1], self.goals[:, 1:2])  # (N, 1) each
         self._goal_tol = np.array([[p.goal_tolerance] for p in self._prefs])
         self._u_low = self.model.control_low.reshape(-1, 1, 1)
@@ -174,7 +176,8 @@ class GoopVectorEnv:
         U = self._validated_controls(actions)
         B = self.num_envs
         X = self.model.step(self.X, U)
-        np.clip(X, self._clip_low, self._clip_high, out=X)
+        for k in self._clipped_components:  # each player's clip_bounds, where they bound anything
+            np.minimum(np.maximum(X[k], self._clip_low[k], out=X[k]), self._clip_high[k], out=X[k])
         previous = self.X[:2]
         self.X, self.t = X, self.t + 1
         collided = np.zeros((self._N, B), dtype=bool) | np.array(colliding(
@@ -186,7 +189,7 @@ class GoopVectorEnv:
             pref = self._prefs[i]
             v = pref.stage_violations(self._contexts[i], X[:, i, :], U[:, i, :])
             reward = pref.reward(v)
-            rewards[a] = reward - np.where(crashed[i], crash_penalty(pref.K, self.T_g, self.t), 0.0)
+            rewards[a] = reward - crashed[i] * crash_penalty(pref.K, self.T_g, self.t)
             violations.append(np.stack(v, axis=1))
         terminated = crashed.any(axis=0)
         truncated = self.t >= self.T_g
@@ -249,7 +252,7 @@ class GoopVectorEnv:
         if missing:
             raise ValueError(f"missing action(s) for agent(s) {missing}")
         U = self.action_type.controls_batch(self, actions, self.X)
-        return np.clip(U, self._u_low, self._u_high, out=U)
+        return np.minimum(np.maximum(U, self._u_low, out=U), self._u_high, out=U)
 
     def _reset_games(self, mask: np.ndarray) -> None:
         """Start a new episode in the games ``mask`` ``(B,)``: each game's variation drawn from its
