@@ -19,6 +19,7 @@ from typing import Any, Callable, Mapping
 from goop_env.policy import Policy
 
 __all__ = ["Policy", "POLICY_KINDS", "register_kind", "make_policies", "parse_assignments", "others_from",
+           "batched_others_from",
            "kind_options"]
 
 
@@ -125,3 +126,20 @@ def others_from(spec: str, learner: str, **options: Any) -> Callable[[Any], dict
         return make_policies(game, parse_assignments(text, agents), **options)
 
     return build
+
+
+def batched_others_from(spec: str, learner: str, **options: Any) -> Any:
+    """The other agents of a batched learner view (:class:`goop_env.vector.GoopLearnerVecEnv`)
+    from policy names, as :func:`others_from`: one scripted policy for all of them
+    (``"scripted"``, ``"scripted:yield"``) is the batched driver
+    (:class:`agents.scripted.BatchedScriptedDrivers`); anything else runs per game (the slow
+    path, :class:`goop_env.vector.per_env`)."""
+    kind, _, option = spec.partition(":")
+    if "=" not in spec and kind == "scripted":
+        from agents.scripted import batched_scripted, make_scripted
+
+        own = {k: v for k, v in options.items() if v is not None and k in make_scripted.options}
+        return batched_scripted(learner, option or None, **own)
+    from goop_env.vector import per_env
+
+    return per_env(others_from(spec, learner, **options))

@@ -31,7 +31,7 @@ import numpy as np
 from goop_env.actions import control_as_action
 from goop_env.env import measured_state
 
-__all__ = ["ScriptedDriver", "DriverConfig", "make_scripted", "BEHAVIOURS"]
+__all__ = ["ScriptedDriver", "DriverConfig", "make_scripted", "BEHAVIOURS", "BatchedScriptedDrivers", "batched_scripted"]
 
 BEHAVIOURS = ("constant", "lane", "yield")
 

@@ -1,0 +1,183 @@
+"""The batched env is the same game: B copies of GoopEnv and GoopVectorEnv agree on the same seeds
+and actions (observations, rewards, terminations, truncations, infos), under every scenario and
+every observation and action type, across autoresets; bad input is refused as in the single env."""
+
+import numpy as np
+import pytest
+
+from agents.base import batched_others_from, others_from
+from goop_env.env import GoopEnv
+from goop_env.scenarios import SCENARIOS
+from goop_env.vector import GoopLearnerVecEnv, GoopVectorEnv, per_env, sb3_vec_env
+from goop_env.wrappers import SingleAgentEnv
+
+TOL = 1e-12  # relative and absolute (a violation of 5e4 m^2 may differ in its last bit)
+B = 3
+
+
+def _actions(rng, env, action, B):
+    if action == "discrete":
+        return {a: rng.integers(0, 5, B) for a in env.possible_agents}
+    scale = 1.0 if action == "unit" else 6.0  # beyond the control box: clipping, crashes
+    return {a: rng.uniform(-scale, scale, (B, env.model.control_dim)) for a in env.possible_agents}
+
+
+def _assert_same(single, batched, g, what):
+    assert set(single) <= set(batched), what
+    for key, value in single.items():
+        np.testing.assert_allclose(np.asarray(value, float), np.asarray(batched[key][g], float), rtol=TOL, atol=TOL,
+                                   err_msg=f"{what}[{key}] of game {g}")
+
+
+def _play(scenario, observation, action, steps, max_cycles, perturb=True, seed=7):
+    """B single envs (game g reset with seed + g, restarted by hand on the next step as NEXT_STEP
+    does) against the batched env; every output compared."""
+    vec = GoopVectorEnv(scenario, B, perturb=perturb, max_cycles=max_cycles, observation=observation, action=action)
+    singles = [GoopEnv(scenario, perturb=perturb, max_cycles=max_cycles, observation=observation, action=action)
+               for _ in range(B)]
+    obs, infos = vec.reset(seed=seed)
+    for g, env in enumerate(singles):
+        o, i = env.reset(seed=seed + g)
+        for a in env.possible_agents:
+            np.testing.assert_allclose(o[a], obs[a][g], rtol=0, atol=TOL)
+            _assert_same(i[a], infos[a], g, f"reset info {a}")
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(steps):
+        actions = _actions(rng, vec, action, B)
+        obs, rewards, terms, truncs, infos = vec.step(actions)
+        for g, env in enumerate(singles):
+            if not env.agents:  # the batched env restarts it in this step
+                o, i = env.reset()
+                r = {a: 0.0 for a in env.possible_agents}
+                te = tr = {a: False for a in env.possible_agents}
+            else:
+                o, r, te, tr, i = env.step({a: actions[a][g] for a in env.possible_agents})
+                ends += bool(not env.agents)
+            for a in env.possible_agents:
+                np.testing.assert_allclose(o[a], obs[a][g], rtol=0, atol=TOL, err_msg=f"observation {a} game {g}")
+                assert abs(r[a] - rewards[a][g]) <= TOL * max(1.0, abs(r[a]))
+                assert te[a] == terms[a][g] and tr[a] == truncs[a][g]
+                _assert_same(i[a], infos[a], g, f"info {a}")
+    return ends
+
+
+@pytest.mark.parametrize("scenario", sorted(SCENARIOS))
+def test_every_scenario_equals_b_single_envs(scenario):
+    assert _play(scenario, "full", "continuous", steps=45, max_cycles=20) >= B  # episodes end and restart
+
+
+@pytest.mark.parametrize("observation", ["full", "kinematics", "occupancy"])
+@pytest.mark.parametrize("action", ["continuous", "unit", "discrete"])
+def test_every_type_equals_b_single_envs(observation, action):
+    _play("overtake", observation, action, steps=25, max_cycles=10)
+
+
+def test_same_step_autoreset_reports_the_final_step():
+    vec = GoopVectorEnv("highway", 2, max_cycles=3, autoreset_mode="same_step")
+    single = GoopEnv("highway", max_cycles=3)
+    vec.reset(seed=0)
+    single.reset(seed=0)
+    zero = {a: np.zeros((2, 2)) for a in vec.possible_agents}
+    for step in range(3):
+        obs, _, _, truncs, infos = vec.step(zero)
+        o, _, _, tr, i = single.step({a: np.zeros(2) for a in single.possible_agents})
+    assert truncs["ambulance"].all() and tr["ambulance"]
+    info = infos["ambulance"]
+    assert info["_final_obs"].all()
+    np.testing.assert_allclose(info["final_obs"][0], o["ambulance"], atol=TOL)
+    assert info["final_info"]["goal_distance"][0] == pytest.approx(i["ambulance"]["goal_distance"], abs=TOL)
+    reset_obs, _ = single.reset()
+    np.testing.assert_allclose(obs["ambulance"][1], reset_obs["ambulance"], atol=TOL)  # already restarted
+    assert vec.metadata["autoreset_mode"].name == "SAME_STEP"
+
+
+def test_seeding_is_per_game_and_reproducible():
+    vec = GoopVectorEnv("highway", 4, perturb=True)
+    a, _ = vec.reset(seed=11)
+    b, _ = vec.reset(seed=11)
+    np.testing.assert_array_equal(a["car_0"], b["car_0"])
+    assert not np.allclose(a["car_0"][0], a["car_0"][1])  # each game its own variation
+    single = GoopEnv("highway", perturb=True)
+    np.testing.assert_array_equal(single.reset(seed=13)[0]["car_0"], a["car_0"][2])  # game 2: seed 11 + 2
+
+
+@pytest.mark.parametrize("bad, match", [
+    (lambda acts: acts["car_0"].__setitem__((2, 1), np.nan), r"'car_0' in env 2 must be finite"),
+    (lambda acts: acts["ambulance"].__setitem__((1, 0), np.inf), r"'ambulance' in env 1 must be finite"),
+    (lambda acts: acts.__setitem__("car_1", np.zeros((3, 3))), r"'car_1' must have shape \(4, 2\)"),
+    (lambda acts: acts.pop("car_1"), r"missing action\(s\) for agent\(s\) \['car_1'\]"),
+    (lambda acts: acts.__setitem__("nobody", np.zeros((4, 2))), r"unknown agent 'nobody'"),
+])
+def test_bad_input_names_env_and_agent_and_changes_nothing(bad, match):
+    vec = GoopVectorEnv("highway", 4)
+    vec.reset(seed=0)
+    actions = {a: np.zeros((4, 2)) for a in vec.possible_agents}
+    vec.step(actions)
+    X, t = vec.X.copy(), vec.t.copy()
+    bad(actions)
+    with pytest.raises(ValueError, match=match):
+        vec.step(actions)
+    np.testing.assert_array_equal(vec.X, X)
+    np.testing.assert_array_equal(vec.t, t)
+
+
+def test_bad_discrete_row_names_env_and_agent():
+    vec = GoopVectorEnv("highway", 3, action="discrete")
+    vec.reset(seed=0)
+    targets = vec.action_type._lane.copy(), vec.action_type._speed.copy()
+    actions = {a: np.ones(3, dtype=int) for a in vec.possible_agents}
+    actions["car_1"][1] = 7
+    with pytest.raises(ValueError, match=r"'car_1' in env 1 must be an integer in 0..4"):
+        vec.step(actions)
+    np.testing.assert_array_equal(vec.action_type._lane, targets[0])
+    np.testing.assert_array_equal(vec.action_type._speed, targets[1])
+
+
+@pytest.mark.parametrize("behaviour, action", [("yield", "unit"), ("lane", "continuous"), ("yield", "discrete")])
+def test_learner_view_with_batched_drivers_equals_single_agent_envs(behaviour, action):
+    spec = f"scripted:{behaviour}"
+    vec = GoopLearnerVecEnv("highway", "ambulance", batched_others_from(spec, "ambulance"), B, perturb=True,
+                            max_cycles=30, action=action, progress_shaping=0.1)
+    singles = [SingleAgentEnv("highway", "ambulance", others_from(spec, "ambulance"), perturb=True, max_cycles=30,
+                              action=action, progress_shaping=0.1) for _ in range(B)]
+    obs, _ = vec.reset(seed=3)
+    for g, env in enumerate(singles):
+        np.testing.assert_allclose(env.reset(seed=3 + g)[0], obs[g], atol=TOL)
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        act = rng.integers(0, 5, B) if action == "discrete" else rng.uniform(-1, 1, (B, 2)) * (
+            1.0 if action == "unit" else 4.0)
+        obs, rewards, terms, truncs, _ = vec.step(act)
+        for g, env in enumerate(singles):
+            if not env.game.agents:
+                o, r = env.reset()[0], 0.0
+            else:
+                o, r, te, tr, _ = env.step(act[g])
+                assert (te, tr) == (terms[g], truncs[g])
+            np.testing.assert_allclose(o, obs[g], atol=TOL)
+            assert r == pytest.approx(rewards[g], abs=1e-9)
+    assert isinstance(vec.action_space.sample(), np.ndarray)
+
+
+def test_per_env_slow_path_equals_the_batched_drivers():
+    fast = GoopLearnerVecEnv("highway", "ambulance", batched_others_from("scripted:yield", "ambulance"), 2)
+    slow = GoopLearnerVecEnv("highway", "ambulance", per_env(others_from("scripted:yield", "ambulance")), 2)
+    a, b = fast.reset(seed=0)[0], slow.reset(seed=0)[0]
+    for _ in range(20):
+        act = np.full((2, 2), 0.3)
+        a, b = fast.step(act)[0], slow.step(act)[0]
+    np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+def test_ppo_trains_on_the_sb3_vec_env():
+    from stable_baselines3 import PPO
+
+    venv = sb3_vec_env("highway", "ambulance", batched_others_from("scripted:yield", "ambulance"), 8, max_cycles=20)
+    model = PPO("MlpPolicy", venv, n_steps=16, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(total_timesteps=256)
+    venv.seed(0)
+    obs = venv.reset()
+    venv.step_async(np.zeros((8, 2)))
+    obs, rewards, dones, infos = venv.step_wait()
+    assert obs.shape == (8, 18) and rewards.dtype == np.float32 and len(infos) == 8
