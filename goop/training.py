@@ -3,8 +3,10 @@
     goop train --scenario highway --agent ambulance --algo ppo --others scripted:yield \\
         --timesteps 200000 --output-folder models/ --seed 0 --perturb
 
-The learner plays :class:`~goop_env.wrappers.SingleAgentEnv` (unit actions, the environment's
-reward) in ``--n-envs`` copies; observations and rewards are normalised with ``VecNormalize``. An
+The learner plays :class:`~goop_env.wrappers.SingleAgentEnv`'s game (unit actions, the environment's
+reward) in ``--n-envs`` copies, batched in one process by default (``--vec batched``:
+:mod:`goop_env.vector`, the other agents' scripted drivers batched too, other policies per game),
+or as SB3's ``DummyVecEnv``/``SubprocVecEnv`` of single envs (``--vec dummy|subproc``); observations and rewards are normalised with ``VecNormalize``. An
 ``EvalCallback`` runs ``--eval-episodes`` deterministic episodes every ``--eval-freq`` steps on a
 separate environment. Written into ``--output-folder``:
 
@@ -32,7 +34,9 @@ from typing import Any, Callable
 from goop.scenarios import resolve_scenario
 from goop_env.files import atomic_output, atomic_write_text
 
-__all__ = ["TrainConfig", "FLAGS", "train", "command_line"]
+__all__ = ["TrainConfig", "FLAGS", "VECS", "train", "command_line"]
+
+VECS = ("batched", "dummy", "subproc")
 
 
 def _flag(default: Any, text: str, parse: Callable[[str], Any] = str, replay: bool = True) -> Any:
@@ -56,6 +60,9 @@ class TrainConfig:
     seed: int = _flag(0, "seed of the model and the environments", int)
     perturb: bool = _flag(False, "train on Monte Carlo variations of the initial states")
     n_envs: int | None = _flag(None, "parallel environments (None: 4 for ppo, 1 for sac)", int)
+    vec: str = _flag("batched", "how the n_envs copies run: batched (goop_env.vector, one process, array "
+                     "operations; the fastest measured, scripts/bench_learn.py), dummy (SB3 DummyVecEnv) or "
+                     "subproc (SB3 SubprocVecEnv) of single envs")
     eval_freq: int = _flag(10_000, "evaluate every N learner steps (summed over the environments)", int)
     eval_episodes: int = _flag(5, "episodes per evaluation", int)
     progress_shaping: float = _flag(0.0, "potential-based progress shaping per metre towards the goal, "
@@ -121,7 +128,19 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
                                           progress_shaping=shaping, shaping_gamma=config.shaping_gamma))
         return build
 
-    venv = DummyVecEnv([make(config.progress_shaping) for _ in range(n_envs)])
+    if config.vec == "batched":
+        from agents.base import batched_others_from
+        from goop_env.vector import sb3_vec_env
+
+        venv = sb3_vec_env(scenario, config.agent, batched_others_from(config.others, config.agent), n_envs,
+                           perturb=config.perturb, progress_shaping=config.progress_shaping,
+                           shaping_gamma=config.shaping_gamma)
+    elif config.vec == "subproc":
+        from stable_baselines3.common.vec_env import SubprocVecEnv
+
+        venv = SubprocVecEnv([make(config.progress_shaping) for _ in range(n_envs)])
+    else:
+        venv = DummyVecEnv([make(config.progress_shaping) for _ in range(n_envs)])
     venv.seed(config.seed)
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=hyper.get("gamma", 0.99))
     eval_env = DummyVecEnv([make(0.0)])  # evaluated on the environment's reward
@@ -184,6 +203,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         "progress_shaping": config.progress_shaping,
         "shaping_gamma": config.shaping_gamma,
         "n_envs": n_envs,
+        "vec": config.vec,
         "hyperparameters": hyper,
         "observation_space": {"shape": list(probe.observation_space.shape), "dtype": str(probe.observation_space.dtype)},
         "action_space": {"shape": list(probe.action_space.shape), "low": -1.0, "high": 1.0,
@@ -219,6 +239,8 @@ def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
         raise ValueError(f"--progress-shaping must be a finite number >= 0, got {config.progress_shaping!r}")
     if not (0.0 < config.shaping_gamma <= 1.0):
         raise ValueError(f"--shaping-gamma must be in (0, 1], got {config.shaping_gamma!r}")
+    if config.vec not in VECS:
+        raise ValueError(f"--vec must be one of {VECS}, got {config.vec!r}")
     if config.n_envs is not None and config.n_envs < 1:
         raise ValueError(f"--n-envs must be a positive integer, got {config.n_envs!r}")
 

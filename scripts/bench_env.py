@@ -1,8 +1,12 @@
 """Environment speed: parallel-API steps per second of ``goop/Highway-v0`` with random actions,
-next to highway-env's own ``two-way-v0`` (policy and simulation frequency 10 Hz), in one run.
+next to highway-env's own ``two-way-v0`` (policy and simulation frequency 10 Hz), and the batched
+env (:mod:`goop_env.vector`) at B = 1, 64, 256, 1024 games, in one run.
 
     python scripts/bench_env.py            # 20,000 goop steps, 2,000 highway-env steps, 3 repeats
     python scripts/bench_env.py --quick    # a few seconds
+
+For the batched env a "joint step" is one game's step (B per call): its rate is B times the
+calls per second, with pre-drawn random actions (autoreset inside the timed loop).
 
 A "step" is one call of ``step`` (all three agents advance by dt = 0.1 s in goop; the ego
 vehicle and the traffic advance by 0.1 s in highway-env). Random actions are drawn before the
@@ -34,6 +38,22 @@ def goop_rate(steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
+def batched_rate(B: int, joint_steps: int) -> float:
+    from goop_env.vector import GoopVectorEnv
+
+    env = GoopVectorEnv("highway", B)
+    rng = np.random.default_rng(0)
+    low, high = env.model.control_low, env.model.control_high
+    calls = max(joint_steps // B, 20)
+    actions = [{a: rng.uniform(low, high, (B, env.model.control_dim)) for a in env.possible_agents}
+               for _ in range(min(calls, 64))]
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for k in range(calls):
+        env.step(actions[k % len(actions)])
+    return calls * B / (time.perf_counter() - t0)
+
+
 def highway_env_rate(steps: int) -> float:
     import gymnasium as gym
     import highway_env  # noqa: F401  (registers the envs)
@@ -59,11 +79,19 @@ def main(argv: list[str] | None = None) -> int:
     repeats = args.repeats or (2 if args.quick else 3)
     goop = max(goop_rate(goop_steps) for _ in range(repeats))
     he = max(highway_env_rate(he_steps) for _ in range(repeats))
-    print(f"goop/Highway-v0 (3 agents, parallel API): {goop:10,.0f} steps/s")
-    print(f"highway-env two-way-v0 (10 Hz):          {he:10,.0f} steps/s")
-    print(f"ratio goop / highway-env:                {goop / he:10.1f}x")
+    batched = {B: max(batched_rate(B, 50 * goop_steps if B > 1 else goop_steps // 4) for _ in range(repeats))
+               for B in (1, 64, 256, 1024)}
+    print(f"goop/Highway-v0 (3 agents, parallel API): {goop:12,.0f} steps/s")
+    print(f"highway-env two-way-v0 (10 Hz):          {he:12,.0f} steps/s")
+    print(f"ratio goop / highway-env:                {goop / he:12.1f}x")
+    for B, rate in batched.items():
+        print(f"batched goop_env.vector, B = {B:4d}:        {rate:12,.0f} joint steps/s  "
+              f"({rate / goop:6.1f}x the single env, {rate / he:7.0f}x highway-env)")
+    top = batched[1024]
     print(f"targets: >= 20,000 steps/s ({'met' if goop >= 20000 else 'NOT met'}), "
-          f">= 30x highway-env ({'met' if goop / he >= 30 else 'NOT met'})")
+          f">= 30x highway-env ({'met' if goop / he >= 30 else 'NOT met'}); batched at B = 1024: "
+          f">= 1,000,000 joint steps/s ({'met' if top >= 1e6 else 'NOT met'}), "
+          f">= 30x the single env ({'met' if top / goop >= 30 else 'NOT met'})")
     return 0
 
 
