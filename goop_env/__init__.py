@@ -7,7 +7,8 @@
 Submodules: ``goop_env.env``, ``observations`` and ``actions`` (the observation and action
 types), ``scenarios``, ``dynamics``, ``road``, ``preferences``,
 ``rollout`` (the episode loop and its record), ``wrappers`` (learner views), ``files``,
-``policy`` are loaded with the package; ``goop_env.rendering`` (pygame, highway-env) on first
+``policy`` are loaded with the package; ``goop_env.vector`` (the batched env and its learner
+views) on import; ``goop_env.rendering`` (pygame, highway-env) on first
 ``render()`` or import.
 
 Registered IDs (``pettingzoo.make("parallel", ID)``, pettingzoo 1.27 or later; older versions
