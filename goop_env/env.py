@@ -6,6 +6,7 @@ policy of this game of complete information measures."""
 
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping
 
 import numpy as np
@@ -14,7 +15,7 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils import parallel_to_aec
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
-from goop_env.actions import ActionType, make_action
+from goop_env.actions import ActionType, ContinuousAction, make_action
 from goop_env.observations import ObservationType, make_observation
 from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario, get_scenario
@@ -146,6 +147,8 @@ class GoopEnv(ParallelEnv):
         self.state_space = spaces.Box(self._state_low, self._state_high, dtype=np.float32)
         self._K_max = max(p.preference.K for p in players)
         self._low_list, self._high_list = self.model.control_low.tolist(), self.model.control_high.tolist()
+        self._continuous = type(self.action_type) is ContinuousAction  # _validated_actions' fast path
+        self._zero_control = [0.0] * m  # (never mutated: a shared row)
         self._rng = np.random.default_rng()
         self._renderer = None
         self.overlays: dict[str, dict[str, np.ndarray]] = {}
@@ -197,21 +200,21 @@ class GoopEnv(ParallelEnv):
         any_crash = any(crashed)
         truncate = self.t >= self.T_g
         rewards, infos, violations = {}, {}, {}
+        constants = self._constants
         for a in self.agents:
-            i = self._index[a]
-            pref = self._prefs[a]
-            v = pref.stage_violations(self._contexts[a], xs[i], us[i])
+            i, pref, ctx, pad = constants[a]
+            x = xs[i]
+            v = pref.stage_violations(ctx, x, us[i])
             reward = pref.reward(v)
             if crashed[i]:
                 reward -= crash_penalty(pref.K, self.T_g, self.t)
             rewards[a] = reward
-            pad = self._pads[a]
             if pad:  # one array: violations is a view of its first K entries
                 padded = np.array(v + pad)
-                violations[a] = padded[: len(v)]
+                violations[a] = vs = padded[: len(v)]
             else:
-                violations[a] = padded = np.array(v)
-            infos[a] = self._info(a, xs[i], violations[a], collided[i], rows[i], off_limits[i], padded)
+                violations[a] = vs = padded = np.array(v)
+            infos[a] = self._info(a, x, vs, collided[i], rows[i], off_limits[i], padded)
         self.last_violations = violations
         observations = self._observations()
         terminations = {a: any_crash for a in self.agents}
@@ -281,12 +284,34 @@ class GoopEnv(ParallelEnv):
         self._pads = {a: [0.0] * (self._K_max - K) for a, K in self._K.items()}  # violations_padded's zeros
         self._goal_list = [p.goal for p in scenario.players]
         self._goal_tol = {p.name: p.preference.goal_tolerance for p in scenario.players}
+        # per agent, what the step reads: (index, preference, context, violations_padded's zeros)
+        self._constants = {a: (self._index[a], self._prefs[a], self._contexts[a], self._pads[a]) for a in self._prefs}
 
     def _check_known(self, agent: Any) -> None:
         if agent not in self._index:
             raise ValueError(f"unknown agent {agent!r}; expected one of {self.possible_agents}")
 
-    def _validated_actions(self, actions: Mapping[str, Any]) -> np.ndarray:
+    def _validated_actions(self, actions: Mapping[str, Any]) -> list[list[float]]:
+        """The clipped controls ``(N, m)`` (lists of floats, zeros for agents without an action) of
+        ``actions``, every agent and action validated first (a ``ValueError``)."""
+        if self._continuous and type(actions) is dict and len(actions) == len(self.agents) \
+                and actions.keys() == set(self.agents):
+            # the fast path: the continuous type's controls are the actions; float arrays of shape (m,)
+            us = [self._zero_control] * self._N
+            low, high, index, shape, isfinite = self._low_list, self._high_list, self._index, (self._m,), math.isfinite
+            for agent, action in actions.items():
+                if type(action) is not np.ndarray or action.shape != shape or action.dtype.kind != "f":
+                    break  # anything else: the general path
+                u = action.tolist()
+                for v in u:
+                    if not isfinite(v):
+                        break
+                else:
+                    us[index[agent]] = [hi if v > hi else lo if v < lo else v for v, lo, hi in zip(u, low, high)]
+                    continue
+                break  # a value that is not finite: the general path raises
+            else:
+                return us
         if not isinstance(actions, Mapping):
             raise ValueError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
         for agent in actions:

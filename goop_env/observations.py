@@ -107,7 +107,7 @@ class FullObservation(ObservationType):
         high = np.concatenate([np.tile(np.append(v_high, 1.0), N), np.tile(goal_high, N), [env.T_g * env.dt]])
         self._low, self._high = low.astype(np.float32), high.astype(np.float32)
         self._N, self._n, self._roles, self._goals = N, n, np.asarray(env.roles), goals.ravel()
-        self._buffers: dict[int, np.ndarray] = {}  # per batch size, the flat buffer with roles and goals
+        self._buffers: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # per batch size, the flat buffer and its states view
         # per agent, the indices that lay the flat buffer out as that agent's observation (ego first)
         self._layout = np.array([
             np.concatenate([np.arange(j * n1, (j + 1) * n1) for j in [i] + [j for j in range(N) if j != i]]
@@ -118,16 +118,32 @@ class FullObservation(ObservationType):
         return spaces.Box(self._low[layout], self._high[layout], dtype=np.float32)
 
     def observe_batch(self, env: Any, X: np.ndarray, t: np.ndarray) -> np.ndarray:
-        B, N, n = X.shape[2], self._N, self._n
-        flat = self._buffers.get(B)
-        if flat is None:
-            flat = self._buffers[B] = np.zeros((B, N * (n + 1) + 2 * N + 1), dtype=np.float32)
-            flat[:, : N * (n + 1)].reshape(B, N, n + 1)[:, :, -1] = self._roles
-            flat[:, N * (n + 1): -1] = self._goals
-        flat[:, : N * (n + 1)].reshape(B, N, n + 1)[:, :, :n] = X.transpose(2, 1, 0)
-        flat[:, -1] = t * env.dt
-        self._clipped(flat)  # (goals and roles are inside their bounds: clipping keeps them)
+        flat = self._filled(X.transpose(2, 1, 0), t * env.dt)
         return np.take(flat, self._layout, axis=1)
+
+    def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
+        # the batch of one game (observe_batch's computation, without its (n, N, B) view)
+        out = self._filled(env.x[None], env.t * env.dt)[0].take(self._layout)
+        index = env.agent_index
+        return {a: out[index[a]] for a in (env.agents if agents is None else agents)}
+
+    def _filled(self, states: np.ndarray, time: Any) -> np.ndarray:
+        """The flat buffers ``(B, N * (n + 1) + 2 * N + 1)`` of B games with the vehicles'
+        states ``states`` ``(B, N, n)`` and the times ``time`` [s] (``(B,)`` or a float), clipped
+        into the bounds (:meth:`_clipped`)."""
+        B = states.shape[0]
+        buffers = self._buffers.get(B)
+        if buffers is None:
+            N, n = self._N, self._n
+            flat = np.zeros((B, N * (n + 1) + 2 * N + 1), dtype=np.float32)
+            vehicles = flat[:, : N * (n + 1)].reshape(B, N, n + 1)
+            vehicles[:, :, -1] = self._roles
+            flat[:, N * (n + 1): -1] = self._goals
+            buffers = self._buffers[B] = (flat, vehicles[:, :, :n])
+        flat, vehicles = buffers
+        vehicles[...] = states
+        flat[:, -1] = time
+        return self._clipped(flat)  # (goals and roles are inside their bounds: clipping keeps them)
 
 
 class KinematicsObservation(ObservationType):

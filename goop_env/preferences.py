@@ -209,6 +209,8 @@ class Preference:
         names = [o.name for o in self.objectives]
         if len(set(names)) != len(names):
             raise ValueError(f"a preference lists an objective twice: {names}")
+        K = len(self.objectives)  # per level, the reward's weight 2^(K-k) and scale c_k
+        object.__setattr__(self, "_weights", tuple((1 << (K - 1 - k), o.scale) for k, o in enumerate(self.objectives)))
 
     @classmethod
     def of(cls, *items: str | Objective | Mapping[str, Any]) -> "Preference":
@@ -264,15 +266,18 @@ class Preference:
 
         ``violations`` may also be K arrays ``(B,)`` (or an array ``(K, B)``) of B stages: then
         the B rewards ``(B,)``, term by term the same arithmetic."""
-        K = len(self.objectives)
         total = 0.0
-        for k, (obj, v) in enumerate(zip(self.objectives, violations)):
-            if isinstance(v, np.ndarray):  # B stages at once: a zero violation's term is exactly 0.0
+        for (weight, scale), v in zip(self._weights, violations):
+            if type(v) is float:  # one stage
+                if v > 0.0:
+                    h = math.sqrt(v)
+                    total += weight * h / (h + scale)
+            elif isinstance(v, np.ndarray):  # B stages at once: a zero violation's term is exactly 0.0
                 h = np.sqrt(v)
-                total = total + (1 << (K - 1 - k)) * h / (h + obj.scale)
+                total = total + weight * h / (h + scale)
             elif v > 0.0:
                 h = math.sqrt(v)
-                total += (1 << (K - 1 - k)) * h / (h + obj.scale)
+                total += weight * h / (h + scale)
         return -total
 
     def to_list(self) -> list[dict[str, Any]]:
@@ -284,7 +289,10 @@ def stage_violation(residuals: list[Any]) -> Any:
     ``(B,)`` of B stages (an array ``(B,)``, summed in the same order)."""
     total = 0.0
     for r in residuals:
-        if isinstance(r, np.ndarray):
+        if type(r) is float:  # one stage
+            if r > 0.0:
+                total += r * r
+        elif isinstance(r, np.ndarray):
             p = np.maximum(r, 0.0)
             total = total + p * p
         elif r > 0.0:
