@@ -195,7 +195,8 @@ class GoopEnv(ParallelEnv):
         self.t += 1
         collided = colliding(xs, self.scenario.collision_radius, self.scenario.collision_width)
         road = self.road
-        off_limits = [not road.within_limits(x[1]) for x in xs]  # the centre left the drivable area
+        within = road.within_limits
+        off_limits = [not within(x[1]) for x in xs]  # the centre left the drivable area
         crashed = [c or o for c, o in zip(collided, off_limits)]
         any_crash = any(crashed)
         truncate = self.t >= self.T_g
@@ -216,9 +217,9 @@ class GoopEnv(ParallelEnv):
                 violations[a] = vs = padded = np.array(v)
             infos[a] = self._info(a, x, vs, collided[i], rows[i], off_limits[i], padded)
         self.last_violations = violations
-        observations = self._observations()
-        terminations = {a: any_crash for a in self.agents}
-        truncations = {a: truncate for a in self.agents}
+        observations = self.observation_type.observe_all(self)  # (self._observations())
+        terminations = dict.fromkeys(self.agents, any_crash)
+        truncations = dict.fromkeys(self.agents, truncate)
         if any_crash or truncate:
             self.agents = []
         if self.render_mode == "human":
@@ -271,6 +272,8 @@ class GoopEnv(ParallelEnv):
     # -- helpers ----------------------------------------------------------------------------
 
     def _set_scenario(self, scenario: Scenario) -> None:
+        if scenario is self.__dict__.get("scenario") and hasattr(self, "_constants"):
+            return  # the same scenario (frozen): the same per-player constants
         self.scenario = scenario
         self._contexts = scenario.contexts(self.model, self.road)
         # per player, the components its clip_bounds bound: (index, low, high), the step's fast path
@@ -286,6 +289,7 @@ class GoopEnv(ParallelEnv):
         self._goal_tol = {p.name: p.preference.goal_tolerance for p in scenario.players}
         # per agent, what the step reads: (index, preference, context, violations_padded's zeros)
         self._constants = {a: (self._index[a], self._prefs[a], self._contexts[a], self._pads[a]) for a in self._prefs}
+        self._info_constants = {a: (self._goal_list[self._index[a]], self._goal_tol[a], self._pads[a]) for a in self._prefs}
 
     def _check_known(self, agent: Any) -> None:
         if agent not in self._index:
@@ -335,18 +339,19 @@ class GoopEnv(ParallelEnv):
         """The info of one agent at state ``x``; ``previous`` is its state before the step, so
         that a vehicle passing through its goal between two samples counts as reaching it."""
         px, py = x[0], x[1]
-        distance, reached = goal_test(None if previous is None else previous[:2], (px, py),
-                                      self._goal_list[self._index[agent]], self._goal_tol[agent])
+        goal, tolerance, pad = self._info_constants[agent]
+        distance, reached = goal_test(None if previous is None else (previous[0], previous[1]), (px, py), goal, tolerance)
         if padded is None:
-            padded = np.append(violations, self._pads[agent])
+            padded = np.append(violations, pad)
+        road = self.road
         return {
             "violations": violations,
             "violations_padded": padded,
             "collision": collision,
             "goal_distance": distance,
             "goal_reached": reached,
-            "lane": self.road.lane_at(px, py),
-            "on_road": self.road.on_road(py),
+            "lane": road.lane_at(px, py),
+            "on_road": road.on_road(py),
             "off_limits": off_limits,
         }
 

@@ -107,7 +107,7 @@ class FullObservation(ObservationType):
         high = np.concatenate([np.tile(np.append(v_high, 1.0), N), np.tile(goal_high, N), [env.T_g * env.dt]])
         self._low, self._high = low.astype(np.float32), high.astype(np.float32)
         self._N, self._n, self._roles, self._goals = N, n, np.asarray(env.roles), goals.ravel()
-        self._buffers: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # per batch size, the flat buffer and its states view
+        self._buffers: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}  # per batch shape, the flat buffer and its states view
         # per agent, the indices that lay the flat buffer out as that agent's observation (ego first)
         self._layout = np.array([
             np.concatenate([np.arange(j * n1, (j + 1) * n1) for j in [i] + [j for j in range(N) if j != i]]
@@ -122,27 +122,30 @@ class FullObservation(ObservationType):
         return np.take(flat, self._layout, axis=1)
 
     def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
-        # the batch of one game (observe_batch's computation, without its (n, N, B) view)
-        out = self._filled(env.x[None], env.t * env.dt)[0].take(self._layout)
+        # the batch of one game: observe_batch's computation on one flat buffer (no (n, N, B) view)
+        out = self._filled(env.x, env.t * env.dt).take(self._layout)
+        agents = env.agents if agents is None else agents
+        if agents == env.possible_agents:  # (every agent alive: the rows in order)
+            return dict(zip(agents, out))
         index = env.agent_index
-        return {a: out[index[a]] for a in (env.agents if agents is None else agents)}
+        return {a: out[index[a]] for a in agents}
 
     def _filled(self, states: np.ndarray, time: Any) -> np.ndarray:
-        """The flat buffers ``(B, N * (n + 1) + 2 * N + 1)`` of B games with the vehicles'
-        states ``states`` ``(B, N, n)`` and the times ``time`` [s] (``(B,)`` or a float), clipped
-        into the bounds (:meth:`_clipped`)."""
-        B = states.shape[0]
-        buffers = self._buffers.get(B)
+        """The flat buffer ``(*B, N * (n + 1) + 2 * N + 1)`` with the vehicles' states ``states``
+        ``(*B, N, n)`` (B games, or one without the batch axis) and the times ``time`` [s]
+        (``(*B,)``), clipped into the bounds (:meth:`_clipped`)."""
+        batch = states.shape[:-2]
+        buffers = self._buffers.get(batch)
         if buffers is None:
             N, n = self._N, self._n
-            flat = np.zeros((B, N * (n + 1) + 2 * N + 1), dtype=np.float32)
-            vehicles = flat[:, : N * (n + 1)].reshape(B, N, n + 1)
-            vehicles[:, :, -1] = self._roles
-            flat[:, N * (n + 1): -1] = self._goals
-            buffers = self._buffers[B] = (flat, vehicles[:, :, :n])
+            flat = np.zeros(batch + (N * (n + 1) + 2 * N + 1,), dtype=np.float32)
+            vehicles = flat[..., : N * (n + 1)].reshape(batch + (N, n + 1))
+            vehicles[..., -1] = self._roles
+            flat[..., N * (n + 1): -1] = self._goals
+            buffers = self._buffers[batch] = (flat, vehicles[..., :n])
         flat, vehicles = buffers
         vehicles[...] = states
-        flat[:, -1] = time
+        flat[..., -1] = time
         return self._clipped(flat)  # (goals and roles are inside their bounds: clipping keeps them)
 
 

@@ -241,7 +241,7 @@ class Preference:
     def stage_violations(self, ctx: Context, x: Any, u: Any) -> list[Any]:
         """Per-level violation of one stage, numeric: a list of K floats, or of K arrays ``(B,)``
         when ``x`` ``(n, B)`` and ``u`` ``(m, B)`` hold B stages (the batched environment)."""
-        return [stage_violation(o.residuals(ctx, x, u)) for o in self.objectives]
+        return [stage_violation(o._residuals(ctx, x, u)) for o in self.objectives]  # (o.residuals, one call less)
 
     @property
     def goal_tolerance(self) -> float:
