@@ -77,9 +77,7 @@ class ObservationType:
         """``values`` (``float32``, laid out as the type's ``_low``/``_high``) clipped into the
         bounds in place: the last safety net (module docstring; a test turns it off to hold that
         it never acts within an episode)."""
-        np.minimum(values, self._high, out=values)
-        np.maximum(values, self._low, out=values)
-        return values
+        return values.clip(self._low, self._high, out=values)  # (one call: cheaper than minimum and maximum)
 
 
 class FullObservation(ObservationType):
