@@ -298,13 +298,15 @@ class GoopEnv(ParallelEnv):
     def _validated_actions(self, actions: Mapping[str, Any]) -> list[list[float]]:
         """The clipped controls ``(N, m)`` (lists of floats, zeros for agents without an action) of
         ``actions``, every agent and action validated first (a ``ValueError``)."""
-        if self._continuous and type(actions) is dict and len(actions) == len(self.agents) \
-                and actions.keys() == set(self.agents):
+        live = self.agents
+        if self._continuous and type(actions) is dict and len(actions) == len(live):
             # the fast path: the continuous type's controls are the actions; float arrays of shape (m,)
+            # for every live agent (as many distinct keys as live agents, each live)
             us = [self._zero_control] * self._N
             low, high, index, shape, isfinite = self._low_list, self._high_list, self._index, (self._m,), math.isfinite
             for agent, action in actions.items():
-                if type(action) is not np.ndarray or action.shape != shape or action.dtype.kind != "f":
+                if agent not in live or type(action) is not np.ndarray or action.shape != shape \
+                        or action.dtype.kind != "f":
                     break  # anything else: the general path
                 u = action.tolist()
                 for v in u:

@@ -356,7 +356,7 @@ def goal_test(previous: Any, current: Any, goal: tuple[Any, Any], tolerance: Any
     sx, sy = px - qx, py - qy
     length2 = sx * sx + sy * sy
     dot = (gx - qx) * sx + (gy - qy) * sy
-    if isinstance(length2, np.ndarray):
+    if type(length2) is not float and isinstance(length2, np.ndarray):
         moving = length2 > 0.0
         f = np.minimum(np.maximum(dot / np.where(moving, length2, 1.0), 0.0), 1.0)
         passed = np.where(moving, ((qx + f * sx - gx) ** 2 + (qy + f * sy - gy) ** 2) ** 0.5, distance)

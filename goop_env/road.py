@@ -147,7 +147,7 @@ class Road:
     def lane_at(self, px: Any, py: Any) -> Any:
         """Index of the lane whose centre is nearest to ``(px, py)`` (numeric; ties to the lower
         index); on arrays, an integer array of their shape."""
-        if isinstance(py, np.ndarray):  # the same scan, elementwise
+        if type(py) is not float and isinstance(py, np.ndarray):  # the same scan, elementwise
             best, best_d = np.zeros(py.shape, dtype=np.int64), np.full(py.shape, math.inf)
             for i, c in enumerate(self._centres):
                 d = np.abs(py - c)
