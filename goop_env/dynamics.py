@@ -149,11 +149,23 @@ class _Semantics:
         clipped to their bounds (also returned), exactly as the environment steps a vehicle:
         ``clip_state(step(x, clip_control(u)), bounds)``."""
         U = self.clip_control(U)
-        X = np.empty((U.shape[0] + 1, self.state_dim))
-        X[0] = x0
-        for t in range(U.shape[0]):
-            X[t + 1] = self.clip_state(np.asarray(self.step(X[t], U[t]), dtype=float), bounds)
-        return X, U
+        # on lists of floats (the environment's fast path): the same floating-point operations,
+        # without an array per step
+        low, high = (self.state_low, self.state_high) if bounds is None else bounds
+        low, high = np.asarray(low, float).tolist(), np.asarray(high, float).tolist()
+        n = self.state_dim
+        x = np.asarray(x0, dtype=float).reshape(n).tolist()
+        rows = [x]
+        for u in U.tolist():
+            y = self.step(x, u)
+            x = [float(v) for v in y]
+            for i in range(n):
+                if x[i] < low[i]:
+                    x[i] = low[i]
+                elif x[i] > high[i]:
+                    x[i] = high[i]
+            rows.append(x)
+        return np.array(rows, dtype=float).reshape(U.shape[0] + 1, n), U
 
 
 @dataclass(frozen=True)

@@ -45,7 +45,8 @@ class IBRResult:
     iterations), ``status`` and ``values`` (of the last response), ``feasible`` (of the last
     response; False means it kept its prediction), ``skipped`` (levels skipped, summed over
     iterations). ``iterations`` run, ``converged`` (change < epsilon), ``change``, ``l1_next``,
-    ``time`` the wall time of the stage [s] (without the extra iteration)."""
+    ``time`` the wall time of the stage [s] (without the extra iteration); ``predicted`` every
+    player's predicted states ``(T + 1, n)`` (the predicted controls rolled out), before IBR."""
 
     X: dict[str, np.ndarray]
     U: dict[str, np.ndarray]
@@ -60,6 +61,7 @@ class IBRResult:
     feasible: dict[str, bool] = field(default_factory=dict)
     skipped: dict[str, list[int]] = field(default_factory=dict)
     least_violation: dict[str, bool] = field(default_factory=dict)
+    predicted: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 class LexIBR:
@@ -142,6 +144,7 @@ class LexIBR:
         X, U = {}, {}
         for i, a in enumerate(self.agents):
             X[a], U[a] = self.model.roll_out(x0[i], U_pred[a], self._clip_bounds[a])
+        predicted = dict(X)
         index = {a: i for i, a in enumerate(self.agents)}
         level_times = {a: [0.0] * r.K for a, r in self.responders.items()}
         skipped = {a: [0] * r.K for a, r in self.responders.items()}
@@ -171,7 +174,8 @@ class LexIBR:
         return IBRResult(
             X, U, iterations, converged, float(change), l1_next, elapsed, level_times,
             {a: br.status for a, br in last.items()}, {a: br.values for a, br in last.items()},
-            {a: br.feasible for a, br in last.items()}, skipped, {a: br.least_violation for a, br in last.items()})
+            {a: br.feasible for a, br in last.items()}, skipped, {a: br.least_violation for a, br in last.items()},
+            predicted)
 
     def _iterate(self, x0: np.ndarray, index: dict[str, int], X: dict, U: dict) -> dict[str, BestResponse]:
         """One IBR iteration, updating ``X``/``U`` in place for the planned players whose

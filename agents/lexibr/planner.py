@@ -134,8 +134,7 @@ class LexIBRPlanner(RecedingHorizonPlanner):
             else:
                 failed.append(a)
         planned = [a for a in self.controlled if a not in failed]
-        predictions = {a: self.model.roll_out(x0[self._index[a]], U_pred[a], self.clip_bounds[a])[0][:, :2].tolist()
-                       for a in self.agents}
+        predictions = {a: result.predicted[a][:, :2].tolist() for a in self.agents}  # rolled out in IBR
         return StagePlan(
             X={a: result.X[a] for a in planned}, U={a: result.U[a] for a in planned}, failed=failed, notes=notes,
             predictions=predictions,
