@@ -157,8 +157,7 @@ class _Semantics:
         x = np.asarray(x0, dtype=float).reshape(n).tolist()
         rows = [x]
         for u in U.tolist():
-            y = self.step(x, u)
-            x = [float(v) for v in y]
+            x = self.step(x, u)  # a new list (of floats, or numpy float64 scalars: the same values)
             for i in range(n):
                 if x[i] < low[i]:
                     x[i] = low[i]

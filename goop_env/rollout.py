@@ -11,6 +11,7 @@ statistics the policies expose (``stats()``) and, per step, the trajectories the
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -184,6 +185,15 @@ def _collect_overlays(policies: Mapping[str, Any]) -> dict[str, dict[str, list]]
 
 
 def _jsonable(value: Any) -> Any:
+    kind = type(value)  # the common exact types first (an isinstance against an ABC is slow)
+    if kind is dict:
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if kind is list or kind is tuple:
+        return [_jsonable(v) for v in value]
+    if kind is str or kind is int or kind is bool or value is None:
+        return value
+    if kind is float:
+        return value if math.isfinite(value) else (None if math.isnan(value) else (1e308 if value > 0 else -1e308))
     if isinstance(value, Mapping):
         return {str(k): _jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

@@ -234,12 +234,14 @@ class LexicographicBestResponse:
         return collision_residual((X[None, 1:, 0], X[None, 1:, 1]), (others[..., 0], others[..., 1]),
                                   self.pieces.radius, self.pieces.width)
 
-    def respond(self, x0: np.ndarray, others: np.ndarray, U_guess: np.ndarray) -> BestResponse:
+    def respond(self, x0: np.ndarray, others: np.ndarray, U_guess: np.ndarray,
+                X_guess: np.ndarray | None = None) -> BestResponse:
         """Best response from the measured state ``x0`` ``(n,)`` to the others' positions
         ``others`` ``(n_others, T, 2)`` [m] at steps ``1 .. T``, starting from the controls
-        ``U_guess`` ``(T, m)`` (rolled out from ``x0``)."""
+        ``U_guess`` ``(T, m)`` (rolled out from ``x0``). ``X_guess``: their roll-out from ``x0``
+        (``model.roll_out(x0, U_guess, clip bounds)``), if the caller has it: not recomputed."""
         others = np.asarray(others, float)
-        current = self._plan(x0, U_guess, others)
+        current = self._plan(x0, U_guess, others, X_guess)
         outcomes: list[LevelOutcome] = []
         restorable = self.safety is not None  # feasibility is restored once at most
         for k in range(self.K):
@@ -319,9 +321,13 @@ class LexicographicBestResponse:
         outcome.restored = safety.status
         return outcome, plan
 
-    def _plan(self, x0: np.ndarray, U: np.ndarray, others: np.ndarray) -> _Plan:
-        """The trajectory of the controls ``U`` re-rolled from ``x0``, evaluated (see :meth:`evaluate`)."""
-        X, U = self.model.roll_out(x0, U, self._clip_bounds)
+    def _plan(self, x0: np.ndarray, U: np.ndarray, others: np.ndarray, X: np.ndarray | None = None) -> _Plan:
+        """The trajectory of the controls ``U`` re-rolled from ``x0`` (``X``: that roll-out, if
+        known), evaluated (see :meth:`evaluate`)."""
+        if X is None:
+            X, U = self.model.roll_out(x0, U, self._clip_bounds)
+        else:
+            U = self.model.clip_control(U)
         values, collision, residuals = self.evaluate(X, U, others)
         return _Plan(X, U, values, collision, residuals)
 

@@ -180,11 +180,13 @@ class LexIBR:
     def _iterate(self, x0: np.ndarray, index: dict[str, int], X: dict, U: dict) -> dict[str, BestResponse]:
         """One IBR iteration, updating ``X``/``U`` in place for the planned players whose
         response is feasible or, failing that, the least-colliding trajectory of its safety
-        problem (so that the players after it see it); otherwise a player keeps its trajectory."""
+        problem (so that the players after it see it); otherwise a player keeps its trajectory.
+        Every ``X[a]`` is the roll-out of ``U[a]`` from ``x0`` (the prediction's, or a response's,
+        which are re-rolled), passed on so that a response does not roll it out again."""
         responses: dict[str, BestResponse] = {}
         if self.parallel:
             snapshot = dict(X)
-            jobs = {a: (x0[index[a]], self.others_positions(snapshot, a), U[a]) for a in self.order}
+            jobs = {a: (x0[index[a]], self.others_positions(snapshot, a), U[a], X[a]) for a in self.order}
             if self._pool is not None:
                 futures = {a: self._pool.submit(self.responders[a].respond, *args) for a, args in jobs.items()}
                 responses = {a: f.result() for a, f in futures.items()}
@@ -195,7 +197,7 @@ class LexIBR:
                     X[a], U[a] = br.X, br.U
             return responses
         for a in self.order:
-            br = self.responders[a].respond(x0[index[a]], self.others_positions(X, a), U[a])
+            br = self.responders[a].respond(x0[index[a]], self.others_positions(X, a), U[a], X[a])
             responses[a] = br
             if br.feasible or br.least_violation:
                 X[a], U[a] = br.X, br.U
