@@ -41,10 +41,10 @@ def criteria(record: Any) -> dict[str, bool]:
     lane = {p.name: p.lane for p in scenario.players}
     offset = {a: np.abs(y[a] - road.lane_centre(lane[a])) for a in idx}
     half = {a: float(road.widths[lane[a]]) / 2 for a in idx}
-    on_road = {a: bool(np.all((y[a] >= road.y_min) & (y[a] <= road.y_max))) for a in idx}
+    on_road = {a: bool(np.all(road.on_road(y[a]))) for a in idx}
     no_collision = not any(record.collision.values())
     within_limits = not any((record.off_limits or {}).values()) and all(
-        bool(np.all((y[a] >= road.limit_low) & (y[a] <= road.limit_high))) for a in idx)
+        bool(np.all(road.within_limits(y[a]))) for a in idx)
     passed = x_end["ambulance"] > x_end["car_0"]
     name = record.scenario.get("name", scenario.name)
     if name.startswith("highway"):

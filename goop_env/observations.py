@@ -286,7 +286,7 @@ class OccupancyObservation(ObservationType):
         grid[game, ego, 2, r, c] = d[ego, 0] * vel[game, other, 1] / self._V
         grid[game, ego, 3, r, c] = env.roles[other]
         world_y = pos[..., 1:2] + d * self._lane_left  # (B, ego, H): each row's centre in world y
-        drivable = (world_y >= env.road.limit_low) & (world_y <= env.road.limit_high)
+        drivable = env.road.within_limits(world_y)
         grid[:, :, 4] = drivable[..., None]
         goal = (env.goals - pos) * d
         g_col = np.clip(np.floor((goal[..., 0] - self.x_range[0]) / self.cell[0]), 0, self.W - 1).astype(int)
