@@ -42,7 +42,11 @@ from typing import Any, Mapping, Sequence
 
 from goop.results import ResultsCSV
 
-__all__ = ["Team", "parse_teams", "evaluate", "summarize", "scorecard", "summary_csv"]
+__all__ = ["Team", "parse_teams", "evaluate", "summarize", "scorecard", "summary_csv", "HELD_OUT_SEED"]
+
+HELD_OUT_SEED = 10_000
+"""First seed of the held-out Monte Carlo variations: training seeds stay below it; ``goop train``'s
+final evaluation and the published ``goop evaluate`` tables use seeds ``HELD_OUT_SEED, HELD_OUT_SEED + 1, ...``."""
 
 RTOL, ATOL = 0.01, 1e-6  # tie tolerance of the lexicographic scorecard
 _TEAM_NAME = re.compile(r"^[A-Za-z0-9_.+-]+$")
