@@ -132,14 +132,24 @@ def batched_others_from(spec: str, learner: str, **options: Any) -> Any:
     """The other agents of a batched learner view (:class:`goop_env.vector.GoopLearnerVecEnv`)
     from policy names, as :func:`others_from`: one scripted policy for all of them
     (``"scripted"``, ``"scripted:yield"``) is the batched driver
-    (:class:`agents.scripted.BatchedScriptedDrivers`); anything else runs per game (the slow
+    (:class:`agents.scripted.BatchedScriptedDrivers`), scripted assignments
+    (``"car_0=scripted:yield,car_1=scripted:lane"``) a team of them
+    (:class:`agents.scripted.BatchedScriptedTeam`); anything else runs per game (the slow
     path, :class:`goop_env.vector.per_env`)."""
     kind, _, option = spec.partition(":")
-    if "=" not in spec and kind == "scripted":
+    text = spec if "=" in spec else f"all={spec}"
+    kinds = {item.partition("=")[2].strip().partition(":")[0] for item in text.split(",") if item.strip()}
+    if kinds == {"scripted"}:
         from agents.scripted import batched_scripted, make_scripted
 
         own = {k: v for k, v in options.items() if v is not None and k in make_scripted.options}
-        return batched_scripted(learner, option or None, **own)
+        if "=" not in spec:
+            return batched_scripted(learner, option or None, **own)
+
+        def behaviours(others: list[str]) -> dict[str, str | None]:
+            return {a: p.partition(":")[2] or None for a, p in parse_assignments(text, others).items()}
+
+        return batched_scripted(learner, behaviours=behaviours, **own)
     from goop_env.vector import per_env
 
     return per_env(others_from(spec, learner, **options))

@@ -31,7 +31,8 @@ import numpy as np
 from goop_env.actions import control_as_action
 from goop_env.env import measured_state
 
-__all__ = ["ScriptedDriver", "DriverConfig", "make_scripted", "BEHAVIOURS", "BatchedScriptedDrivers", "batched_scripted"]
+__all__ = ["ScriptedDriver", "DriverConfig", "make_scripted", "BEHAVIOURS", "BatchedScriptedDrivers", "BatchedScriptedTeam",
+           "batched_scripted"]
 
 BEHAVIOURS = ("constant", "lane", "yield")
 
@@ -240,14 +241,41 @@ class BatchedScriptedDrivers:
         return gap, lead_speed
 
 
-def batched_scripted(learner: str, option: str | None = None, **options: Any) -> Any:
+class BatchedScriptedTeam:
+    """Several :class:`BatchedScriptedDrivers` (one per behaviour) as one batched ``others``:
+    ``team(game)`` merges their actions, ``reset(mask)`` resets each. Built by
+    :func:`batched_scripted` from per-agent behaviours (``car_0=scripted:yield,car_1=scripted:lane``)."""
+
+    def __init__(self, game: Any, behaviours: dict[str, str | None], config: DriverConfig = DriverConfig()):
+        groups: dict[str, list[str]] = {}
+        for agent, behaviour in behaviours.items():
+            groups.setdefault(behaviour or "lane", []).append(agent)
+        self.drivers = [BatchedScriptedDrivers(game, agents, behaviour, config) for behaviour, agents in groups.items()]
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        for drivers in self.drivers:
+            drivers.reset(mask)
+
+    def __call__(self, game: Any) -> dict[str, Any]:
+        actions: dict[str, Any] = {}
+        for drivers in self.drivers:
+            actions.update(drivers(game))
+        return actions
+
+
+def batched_scripted(learner: str, option: str | None = None, *, behaviours: Any = None, **options: Any) -> Any:
     """A builder ``game -> BatchedScriptedDrivers`` of every agent but ``learner`` with behaviour
-    ``option`` (default ``lane``) and :class:`DriverConfig` fields ``options``: what
+    ``option`` (default ``lane``), or, with ``behaviours`` (a callable ``others -> {agent:
+    behaviour}``), a :class:`BatchedScriptedTeam` of per-agent behaviours, with the
+    :class:`DriverConfig` fields ``options``: what
     :class:`~goop_env.vector.GoopLearnerVecEnv` takes as ``others``."""
     config = DriverConfig(**options)
 
-    def build(game: Any) -> BatchedScriptedDrivers:
-        return BatchedScriptedDrivers(game, [a for a in game.possible_agents if a != learner], option or "lane", config)
+    def build(game: Any) -> BatchedScriptedDrivers | BatchedScriptedTeam:
+        others = [a for a in game.possible_agents if a != learner]
+        if behaviours is not None:
+            return BatchedScriptedTeam(game, dict(behaviours(others)), config)
+        return BatchedScriptedDrivers(game, others, option or "lane", config)
 
     build.batched_builder = True
     return build

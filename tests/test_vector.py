@@ -134,9 +134,10 @@ def test_bad_discrete_row_names_env_and_agent():
     np.testing.assert_array_equal(vec.action_type._speed, targets[1])
 
 
-@pytest.mark.parametrize("behaviour, action", [("yield", "unit"), ("lane", "continuous"), ("yield", "discrete")])
-def test_learner_view_with_batched_drivers_equals_single_agent_envs(behaviour, action):
-    spec = f"scripted:{behaviour}"
+@pytest.mark.parametrize("spec, action", [("scripted:yield", "unit"), ("scripted:lane", "continuous"),
+                                          ("scripted:yield", "discrete"),
+                                          ("car_0=scripted:yield,car_1=scripted:lane", "unit")])
+def test_learner_view_with_batched_drivers_equals_single_agent_envs(spec, action):
     vec = GoopLearnerVecEnv("highway", "ambulance", batched_others_from(spec, "ambulance"), B, perturb=True,
                             max_cycles=30, action=action, progress_shaping=0.1)
     singles = [SingleAgentEnv("highway", "ambulance", others_from(spec, "ambulance"), perturb=True, max_cycles=30,
