@@ -38,7 +38,7 @@ from gymnasium import spaces
 from goop_env.observations import make_type
 
 __all__ = ["ACTION_TYPES", "ActionType", "ContinuousAction", "UnitAction", "DiscreteMetaAction", "make_action",
-           "from_unit_action", "to_unit_action", "control_as_action", "META_ACTIONS"]
+           "from_unit_action", "to_unit_action", "control_as_action", "META_ACTIONS", "OwnActions"]
 
 
 def from_unit_action(a: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
@@ -326,6 +326,32 @@ def control_as_action(env: Any, agent: str, u: Any) -> Any:
     drivers) return."""
     action_type = getattr(env, "action_type", None)
     return u if action_type is None else action_type.from_control(env, agent, u)
+
+
+class OwnActions:
+    """One agent acting in its own action type inside a game of another type: e.g. a learner on
+    the discrete meta-actions in a game whose other agents (scripted drivers, planners) act in
+    control units, so that they drive exactly as they do in any game.
+
+    ``OwnActions(spec, env)`` prepares the type ``spec`` for ``env`` (its :attr:`space` is the
+    agent's action space); :meth:`reset` starts an episode in the games ``mask`` of the joint
+    states ``X`` ``(n, N, B)`` (a stateful type, such as the meta-actions' target lane and
+    speed, resets there); :meth:`to_game` turns B actions of the own type into B actions of the
+    game's type (``env.action_type``): the own type's controls (validated as that type
+    validates), then the game type's action for them (``from_control_batch``; exact for the
+    continuous and unit types). The single game is the batch of one (``X = env.x.T[:, :, None]``)."""
+
+    def __init__(self, spec: str | ActionType, env: Any):
+        self.type = make_action(spec)
+        self.space = self.type.space(env)
+
+    def reset(self, env: Any, X: np.ndarray, mask: np.ndarray | None = None) -> None:
+        self.type.reset_batch(env, X, mask)
+
+    def to_game(self, env: Any, agent: str, actions: Any, X: np.ndarray) -> Any:
+        i = env.agent_index[agent]
+        U = self.type.controls_batch(env, {agent: actions}, X)[:, i: i + 1, :]
+        return env.action_type.from_control_batch(env, X, [agent], U)[agent]
 
 
 ACTION_TYPES: dict[str, type[ActionType]] = {

@@ -55,7 +55,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from goop_env.actions import ActionType, make_action
+from goop_env.actions import ActionType, OwnActions, make_action
 from goop_env.env import GoopEnv, crash_penalty
 from goop_env.observations import ObservationType, make_observation
 from goop_env.preferences import colliding, goal_test
@@ -365,7 +365,7 @@ class GoopLearnerVecEnv(VectorEnv):
         others: ``others(game) -> {agent: (B, ...) actions}`` for every other agent (optionally
             with ``reset(mask)``; :class:`per_env` for per-game policies), or a callable building
             one from the :class:`GoopVectorEnv` when it has a ``batched`` attribute set true.
-        progress_shaping, shaping_gamma: as :class:`~goop_env.wrappers.SingleAgentEnv`.
+        progress_shaping, shaping_gamma, learner_action: as :class:`~goop_env.wrappers.SingleAgentEnv`.
     """
 
     def __init__(
@@ -382,6 +382,7 @@ class GoopLearnerVecEnv(VectorEnv):
         autoreset_mode: str | AutoresetMode = "next_step",
         progress_shaping: float = 0.0,
         shaping_gamma: float = 1.0,
+        learner_action: str | ActionType | None = None,
     ):
         if not (np.isfinite(progress_shaping) and progress_shaping >= 0.0):
             raise ValueError(f"progress_shaping must be a finite number >= 0, got {progress_shaping!r}")
@@ -398,7 +399,9 @@ class GoopLearnerVecEnv(VectorEnv):
         self.num_envs = self.game.num_envs
         self.metadata = {"autoreset_mode": self.game.autoreset_mode, "render_fps": self.game.metadata["render_fps"]}
         self.single_observation_space = self.game.observation_space(agent)
-        self.single_action_space = self.game.action_space(agent)
+        # the learner's own action type, when it is not the game's (goop_env.actions.OwnActions)
+        self.own_actions = None if learner_action is None else OwnActions(learner_action, self.game)
+        self.single_action_space = self.game.action_space(agent) if self.own_actions is None else self.own_actions.space
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.low, self.high = self.game.model.control_low, self.game.model.control_high
@@ -409,6 +412,8 @@ class GoopLearnerVecEnv(VectorEnv):
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(int(np.ravel(seed)[0]))
         observations, infos = self.game.reset(seed=seed, options=options)
         self._reset_others(np.ones(self.num_envs, dtype=bool))
+        if self.own_actions is not None:
+            self.own_actions.reset(self.game, self.game.X)
         info = infos[self.agent]
         self._distance = info["goal_distance"].copy()
         return observations[self.agent], info
@@ -418,7 +423,8 @@ class GoopLearnerVecEnv(VectorEnv):
         unknown = sorted(set(joint) - set(self.other_agents))
         if unknown:
             raise ValueError(f"others gave actions for {unknown}, which are not other agents of learner {self.agent!r}")
-        joint[self.agent] = actions
+        joint[self.agent] = actions if self.own_actions is None else \
+            self.own_actions.to_game(self.game, self.agent, actions, self.game.X)
         observations, rewards, terminations, truncations, infos = self.game.step(joint)
         info = infos[self.agent]
         reward = rewards[self.agent]
@@ -430,6 +436,8 @@ class GoopLearnerVecEnv(VectorEnv):
             info = {**info, "env_reward": rewards[self.agent]}
             self._distance = info["goal_distance"].copy()
         self._reset_others(self.game.last_reset)
+        if self.own_actions is not None and self.game.last_reset.any():
+            self.own_actions.reset(self.game, self.game.X, self.game.last_reset)
         return observations[self.agent], reward, terminations[self.agent], truncations[self.agent], info
 
     def close(self, **kwargs: Any) -> None:

@@ -55,7 +55,7 @@ from typing import Any, Callable, Mapping
 import gymnasium as gym
 import numpy as np
 
-from goop_env.actions import ActionType, from_unit_action, to_unit_action
+from goop_env.actions import ActionType, OwnActions, from_unit_action, to_unit_action
 from goop_env.env import GoopEnv
 from goop_env.observations import ObservationType
 from goop_env.policy import Policy
@@ -82,6 +82,10 @@ class SingleAgentEnv(gym.Env):
         action: the action type of the learner and of the game (:mod:`goop_env.actions`; default
             ``"unit"``).
         progress_shaping, shaping_gamma: the optional potential-based shaping (module docstring).
+        learner_action: the learner's own action type when it differs from the game's
+            (:class:`~goop_env.actions.OwnActions`; e.g. ``"discrete"`` meta-actions for DQN
+            while the other agents drive in control units, exactly as in any game; None: the
+            game's ``action``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -99,6 +103,7 @@ class SingleAgentEnv(gym.Env):
         shaping_gamma: float = 1.0,
         observation: str | ObservationType | None = None,
         action: str | ActionType = "unit",
+        learner_action: str | ActionType | None = None,
     ):
         if not (np.isfinite(progress_shaping) and progress_shaping >= 0.0):
             raise ValueError(f"progress_shaping must be a finite number >= 0, got {progress_shaping!r}")
@@ -116,7 +121,8 @@ class SingleAgentEnv(gym.Env):
         self.others = self._build_others(others)
         self.low = np.asarray(self.game.model.control_low, dtype=float)
         self.high = np.asarray(self.game.model.control_high, dtype=float)
-        self.action_space = self.game.action_space(agent)
+        self.own_actions = None if learner_action is None else OwnActions(learner_action, self.game)
+        self.action_space = self.game.action_space(agent) if self.own_actions is None else self.own_actions.space
         self.observation_space = self.game.observation_space(agent)
         self._last_obs: dict[str, np.ndarray] = {}
 
@@ -131,12 +137,16 @@ class SingleAgentEnv(gym.Env):
         for policy in self.others.values():
             policy.reset(int(self.np_random.integers(2**31)))
         self._last_obs = observations
+        if self.own_actions is not None:
+            self.own_actions.reset(self.game, self.game.x.T[:, :, None])
         self._distance = float(infos[self.agent]["goal_distance"])
         return self._obs(observations[self.agent]), infos[self.agent]
 
     def step(self, action: Any):
         if not self.game.agents:
             raise ValueError(f"episode of agent {self.agent!r} is over; call reset() before step()")
+        if self.own_actions is not None:  # validated and mapped by the learner's own type
+            action = self.own_actions.to_game(self.game, self.agent, np.asarray(action)[None], self.game.x.T[:, :, None])[0]
         actions = {self.agent: action}  # validated and mapped by the game's action type
         for other, policy in self.others.items():
             actions[other] = policy.act(self._last_obs[other])

@@ -182,3 +182,28 @@ def test_ppo_trains_on_the_sb3_vec_env():
     venv.step_async(np.zeros((8, 2)))
     obs, rewards, dones, infos = venv.step_wait()
     assert obs.shape == (8, 18) and rewards.dtype == np.float32 and len(infos) == 8
+
+
+def test_learner_on_own_meta_actions_in_a_unit_game_equals_single_agent_envs():
+    """learner_action="discrete": the learner's meta-actions through its own controller, the
+    scripted cars in the game's unit actions (they drive as in any game), batched = single."""
+    spec = "car_0=scripted:yield,car_1=scripted:lane"
+    vec = GoopLearnerVecEnv("highway", "ambulance", batched_others_from(spec, "ambulance"), B, perturb=True,
+                            max_cycles=30, learner_action="discrete")
+    singles = [SingleAgentEnv("highway", "ambulance", others_from(spec, "ambulance"), perturb=True, max_cycles=30,
+                              learner_action="discrete") for _ in range(B)]
+    assert vec.single_action_space.n == singles[0].action_space.n == 5
+    assert vec.game.action_type.name == "unit"
+    obs, _ = vec.reset(seed=3)
+    for g, env in enumerate(singles):
+        np.testing.assert_allclose(env.reset(seed=3 + g)[0], obs[g], atol=TOL)
+    rng = np.random.default_rng(0)
+    for _ in range(70):  # past the first game end: the targets reset with the games
+        act = rng.integers(0, 5, B)
+        obs, rewards, _, _, _ = vec.step(act)
+        for g, env in enumerate(singles):
+            o, r = (env.reset()[0], 0.0) if not env.game.agents else env.step(act[g])[:2]
+            np.testing.assert_allclose(o, obs[g], atol=TOL)
+            assert r == pytest.approx(rewards[g], abs=1e-9)
+    with pytest.raises(ValueError, match="'ambulance'"):
+        vec.step(np.full(B, 9))
