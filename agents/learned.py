@@ -9,13 +9,21 @@ policy applies ``clip((obs - mean) / sqrt(var + eps), -clip, clip)``) and the co
 the unit actions were rescaled to. Without the JSON file the algorithm is read from the zip and
 observations are used unnormalised.
 
+Observations: a model trained on another observation type than the environment's (the config's
+``observation``, e.g. ``kinematics`` while the game observes ``full`` for its planners) computes
+its own from the environment's current state (the game is one of complete information: every
+type is a view of the same joint state), with the same type and options as in training.
+
 Actions: a model whose action space is the unit box ``[-1, 1]^m`` (the
 :class:`~goop_env.wrappers.SingleAgentEnv` route) is rescaled to the scenario's control bounds
 with :func:`~goop_env.actions.from_unit_action`; a model whose action space is the scenario's
 control box itself (the SuperSuit parameter-sharing route) acts in control units directly;
 either control is then given to the environment in its action type
-(:func:`~goop_env.actions.control_as_action`). A model with discrete actions needs an
-environment with the discrete meta-actions, and its action is passed on as is.
+(:func:`~goop_env.actions.control_as_action`). A model with discrete actions (DQN, or PPO on
+the meta-actions) in an environment with the discrete meta-actions passes its action on as is;
+in any other environment it executes its meta-actions with its own controller
+(:class:`~goop_env.actions.OwnActions`, reset at the first action of every episode), as in
+training.
 
 A model whose observation or action space does not fit the scenario is refused with a
 ``ValueError`` naming the file and both shapes; a missing file with a ``ValueError`` naming it.
@@ -31,12 +39,13 @@ from typing import Any
 
 import numpy as np
 
-from goop_env.actions import control_as_action, from_unit_action
+from goop_env.actions import META_ACTIONS, OwnActions, control_as_action, from_unit_action
+from goop_env.observations import make_observation
 
 __all__ = ["ALGOS", "SB3Policy", "load_model", "make_sb3", "config_path"]
 
 # algorithm name -> SB3 class name
-ALGOS = {"ppo": "PPO", "sac": "SAC"}
+ALGOS = {"ppo": "PPO", "sac": "SAC", "dqn": "DQN"}
 
 
 def config_path(model_path: str | Path) -> Path:
@@ -87,7 +96,16 @@ class SB3Policy:
         self.low = np.asarray(env.model.control_low, dtype=float)
         self.high = np.asarray(env.model.control_high, dtype=float)
         self.env = env
-        self.actions = _check_spaces(env, agent, self.path, model, config)  # "unit", "control" or "discrete"
+        # its own observation type when it learned on another one than the environment's
+        trained = config.get("observation")
+        self._observation = None
+        if trained is not None and trained != getattr(getattr(env, "observation_type", None), "name", trained):
+            self._observation = make_observation(trained)
+            self._observation.space(env)
+        # "unit", "control", "discrete" (the environment's meta-actions) or "own" (its own controller)
+        self.actions = _check_spaces(env, agent, self.path, model, config, self._observation)
+        self._own = OwnActions("discrete", env) if self.actions == "own" else None
+        self._fresh = True
         self.unit_actions = self.actions == "unit"
         _warn_if_another_game(env, self.path, config)
         norm = config.get("obs_normalization")
@@ -100,9 +118,12 @@ class SB3Policy:
 
     def reset(self, seed: int | None = None) -> None:
         self.decisions = 0  # deterministic actions: nothing to seed
+        self._fresh = True  # (own meta-actions: targets from the episode's first state)
 
     def act(self, observation: np.ndarray) -> Any:
         """The model's deterministic action, as an action of the environment's action type."""
+        if self._observation is not None:
+            observation = self._observation.observe(self.env, self.agent)
         obs = np.asarray(observation, dtype=float)
         if self._mean is not None:
             obs = np.clip((obs - self._mean) * self._scale, -self._clip, self._clip)
@@ -110,6 +131,12 @@ class SB3Policy:
         self.decisions += 1
         if self.actions == "discrete":
             return np.int64(np.asarray(action).reshape(-1)[0])
+        if self._own is not None:
+            X = np.asarray(self.env.x, dtype=float).T[:, :, None]
+            if self._fresh:
+                self._own.reset(self.env, X)
+                self._fresh = False
+            return self._own.to_game(self.env, self.agent, np.asarray(action).reshape(1), X)[0]
         action = np.asarray(action, dtype=float).reshape(-1)
         u = from_unit_action(action, self.low, self.high) if self.unit_actions else np.clip(action, self.low, self.high)
         return control_as_action(self.env, self.agent, u)
@@ -158,19 +185,24 @@ def _algo_from_zip(path: Path) -> str | None:
         raise ValueError(f"{str(path)!r} is not an SB3 model zip: {err}") from err
     if "stable_baselines3.sac." in data:
         return "sac"
+    if "stable_baselines3.dqn." in data:
+        return "dqn"
     if '"clip_range"' in data:  # PPO's policy class is the shared ActorCriticPolicy; its clip range is its own
         return "ppo"
     return None
 
 
-def _check_spaces(env: Any, agent: str, path: str, model: Any, config: dict[str, Any]) -> str:
-    """Refuse a model that does not fit ``env``; return what its actions are: ``"unit"`` (the
-    unit box), ``"control"`` (the control box) or ``"discrete"`` (the environment's discrete
-    meta-actions)."""
-    obs_shape = tuple(env.observation_space(agent).shape)
+def _check_spaces(env: Any, agent: str, path: str, model: Any, config: dict[str, Any], observation: Any = None) -> str:
+    """Refuse a model that does not fit ``env`` (observed through its own ``observation`` type
+    when given); return what its actions are: ``"unit"`` (the unit box), ``"control"`` (the
+    control box), ``"discrete"`` (the environment's discrete meta-actions) or ``"own"`` (the
+    meta-actions through its own controller, in an environment of another action type)."""
+    obs_shape = tuple(env.observation_space(agent).shape if observation is None else observation.space(env).shape)
     m_obs, m_act = model.observation_space, model.action_space
     env_act = env.action_space(agent)
     if hasattr(m_act, "n"):
+        if int(m_act.n) == len(META_ACTIONS) and not hasattr(env_act, "n") and tuple(m_obs.shape) == obs_shape:
+            return "own"
         if not (hasattr(env_act, "n") and int(env_act.n) == int(m_act.n)) or tuple(m_obs.shape) != obs_shape:
             raise ValueError(
                 f"sb3 model {path!r} does not fit scenario {env.base_scenario.name!r} (agent {agent!r}): model observation "

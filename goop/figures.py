@@ -11,6 +11,9 @@
 - bottom: speed [m/s], lateral offset from the own lane's centre [m] and the pairwise distances
   [m] with the collision radius, over time [s].
 
+:func:`learning_curve_figure` draws ``goop train``'s evaluations against the learner steps
+(mean return; goal, collision and off-road rates; the final held-out evaluation marked apart).
+
 :func:`comparison_figure` stacks the road panels of several records (``goop rollout --compare
 highway,city``: the paper's Result 1 at a glance). :func:`save_trajectory_figure` and
 :func:`save_figure` write atomically (PNG, or PDF / SVG by the suffix).
@@ -29,7 +32,7 @@ from goop_env.files import atomic_output, check_suffix
 from goop_env.preferences import colliding
 
 __all__ = ["FIGURE_SUFFIXES", "trajectory_figure", "comparison_figure", "draw_road_panel", "save_figure",
-           "save_trajectory_figure"]
+           "save_trajectory_figure", "learning_curve_figure"]
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 MAX_PREDICTION_STAGES = 20  # predictions drawn per agent (evenly spread over the episode)
@@ -141,6 +144,41 @@ def draw_road_panel(ax: Any, record: Any) -> None:
     ax.plot([], [], ":", color="0.1", lw=1.5, label="hard limit (road + verge)")
     ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, borderaxespad=0.0,
               title="agent (policy):\npreferences, highest first", title_fontsize=8)
+
+
+def learning_curve_figure(evaluations: Sequence[dict[str, Any]], title: str = ""):
+    """``goop train``'s learning curve: per evaluation (dicts with ``timesteps``,
+    ``mean_return``, ``goal_rate``, ``collision_rate``, ``off_road_rate``, optional ``final``),
+    the mean environment return (top) and the rates (bottom) against the learner steps; the
+    periodic evaluations as lines, the final held-out one as separate markers."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 5.0), constrained_layout=True)
+    ax_return, ax_rates = fig.subplots(2, 1, sharex=True)
+    periodic = [e for e in evaluations if not e.get("final")]
+    final = [e for e in evaluations if e.get("final")]
+    rates = (("goal_rate", "goal", "tab:green"), ("collision_rate", "collision", "tab:red"),
+             ("off_road_rate", "off road", "tab:orange"))
+    steps = [e["timesteps"] for e in periodic]
+    ax_return.plot(steps, [e["mean_return"] for e in periodic], "o-", color="tab:blue", ms=3, label="validation")
+    for key, label, color in rates:
+        ax_rates.plot(steps, [e[key] for e in periodic], "o-", color=color, ms=3, label=label)
+    for e in final:
+        ax_return.plot([e["timesteps"]], [e["mean_return"]], "*", color="tab:blue", ms=11,
+                       label=f"final, held-out ({e.get('episodes', '?')} episodes)")
+        for key, label, color in rates:
+            ax_rates.plot([e["timesteps"]], [e[key]], "*", color=color, ms=11)
+    ax_return.set_ylabel("mean return (env reward)")
+    ax_rates.set_ylabel("rate over episodes")
+    ax_rates.set_ylim(-0.03, 1.03)
+    ax_rates.set_xlabel("learner steps")
+    ax_return.legend(fontsize=8)
+    ax_rates.legend(fontsize=8, title="lines: validation; stars: final held-out", title_fontsize=8)
+    for ax in (ax_return, ax_rates):
+        ax.grid(alpha=0.3)
+    if title:
+        ax_return.set_title(title, fontsize=10)
+    return fig
 
 
 def save_figure(fig: Any, path: str | os.PathLike, dpi: int = 110) -> Path:

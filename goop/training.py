@@ -1,42 +1,75 @@
 """Training one agent with Stable-Baselines3 while the others follow fixed policies (``goop train``).
 
-    goop train --scenario highway --agent ambulance --algo ppo --others scripted:yield \\
-        --timesteps 200000 --output-folder models/ --seed 0 --perturb
+    goop train --scenario highway --agent ambulance --algo ppo --others car_0=scripted:yield,car_1=scripted:lane \\
+        --timesteps 10000000 --progress-shaping 0.05 --output-folder models/
 
-The learner plays :class:`~goop_env.wrappers.SingleAgentEnv`'s game (unit actions, the environment's
-reward) in ``--n-envs`` copies, batched in one process by default (``--vec batched``:
-:mod:`goop_env.vector`, the other agents' scripted drivers batched too, other policies per game),
-or as SB3's ``DummyVecEnv``/``SubprocVecEnv`` of single envs (``--vec dummy|subproc``); observations and rewards are normalised with ``VecNormalize``. An
-``EvalCallback`` runs ``--eval-episodes`` deterministic episodes every ``--eval-freq`` steps on a
-separate environment. Written into ``--output-folder``:
+The learner plays :class:`~goop_env.wrappers.SingleAgentEnv`'s game in ``--n-envs`` copies,
+batched in one process by default (``--vec batched``: :mod:`goop_env.vector`, the other agents'
+scripted drivers batched too, other policies per game), or as SB3's
+``DummyVecEnv``/``SubprocVecEnv`` of single envs (``--vec dummy|subproc``); observations and
+rewards are normalised with ``VecNormalize``.
+
+- **Starts**: every reset samples a Monte Carlo variation of the initial states (the default,
+  ``--perturb``); ``--no-perturb`` trains on the paper's exact start. The training games are
+  seeded with ``--seed + i`` (game ``i``), below :data:`goop.evaluation.HELD_OUT_SEED`.
+- **Spaces**: ``--observation`` is the game's observation type (:mod:`goop_env.observations`,
+  default ``kinematics``); ``--action`` the learner's action type: ``unit`` (``[-1, 1]``
+  mapped to the control box; PPO and SAC) or ``discrete`` (the meta-actions of
+  :class:`~goop_env.actions.DiscreteMetaAction`, executed by the learner's own controller while
+  the other agents drive in control units, :class:`~goop_env.actions.OwnActions`; PPO and DQN).
+- **Reward**: the environment's (lexicographic, unchanged), plus, for training only, the optional
+  potential-based ``--progress-shaping`` (:mod:`goop_env.wrappers`); evaluations never include it.
+- **Evaluations**: every ``--eval-freq`` learner steps, ``--eval-episodes`` deterministic episodes
+  on the held-out validation block (seeds :data:`VALIDATION_SEED` ``+ i``, with
+  ``--perturb`` variations as in training); after training, the saved model on
+  ``--final-episodes`` held-out variations, seeds ``HELD_OUT_SEED + i`` (the same episodes as
+  ``goop evaluate --seed 10000 --perturb``). Each reports the mean environment return, the
+  learner's goal rate (the environment's goal rule), the collision rate (any vehicle, as ``goop
+  evaluate`` counts it), the learner's off-road rate and the mean episode length.
+  ``--tensorboard DIR`` also logs SB3's training scalars and these (needs ``tensorboard``).
+
+Written into ``--output-folder``:
 
 - ``<agent>_<algo>.zip``: the final model (SB3 format);
-- ``<agent>_<algo>.json``: its config: scenario, agent, algo, others, timesteps, seed, perturb,
-  hyperparameters, observation and action spaces, the control bounds the unit actions map to,
-  the observation normalisation statistics (``mean``, ``var``, ``clip``, ``epsilon``, which
-  :mod:`agents.learned` applies when acting), the evaluation history (environment reward, no
-  shaping; the last entry, ``"final": true``, evaluates the saved model), the training wall time,
-  the goop version and the command line.
+- ``<agent>_<algo>.json``: its config: scenario (``scenario_spec``, the game it learned), agent,
+  algo, others, timesteps, seed, perturb, observation and action types, shaping, hyperparameters,
+  spaces, the control bounds the unit actions map to, the observation normalisation statistics
+  (``mean``, ``var``, ``clip``, ``epsilon``, which :mod:`agents.learned` applies when acting), the
+  evaluation history (the last entry, ``"final": true``, the held-out evaluation of the saved
+  model), the training wall time, the goop version and the command line;
+- ``<agent>_<algo>_curve.csv`` and ``_curve.png``: the learning curve, one row per evaluation
+  (``timesteps``, ``wall_time`` [s], ``mean_return``, ``goal_rate``, ``collision_rate``,
+  ``off_road_rate``, ``mean_length``, ``seeds``, ``final``), rewritten after every evaluation.
 """
 
 from __future__ import annotations
 
+import importlib.util
+import inspect
 import json
 import shlex
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field, fields
 from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable
 
+from goop.evaluation import HELD_OUT_SEED
+from goop.results import ResultsCSV
 from goop.scenarios import resolve_scenario
 from goop_env.files import atomic_output, atomic_write_text
 
-__all__ = ["TrainConfig", "FLAGS", "VECS", "train", "command_line"]
+__all__ = ["TrainConfig", "FLAGS", "VECS", "ACTIONS", "VALIDATION_SEED", "train", "command_line", "curve_paths"]
 
 VECS = ("batched", "dummy", "subproc")
+ACTIONS = ("unit", "discrete")  # the learner's action types (goop_env.actions)
+VALIDATION_SEED = HELD_OUT_SEED + 1000
+"""First seed of the periodic evaluations during training: held out from training too, and a
+different block from the final evaluation's seeds ``HELD_OUT_SEED ..`` (so that watching the curve
+does not select on the published episodes)."""
+CURVE_FIELDS = ["timesteps", "wall_time", "mean_return", "goal_rate", "collision_rate", "off_road_rate",
+                "mean_length", "seeds", "final"]
 
 
 def _flag(default: Any, text: str, parse: Callable[[str], Any] = str, replay: bool = True) -> Any:
@@ -52,26 +85,37 @@ class TrainConfig:
 
     scenario: str = _flag("highway", "built-in scenario name or TOML file")
     agent: str = _flag("ambulance", "the learning agent")
-    algo: str = _flag("ppo", "ppo or sac")
+    algo: str = _flag("ppo", "ppo, sac or dqn")
     others: str = _flag("scripted:yield", "policies of the other agents: one policy for all (scripted:yield) "
                         "or AGENT=POLICY,...")
     timesteps: int = _flag(100_000, "learner steps in total", int)
-    output_folder: str = _flag("models", "where <agent>_<algo>.zip and .json go")
-    seed: int = _flag(0, "seed of the model and the environments", int)
-    perturb: bool = _flag(False, "train on Monte Carlo variations of the initial states")
-    n_envs: int | None = _flag(None, "parallel environments (None: 4 for ppo, 1 for sac)", int)
+    output_folder: str = _flag("models", "where <agent>_<algo>.zip, .json and _curve.csv/.png go")
+    seed: int = _flag(0, "seed of the model and the training environments (game i: seed + i, below the "
+                      f"held-out seeds {HELD_OUT_SEED}..)", int)
+    perturb: bool = _flag(True, "train on Monte Carlo variations of the initial states (--no-perturb: the "
+                          "scenario's exact start)")
+    observation: str = _flag("kinematics", "observation type of the game (goop_env.observations: full, "
+                             "kinematics, occupancy)")
+    action: str | None = _flag(None, "the learner's action type: unit ([-1, 1] to the control box) or discrete "
+                               "(meta-actions; its own controller, the others drive in control units); "
+                               "None: discrete for dqn, unit otherwise")
+    n_envs: int | None = _flag(None, "parallel environments (None: 64 for ppo, the fastest measured with "
+                               "scripts/bench_learn.py; 8 for dqn; 1 for sac)", int)
     vec: str = _flag("batched", "how the n_envs copies run: batched (goop_env.vector, one process, array "
                      "operations; the fastest measured, scripts/bench_learn.py), dummy (SB3 DummyVecEnv) or "
                      "subproc (SB3 SubprocVecEnv) of single envs")
-    eval_freq: int = _flag(10_000, "evaluate every N learner steps (summed over the environments)", int)
-    eval_episodes: int = _flag(5, "episodes per evaluation", int)
+    eval_freq: int = _flag(250_000, "evaluate every N learner steps (summed over the environments)", int)
+    eval_episodes: int = _flag(50, f"episodes per periodic evaluation (validation seeds {VALIDATION_SEED}..)", int)
+    final_episodes: int = _flag(50, f"held-out episodes of the final evaluation (seeds {HELD_OUT_SEED}..)", int)
     progress_shaping: float = _flag(0.0, "potential-based progress shaping per metre towards the goal, "
                                     "training only (0: off, the environment's reward only)", float)
     shaping_gamma: float = _flag(1.0, "discount of the shaping potential (1: the pure progress term; the "
                                  "learner's gamma: policy-invariant; see goop_env.wrappers)", float)
+    tensorboard: str | None = _flag(None, "also log to this TensorBoard folder (needs the tensorboard package)",
+                                    replay=False)
     threads: int = _flag(1, "torch threads (the machine is shared)", int, replay=False)
-    overwrite: bool = _flag(False, "replace an existing <agent>_<algo>.zip (and .json) in the output folder",
-                            replay=False)
+    overwrite: bool = _flag(False, "replace an existing <agent>_<algo>.zip (and .json, _curve.*) in the output "
+                            "folder", replay=False)
     quiet: bool = _flag(False, "no progress bar or evaluation lines", replay=False)
     hyperparameters: dict[str, Any] = field(default_factory=dict)
 
@@ -84,111 +128,132 @@ def command_line(config: TrainConfig) -> str:
     parts = ["goop", "train"]
     for f in FLAGS:
         value = getattr(config, f.name)
-        if not f.metadata["replay"] or value is None or value is False:
+        if not f.metadata["replay"] or value is None:
             continue
-        parts.append("--" + f.name.replace("_", "-"))
-        if value is not True:
-            parts.append(repr(value) if isinstance(value, float) else str(value))
+        flag = f.name.replace("_", "-")
+        if isinstance(value, bool):  # a switch; one that is on by default is turned off by --no-...
+            if value or f.default is True:
+                parts.append(f"--{flag}" if value else f"--no-{flag}")
+            continue
+        parts += ["--" + flag, repr(value) if isinstance(value, float) else str(value)]
     return shlex.join(parts)
+
+
+def curve_paths(model_path: str | Path) -> tuple[Path, Path]:
+    """The learning curve's CSV and PNG beside a model: ``models/ambulance_ppo.zip`` ->
+    ``models/ambulance_ppo_curve.csv``, ``models/ambulance_ppo_curve.png``."""
+    path = Path(model_path)
+    stem = path.with_suffix("") if path.suffix == ".zip" else path
+    return stem.with_name(stem.name + "_curve.csv"), stem.with_name(stem.name + "_curve.png")
 
 
 def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     """Train as ``config`` says; return the saved model's path and its config dict."""
-    from agents.base import others_from
+    from agents.base import batched_others_from, others_from
     from agents.learned import ALGOS, config_path
     from goop_env.wrappers import SingleAgentEnv
 
     _validate(config, ALGOS)
     scenario = resolve_scenario(config.scenario)
+    action = _learner_action(config)
     others = others_from(config.others, config.agent)
-    probe = SingleAgentEnv(scenario, config.agent, others)  # bad agents or policies fail here, early
+    learner_action = None if action == "unit" else action
+    # bad agents, policies or observation types fail here, early
+    probe = SingleAgentEnv(scenario, config.agent, others, observation=config.observation, learner_action=learner_action)
     folder = Path(config.output_folder)
     model_path = folder / f"{config.agent}_{config.algo}.zip"
-    existing = [p for p in (model_path, config_path(model_path)) if p.exists()]
+    curve_csv, curve_png = curve_paths(model_path)
+    existing = [p for p in (model_path, config_path(model_path), curve_csv, curve_png) if p.exists()]
     if existing and not config.overwrite:
         raise ValueError(f"{str(existing[0])!r} exists (a trained model); pass --overwrite to replace it, "
                          "or choose another --output-folder")
+    n_envs = config.n_envs or _DEFAULT_N_ENVS[config.algo]
+    if config.seed + n_envs > HELD_OUT_SEED:
+        raise ValueError(f"--seed {config.seed} with {n_envs} environments reaches the held-out seeds "
+                         f"{HELD_OUT_SEED}..; use a seed below {HELD_OUT_SEED - n_envs + 1}")
+    if config.tensorboard is not None and importlib.util.find_spec("tensorboard") is None:
+        raise ValueError(f"--tensorboard {config.tensorboard!r} needs the tensorboard package "
+                         "(pip install tensorboard), which is not installed")
     folder.mkdir(parents=True, exist_ok=True)
 
     import torch
-    from stable_baselines3.common.callbacks import BaseCallback, CallbackList, EvalCallback
-    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize, sync_envs_normalization
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
     import stable_baselines3
 
     torch.set_num_threads(config.threads)
-    n_envs = config.n_envs or (4 if config.algo == "ppo" else 1)
-
     hyper = _hyper(config, n_envs)
+    view = dict(perturb=config.perturb, observation=config.observation, learner_action=learner_action,
+                progress_shaping=config.progress_shaping, shaping_gamma=config.shaping_gamma)
 
-    def make(shaping: float):
-        def build():
-            return Monitor(SingleAgentEnv(scenario, config.agent, others, perturb=config.perturb,
-                                          progress_shaping=shaping, shaping_gamma=config.shaping_gamma))
-        return build
+    def make():
+        return Monitor(SingleAgentEnv(scenario, config.agent, others, **view))
 
     if config.vec == "batched":
-        from agents.base import batched_others_from
         from goop_env.vector import sb3_vec_env
 
-        venv = sb3_vec_env(scenario, config.agent, batched_others_from(config.others, config.agent), n_envs,
-                           perturb=config.perturb, progress_shaping=config.progress_shaping,
-                           shaping_gamma=config.shaping_gamma)
+        venv = sb3_vec_env(scenario, config.agent, batched_others_from(config.others, config.agent), n_envs, **view)
     elif config.vec == "subproc":
         from stable_baselines3.common.vec_env import SubprocVecEnv
 
-        venv = SubprocVecEnv([make(config.progress_shaping) for _ in range(n_envs)])
+        venv = SubprocVecEnv([make for _ in range(n_envs)])
     else:
-        venv = DummyVecEnv([make(config.progress_shaping) for _ in range(n_envs)])
+        venv = DummyVecEnv([make for _ in range(n_envs)])
     venv.seed(config.seed)
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=hyper.get("gamma", 0.99))
-    eval_env = DummyVecEnv([make(0.0)])  # evaluated on the environment's reward
-    eval_env.seed(config.seed + 10_000)
-    eval_env = VecNormalize(eval_env, training=False, norm_obs=True, norm_reward=False, clip_obs=10.0)
 
-    history: list[dict[str, float]] = []
-    logdir = tempfile.TemporaryDirectory(prefix="goop-train-")
+    def evaluate(seed: int, episodes: int) -> dict[str, Any]:
+        return evaluate_learner(model, venv.normalize_obs, scenario, config.agent, config.others, seed, episodes,
+                                observation=config.observation, learner_action=learner_action,
+                                perturb=config.perturb)
 
-    class RecordEval(BaseCallback):
+    history: list[dict[str, Any]] = []
+    start = time.perf_counter()
+
+    def record(entry: dict[str, Any]) -> None:
+        history.append({**entry, "wall_time": time.perf_counter() - start})
+        ResultsCSV(curve_csv, CURVE_FIELDS, lambda row: row["timesteps"]).rewrite(_curve_rows(history))
+        if not config.quiet:
+            e = history[-1]
+            _write(f"{'final (held-out)' if e.get('final') else 'eval'} at {e['timesteps']} steps: return "
+                   f"{e['mean_return']:.2f}, goal {e['goal_rate']:.2f}, collision {e['collision_rate']:.2f}, "
+                   f"off road {e['off_road_rate']:.2f} ({e['episodes']} episodes, seeds {e['seeds']})")
+
+    class PeriodicEval(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.next_eval = config.eval_freq
+
         def _on_step(self) -> bool:
-            parent = self.parent
-            entry = {"timesteps": int(self.num_timesteps), "mean_reward": float(parent.last_mean_reward),
-                     "mean_length": float(_mean(parent.evaluations_length[-1]) if parent.evaluations_length else 0.0)}
-            history.append(entry)
-            if not config.quiet:
-                _write(f"eval at {entry['timesteps']} steps: mean reward {entry['mean_reward']:.2f}")
+            if self.num_timesteps >= self.next_eval:
+                self.next_eval += config.eval_freq
+                entry = {"timesteps": int(self.num_timesteps), **evaluate(VALIDATION_SEED, config.eval_episodes)}
+                record(entry)
+                for key in ("mean_return", "goal_rate", "collision_rate", "off_road_rate"):
+                    self.logger.record(f"eval/{key}", entry[key])
             return True
 
-    evaluation = EvalCallback(
-        eval_env,
-        n_eval_episodes=config.eval_episodes,
-        eval_freq=max(config.eval_freq // n_envs, 1),
-        deterministic=True,
-        callback_after_eval=RecordEval(),
-        log_path=str(Path(logdir.name)),  # evaluations.npz in a temporary folder (the history goes into the JSON)
-        verbose=0,
-    )
-    callbacks: list[Any] = [evaluation]
+    callbacks: list[Any] = [PeriodicEval()]
     if not config.quiet:
-        callbacks.append(_progress_bar(_trained_steps(config.timesteps, hyper.get("n_steps", 1) * n_envs)))
+        chunk = hyper.get("n_steps", 1) * n_envs if config.algo == "ppo" else n_envs
+        callbacks.append(_progress_bar(_trained_steps(config.timesteps, chunk)))
     cls = getattr(stable_baselines3, ALGOS[config.algo])
-    model = cls("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, **hyper)
-    start = time.perf_counter()
-    model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks))
+    model = cls("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, tensorboard_log=config.tensorboard,
+                **hyper)
+    model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks),
+                tb_log_name=f"{config.agent}_{config.algo}")
     wall = time.perf_counter() - start
+    if config.overwrite:
+        for stale in (curve_png,):
+            stale.unlink(missing_ok=True)
     with atomic_output(model_path) as tmp:
         model.save(str(tmp))
-    # PPO may update once more after the last periodic evaluation: evaluate the saved model too
-    sync_envs_normalization(venv, eval_env)
-    rewards, lengths = evaluate_policy(model, eval_env, n_eval_episodes=config.eval_episodes, deterministic=True,
-                                       return_episode_rewards=True)
-    history.append({"timesteps": int(model.num_timesteps), "mean_reward": _mean(rewards),
-                    "mean_length": _mean(lengths), "final": True})
-    if not config.quiet:
-        _write(f"final model: mean reward {history[-1]['mean_reward']:.2f}, mean length {history[-1]['mean_length']:.1f}")
+    # the saved model (PPO may update once more after the last periodic evaluation) on the held-out seeds
+    record({"timesteps": int(model.num_timesteps), **evaluate(HELD_OUT_SEED, config.final_episodes), "final": True})
+    save_learning_curve(history, curve_png, title=f"{config.agent} {config.algo} on {scenario.name}")
 
     obs_rms = venv.obs_rms
+    space = probe.action_space
     data = {
         "scenario": config.scenario,
         "scenario_name": scenario.name,
@@ -200,19 +265,23 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         "trained_timesteps": int(model.num_timesteps),
         "seed": config.seed,
         "perturb": config.perturb,
+        "observation": config.observation,
+        "action": action,
         "progress_shaping": config.progress_shaping,
         "shaping_gamma": config.shaping_gamma,
         "n_envs": n_envs,
         "vec": config.vec,
         "hyperparameters": hyper,
         "observation_space": {"shape": list(probe.observation_space.shape), "dtype": str(probe.observation_space.dtype)},
-        "action_space": {"shape": list(probe.action_space.shape), "low": -1.0, "high": 1.0,
-                         "dtype": str(probe.action_space.dtype)},
+        "action_space": ({"n": int(space.n), "dtype": str(space.dtype)} if hasattr(space, "n") else
+                         {"shape": list(space.shape), "low": -1.0, "high": 1.0, "dtype": str(space.dtype)}),
         "control_low": probe.low.tolist(),
         "control_high": probe.high.tolist(),
         "obs_normalization": {"mean": obs_rms.mean.tolist(), "var": obs_rms.var.tolist(),
                               "clip": float(venv.clip_obs), "epsilon": float(venv.epsilon)},
         "evaluations": history,
+        "validation_seed": VALIDATION_SEED,
+        "held_out_seed": HELD_OUT_SEED,
         "train_wall_time": wall,
         "goop_version": _version(),
         "command": command_line(config),
@@ -220,42 +289,133 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     }
     atomic_write_text(config_path(model_path), json.dumps(data, indent=2) + "\n")
     venv.close()
-    eval_env.close()
-    logdir.cleanup()
     return model_path, data
+
+
+def evaluate_learner(model: Any, normalize: Callable[[Any], Any], scenario: Any, agent: str, others: str, seed: int,
+                     episodes: int, *, observation: str | None = None, learner_action: str | None = None,
+                     perturb: bool = True) -> dict[str, Any]:
+    """``episodes`` deterministic episodes of ``model`` as ``agent`` (observations through
+    ``normalize``), the others on policies ``others``, game ``i`` seeded ``seed + i`` (the
+    variation ``goop evaluate --seed SEED`` plays as its episode ``i``), all in one batched game
+    (:class:`goop_env.vector.GoopVectorEnv`): the mean environment return (no shaping), goal rate,
+    collision rate (any vehicle), off-road rate (the learner's centre left the drivable area) and
+    mean length."""
+    import numpy as np
+
+    from agents.base import batched_others_from
+    from goop_env.actions import OwnActions
+    from goop_env.vector import GoopVectorEnv
+
+    game = GoopVectorEnv(scenario, episodes, perturb=perturb, observation=observation, action="unit")
+    own = None if learner_action is None else OwnActions(learner_action, game)
+    drivers = batched_others_from(others, agent)
+    drivers = drivers(game) if getattr(drivers, "batched_builder", False) else drivers
+    observations, _ = game.reset(seed=seed)
+    reset = getattr(drivers, "reset", None)
+    if reset is not None:
+        everything = np.ones(episodes, dtype=bool)
+        reset(everything, seed + np.arange(episodes)) if _takes_seeds(reset) else reset(everything)
+    if own is not None:
+        own.reset(game, game.X)
+    live = np.ones(episodes, dtype=bool)
+    returns, lengths = np.zeros(episodes), np.zeros(episodes, dtype=int)
+    goal, collision, off_road = (np.zeros(episodes, dtype=bool) for _ in range(3))
+    while live.any():
+        joint = dict(drivers(game))
+        action, _ = model.predict(normalize(observations[agent]), deterministic=True)
+        joint[agent] = action if own is None else own.to_game(game, agent, action, game.X)
+        observations, rewards, terminations, truncations, infos = game.step(joint)
+        returns += np.where(live, rewards[agent], 0.0)
+        lengths += live
+        goal |= live & infos[agent]["goal_reached"]
+        collision |= live & np.any([infos[a]["collision"] for a in game.possible_agents], axis=0)
+        off_road |= live & infos[agent]["off_limits"]
+        live &= ~(terminations[agent] | truncations[agent])
+    return {"episodes": int(episodes), "seeds": f"{seed}-{seed + episodes - 1}", "mean_return": float(returns.mean()),
+            "goal_rate": float(goal.mean()), "collision_rate": float(collision.mean()),
+            "off_road_rate": float(off_road.mean()), "mean_length": float(lengths.mean())}
+
+
+def save_learning_curve(history: list[dict[str, Any]], path: Path, title: str = "") -> Path:
+    """The learning curve (:func:`goop.figures.learning_curve_figure`) saved to ``path``."""
+    from goop.figures import learning_curve_figure, save_figure
+
+    return save_figure(learning_curve_figure(history, title), path)
 
 
 # -- helpers --------------------------------------------------------------------------------
 
 
+_DEFAULT_N_ENVS = {"ppo": 64, "sac": 1, "dqn": 8}
+
+
 def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
+    from goop_env.observations import OBSERVATION_TYPES
+
     if config.algo not in algos:
         raise ValueError(f"--algo must be one of {sorted(algos)}, got {config.algo!r}")
-    for name in ("timesteps", "eval_freq", "eval_episodes", "threads"):
+    for name in ("timesteps", "eval_freq", "eval_episodes", "final_episodes", "threads"):
         value = getattr(config, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be a positive integer, got {value!r}")
+    if isinstance(config.seed, bool) or not isinstance(config.seed, int) or not 0 <= config.seed < HELD_OUT_SEED:
+        raise ValueError(f"--seed must be an integer in 0..{HELD_OUT_SEED - 1} (the held-out seeds start at "
+                         f"{HELD_OUT_SEED}), got {config.seed!r}")
     if not (config.progress_shaping >= 0.0 and config.progress_shaping < float("inf")):
         raise ValueError(f"--progress-shaping must be a finite number >= 0, got {config.progress_shaping!r}")
     if not (0.0 < config.shaping_gamma <= 1.0):
         raise ValueError(f"--shaping-gamma must be in (0, 1], got {config.shaping_gamma!r}")
     if config.vec not in VECS:
         raise ValueError(f"--vec must be one of {VECS}, got {config.vec!r}")
-    if config.n_envs is not None and config.n_envs < 1:
+    if config.n_envs is not None and (isinstance(config.n_envs, bool) or config.n_envs < 1):
         raise ValueError(f"--n-envs must be a positive integer, got {config.n_envs!r}")
+    if config.observation not in OBSERVATION_TYPES:
+        raise ValueError(f"--observation must be one of {sorted(OBSERVATION_TYPES)}, got {config.observation!r}")
+    if config.action is not None and config.action not in ACTIONS:
+        raise ValueError(f"--action must be one of {ACTIONS}, got {config.action!r}")
+    action = _learner_action(config)
+    if config.algo == "dqn" and action != "discrete":
+        raise ValueError(f"--algo dqn needs --action discrete (the meta-actions), got --action {action!r}")
+    if config.algo == "sac" and action != "unit":
+        raise ValueError(f"--algo sac needs --action unit (a Box), got --action {action!r}")
+
+
+def _learner_action(config: TrainConfig) -> str:
+    """The learner's action type: ``--action``, or discrete for DQN and unit otherwise."""
+    return config.action or ("discrete" if config.algo == "dqn" else "unit")
 
 
 def _hyper(config: TrainConfig, n_envs: int) -> dict[str, Any]:
-    """The algorithm's hyperparameters (SB3 defaults except where an episode of ~80 steps calls
-    for smaller rollouts), overridden by ``config.hyperparameters``."""
+    """The algorithm's hyperparameters, overridden by ``config.hyperparameters``. PPO: rollouts of
+    ``n_steps`` per game (at most 128 with 16 games or more, 512 otherwise, at least 16: episodes are
+    80 steps), minibatches of an eighth of a rollout (64..1024 samples), 5 epochs; SAC and DQN:
+    SB3's defaults with a 200k replay buffer (DQN: one gradient step per vector step, exploration
+    over the first 20 % of the steps, target updates every 2 000 steps)."""
     if config.algo == "ppo":
-        n_steps = max(64, min(512, config.timesteps // n_envs))
-        base = {"n_steps": n_steps, "batch_size": 64, "n_epochs": 10, "gamma": 0.99, "gae_lambda": 0.95,
+        n_steps = max(16, min(128 if n_envs >= 16 else 512, config.timesteps // n_envs))
+        batch = min(1024, max(64, n_steps * n_envs // 8))
+        base = {"n_steps": n_steps, "batch_size": batch, "n_epochs": 5, "gamma": 0.99, "gae_lambda": 0.95,
                 "learning_rate": 3e-4, "ent_coef": 0.0, "clip_range": 0.2}
+    elif config.algo == "dqn":
+        base = {"learning_rate": 1e-4, "buffer_size": 200_000, "learning_starts": min(10_000, config.timesteps // 10),
+                "batch_size": 128, "gamma": 0.99, "train_freq": 1, "gradient_steps": 1,
+                "target_update_interval": 2_000, "exploration_fraction": 0.2, "exploration_final_eps": 0.05}
     else:
         base = {"learning_rate": 3e-4, "buffer_size": 200_000, "learning_starts": min(1000, config.timesteps // 2),
                 "batch_size": 256, "gamma": 0.99, "tau": 0.005}
     return {**base, **config.hyperparameters}
+
+
+def _curve_rows(history: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [{**{k: e.get(k, "") for k in CURVE_FIELDS}, "final": int(bool(e.get("final")))} for e in history]
+
+
+def _takes_seeds(reset: Callable[..., Any]) -> bool:
+    try:
+        return len(inspect.signature(reset).parameters) >= 2
+    except (TypeError, ValueError):
+        return False
 
 
 def _trained_steps(timesteps: int, chunk: int) -> int:

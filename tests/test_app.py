@@ -98,7 +98,9 @@ def test_train_flags_are_the_config_fields():
     train = _actions("train")
     for f in FLAGS:
         assert "--" + f.name.replace("_", "-") in train
-    assert {s for s in train if s.startswith("--")} - {"--help"} == {"--" + f.name.replace("_", "-") for f in FLAGS}
+    switched_off = {"--no-" + f.name.replace("_", "-") for f in FLAGS if f.default is True}  # on by default
+    assert switched_off == {"--no-perturb"}
+    assert {s for s in train if s.startswith("--")} - {"--help"} - switched_off == {"--" + f.name.replace("_", "-") for f in FLAGS}
     config = TrainConfig(others="car_0=scripted:yield,car_1=lexibr", timesteps=2048, perturb=True, n_envs=2,
                          progress_shaping=0.05, threads=2)
     args = build_parser().parse_args(shlex.split(command_line(config))[1:])

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from goop.cli import main
+from goop.evaluation import HELD_OUT_SEED
+from goop.training import VALIDATION_SEED
 from goop_env.env import GoopEnv
 from goop_env.rollout import rollout
 from goop_env.scenarios import get_scenario
@@ -19,7 +21,7 @@ def tiny_model(tmp_path_factory):
     folder = tmp_path_factory.mktemp("models")
     code = main(["train", "--scenario", "highway", "--agent", "ambulance", "--algo", "ppo", "--others", "scripted:yield",
                  "--timesteps", "1024", "--n-envs", "2", "--eval-freq", "512", "--eval-episodes", "1",
-                 "--output-folder", str(folder), "--seed", "1", "--perturb", "--quiet"])
+                 "--final-episodes", "3", "--output-folder", str(folder), "--seed", "1", "--perturb", "--quiet"])
     assert code == 0
     return folder / "ambulance_ppo.zip"
 
@@ -30,11 +32,20 @@ def test_train_writes_model_and_config(tiny_model):
     assert config["scenario"] == "highway" and config["agent"] == "ambulance" and config["algo"] == "ppo"
     assert config["others"] == "scripted:yield" and config["seed"] == 1 and config["perturb"] is True
     assert config["trained_timesteps"] >= 1024
-    assert config["observation_space"]["shape"] == [18] and config["action_space"]["shape"] == [2]
+    assert config["observation"] == "kinematics" and config["action"] == "unit"
+    assert config["observation_space"]["shape"] == [37] and config["action_space"]["shape"] == [2]
     assert config["control_low"] == [-4.0, -4.0] and config["control_high"] == [4.0, 4.0]
-    assert len(config["obs_normalization"]["mean"]) == 18
+    assert len(config["obs_normalization"]["mean"]) == 37
     assert [e["timesteps"] for e in config["evaluations"]] == [512, 1024, 1024]  # periodic, then the saved model
-    assert config["evaluations"][-1]["final"] is True
+    periodic, final = config["evaluations"][:-1], config["evaluations"][-1]
+    assert final["final"] is True and final["seeds"] == f"{HELD_OUT_SEED}-{HELD_OUT_SEED + 2}"  # --final-episodes 3
+    assert all(e["seeds"] == f"{VALIDATION_SEED}-{VALIDATION_SEED}" for e in periodic)
+    for e in config["evaluations"]:
+        assert 0 <= e["goal_rate"] <= 1 and 0 <= e["collision_rate"] <= 1 and e["mean_return"] < 0
+    rows = list(csv.DictReader(open(tiny_model.with_name("ambulance_ppo_curve.csv"))))
+    assert [int(r["timesteps"]) for r in rows] == [512, 1024, 1024] and [r["final"] for r in rows] == ["0", "0", "1"]
+    assert float(rows[-1]["mean_return"]) == pytest.approx(final["mean_return"])
+    assert tiny_model.with_name("ambulance_ppo_curve.png").stat().st_size > 1000
     assert config["command"].startswith("goop train --scenario highway --agent ambulance --algo ppo")
     assert config["goop_version"]
 
@@ -62,16 +73,31 @@ def test_model_acts_through_goop_rollout(tiny_model, tmp_path):
     assert record["policy_stats"]["ambulance"]["decisions"] == record["steps"] > 0
 
 
-def test_mismatching_model_is_refused(tiny_model):
+@pytest.mark.filterwarnings("ignore:.*has no config")
+def test_mismatching_model_is_refused(tiny_model, tmp_path):
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
     from agents.learned import make_sb3
 
     highway = get_scenario("highway")
     two_players = replace(highway, name="highway-2", players=highway.players[:2])
     env = GoopEnv(two_players)
+
+    class FullObservations(gym.Env):  # a model of the three-player game's full observation
+        observation_space = gym.spaces.Box(-np.inf, np.inf, (18,), np.float32)
+        action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+    path = tmp_path / "full.zip"
+    PPO("MlpPolicy", FullObservations(), n_steps=64, device="cpu").save(str(path))
     with pytest.raises(ValueError) as err:
-        make_sb3(env, ["ambulance"], str(tiny_model))
+        make_sb3(env, ["ambulance"], str(path))
     message = str(err.value)
-    assert str(tiny_model) in message and "(18,)" in message and "(13,)" in message
+    assert str(path) in message and "(18,)" in message and "(13,)" in message
+    # the kinematics model has fixed slots: it fits a game of another N (and warns that it is another game)
+    with pytest.warns(UserWarning, match="another game"):
+        policy = make_sb3(env, ["ambulance"], str(tiny_model))["ambulance"]
+    assert policy.act(env.reset(seed=0)[0]["ambulance"]).shape == (2,)
 
 
 @pytest.mark.filterwarnings("ignore:.*has no config")
@@ -131,7 +157,9 @@ def test_evaluate_bad_teams_exit_2(tmp_path, capsys):
 
 
 def test_train_bad_input_exit_2(tmp_path, capsys):
-    for extra in (["--algo", "dqn"], ["--agent", "truck"], ["--timesteps", "0"], ["--others", "nope"]):
+    for extra in (["--algo", "a2c"], ["--agent", "truck"], ["--timesteps", "0"], ["--others", "nope"],
+                  ["--observation", "pixels"], ["--action", "keyboard"], ["--algo", "dqn", "--action", "unit"],
+                  ["--algo", "sac", "--action", "discrete"], ["--seed", str(HELD_OUT_SEED)], ["--final-episodes", "0"]):
         assert main(["train", "--output-folder", str(tmp_path), "--quiet", *extra]) == 2
         assert "goop: error:" in capsys.readouterr().err
 
@@ -139,7 +167,7 @@ def test_train_bad_input_exit_2(tmp_path, capsys):
 def test_sac_trains_and_acts(tmp_path):
     from goop.training import TrainConfig, train
 
-    path, config = train(TrainConfig(algo="sac", timesteps=300, eval_freq=300, eval_episodes=1,
+    path, config = train(TrainConfig(algo="sac", timesteps=300, eval_freq=300, eval_episodes=1, final_episodes=1,
                                      output_folder=str(tmp_path), quiet=True, others="scripted:lane"))
     assert path.name == "ambulance_sac.zip" and config["algo"] == "sac" and config["n_envs"] == 1
     env = GoopEnv("highway")
@@ -156,8 +184,8 @@ def test_model_without_config_loads_with_a_warning(tiny_model, tmp_path):
 
     bare = tmp_path / "bare.zip"
     shutil.copy(tiny_model, bare)
-    with pytest.warns(UserWarning, match="no config"):
-        policy = make_sb3(GoopEnv("highway"), ["ambulance"], str(bare))["ambulance"]
+    with pytest.warns(UserWarning, match="no config"):  # (its observation type is not recorded: the game's)
+        policy = make_sb3(GoopEnv("highway", observation="kinematics"), ["ambulance"], str(bare))["ambulance"]
     assert policy.config == {} and policy.unit_actions
 
 
@@ -187,3 +215,64 @@ def test_a_model_warns_when_loaded_into_another_game(tiny_model):
     other = replace(get_scenario("highway"), collision_radius=3.0)
     with pytest.warns(UserWarning, match=r"another game.*collision_radius"):
         make_policies(GoopEnv(other), team)
+
+
+def test_held_out_evaluation_of_training_equals_goop_evaluate(tiny_model, tmp_path):
+    """The final evaluation goop train records (batched, the model's kinematics observations) is
+    goop evaluate's on the same seeds (single games observing the full state, the policy computing
+    its own kinematics view)."""
+    config = json.loads(tiny_model.with_suffix(".json").read_text())
+    team = f"learned=ambulance=sb3:{tiny_model},car_0=scripted:yield"
+    assert main(["evaluate", "--policies", team + ",car_1=scripted:yield", "--episodes", "3", "--seed", str(HELD_OUT_SEED),
+                 "--perturb", "--output-folder", str(tmp_path), "--quiet"]) == 0
+    rows = list(csv.DictReader(open(tmp_path / "episodes.csv")))
+    final = config["evaluations"][-1]
+    assert final["collision_rate"] == pytest.approx(np.mean([float(r["collision"]) for r in rows]))
+    assert final["goal_rate"] == pytest.approx(np.mean([float(r["ambulance_goal_reached"]) for r in rows]))
+    assert final["mean_length"] == pytest.approx(np.mean([float(r["steps"]) for r in rows]))
+
+
+def test_dqn_on_meta_actions_trains_and_drives_a_continuous_game(tmp_path):
+    """DQN learns on the meta-actions (its own controller; the cars drive in control units) and
+    acts through the same controller in a game of continuous actions."""
+    from agents.base import make_policies
+    from goop.training import TrainConfig, train
+
+    path, config = train(TrainConfig(algo="dqn", timesteps=400, n_envs=2, eval_freq=400, eval_episodes=2,
+                                     final_episodes=2, output_folder=str(tmp_path), quiet=True,
+                                     others="car_0=scripted:yield,car_1=scripted:lane"))
+    assert path.name == "ambulance_dqn.zip" and config["action"] == "discrete" and config["action_space"]["n"] == 5
+    env = GoopEnv("highway")
+    assert env.action_type.name == "continuous"
+    team = {"ambulance": f"sb3:{path}", "car_0": "scripted:yield", "car_1": "scripted:lane"}
+    first, second = (rollout(env, make_policies(env, team), seed=3) for _ in range(2))
+    assert first.policies and first.steps > 0
+    actions = first.actions_array[:, 0, :]
+    assert np.all(np.abs(actions) <= 4.0) and np.abs(actions).sum() > 0
+    np.testing.assert_array_equal(actions, second.actions_array[:, 0, :])  # the controller reset per episode
+
+
+def test_tensorboard_without_the_package_is_a_clear_error(tmp_path):
+    import importlib.util
+
+    from goop.training import TrainConfig, train
+
+    if importlib.util.find_spec("tensorboard") is not None:
+        pytest.skip("tensorboard is installed")
+    with pytest.raises(ValueError, match=r"--tensorboard .*tensorboard package"):
+        train(TrainConfig(timesteps=64, tensorboard=str(tmp_path / "tb"), output_folder=str(tmp_path / "m"), quiet=True))
+    assert not (tmp_path / "m").exists()  # refused before anything was written
+
+
+def test_perturb_is_the_default_and_no_perturb_replays():
+    import shlex
+
+    from goop.cli import build_parser
+    from goop.training import FLAGS, TrainConfig, command_line
+
+    args = build_parser().parse_args(["train"])
+    assert args.perturb is True
+    exact = TrainConfig(perturb=False)
+    assert "--no-perturb" in command_line(exact)
+    again = build_parser().parse_args(shlex.split(command_line(exact))[1:])
+    assert TrainConfig(**{f.name: getattr(again, f.name) for f in FLAGS}) == exact

@@ -13,13 +13,15 @@ __all__ = ["add_parser", "run"]
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "train",
-        help="train one agent with Stable-Baselines3 (PPO or SAC), the others on fixed policies",
+        help="train one agent with Stable-Baselines3 (PPO, SAC or DQN), the others on fixed policies",
         description=training.__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     for f in training.FLAGS:
         flag, text = "--" + f.name.replace("_", "-"), f"{f.metadata['help']} (default: {f.default})"
-        if isinstance(f.default, bool):
+        if f.default is True:  # on by default: --flag / --no-flag
+            p.add_argument(flag, action=argparse.BooleanOptionalAction, default=True, help=f.metadata["help"])
+        elif isinstance(f.default, bool):
             p.add_argument(flag, action="store_true", help=f.metadata["help"])
         else:
             p.add_argument(flag, type=f.metadata["parse"], default=f.default, help=text)
@@ -31,5 +33,6 @@ def run(args: argparse.Namespace) -> int:
     config = training.TrainConfig(**{f.name: getattr(args, f.name) for f in training.FLAGS})
     model_path, _ = training.train(config)
     if not config.quiet:
-        print(f"saved {model_path} and {model_path.with_suffix('.json')}")
+        csv_path, png_path = training.curve_paths(model_path)
+        print(f"saved {model_path}, {model_path.with_suffix('.json')}, {csv_path} and {png_path}")
     return 0
