@@ -18,7 +18,8 @@ rewards are normalised with ``VecNormalize``.
   :class:`~goop_env.actions.DiscreteMetaAction`, executed by the learner's own controller while
   the other agents drive in control units, :class:`~goop_env.actions.OwnActions`; PPO and DQN).
 - **Reward**: the environment's (lexicographic, unchanged), plus, for training only, the optional
-  potential-based ``--progress-shaping`` (:mod:`goop_env.wrappers`); evaluations never include it.
+  potential-based ``--progress-shaping`` and the optional ``--goal-bonus`` (paid once per episode
+  when the goal is first reached) (:mod:`goop_env.wrappers`); evaluations never include them.
 - **Evaluations**: every ``--eval-freq`` learner steps, ``--eval-episodes`` deterministic episodes
   on the held-out validation block (seeds :data:`VALIDATION_SEED` ``+ i``, with
   ``--perturb`` variations as in training); after training, the saved model on
@@ -111,6 +112,8 @@ class TrainConfig:
                                     "training only (0: off, the environment's reward only)", float)
     shaping_gamma: float = _flag(1.0, "discount of the shaping potential (1: the pure progress term; the "
                                  "learner's gamma: policy-invariant; see goop_env.wrappers)", float)
+    goal_bonus: float = _flag(0.0, "reward added once per episode when the learner first reaches its goal, "
+                              "training only (0: off; see goop_env.wrappers)", float)
     tensorboard: str | None = _flag(None, "also log to this TensorBoard folder (needs the tensorboard package)",
                                     replay=False)
     threads: int = _flag(1, "torch threads (the machine is shared)", int, replay=False)
@@ -185,7 +188,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     torch.set_num_threads(config.threads)
     hyper = _hyper(config, n_envs)
     view = dict(perturb=config.perturb, observation=config.observation, learner_action=learner_action,
-                progress_shaping=config.progress_shaping, shaping_gamma=config.shaping_gamma)
+                progress_shaping=config.progress_shaping, shaping_gamma=config.shaping_gamma, goal_bonus=config.goal_bonus)
 
     def make():
         return Monitor(SingleAgentEnv(scenario, config.agent, others, **view))
@@ -269,6 +272,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         "action": action,
         "progress_shaping": config.progress_shaping,
         "shaping_gamma": config.shaping_gamma,
+        "goal_bonus": config.goal_bonus,
         "n_envs": n_envs,
         "vec": config.vec,
         "hyperparameters": hyper,
@@ -366,6 +370,8 @@ def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
         raise ValueError(f"--progress-shaping must be a finite number >= 0, got {config.progress_shaping!r}")
     if not (0.0 < config.shaping_gamma <= 1.0):
         raise ValueError(f"--shaping-gamma must be in (0, 1], got {config.shaping_gamma!r}")
+    if not (config.goal_bonus >= 0.0 and config.goal_bonus < float("inf")):
+        raise ValueError(f"--goal-bonus must be a finite number >= 0, got {config.goal_bonus!r}")
     if config.vec not in VECS:
         raise ValueError(f"--vec must be one of {VECS}, got {config.vec!r}")
     if config.n_envs is not None and (isinstance(config.n_envs, bool) or config.n_envs < 1):

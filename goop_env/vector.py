@@ -365,7 +365,8 @@ class GoopLearnerVecEnv(VectorEnv):
         others: ``others(game) -> {agent: (B, ...) actions}`` for every other agent (optionally
             with ``reset(mask)``; :class:`per_env` for per-game policies), or a callable building
             one from the :class:`GoopVectorEnv` when it has a ``batched`` attribute set true.
-        progress_shaping, shaping_gamma, learner_action: as :class:`~goop_env.wrappers.SingleAgentEnv`.
+        progress_shaping, shaping_gamma, learner_action, goal_bonus: as
+            :class:`~goop_env.wrappers.SingleAgentEnv`.
     """
 
     def __init__(
@@ -383,11 +384,12 @@ class GoopLearnerVecEnv(VectorEnv):
         progress_shaping: float = 0.0,
         shaping_gamma: float = 1.0,
         learner_action: str | ActionType | None = None,
+        goal_bonus: float = 0.0,
     ):
-        if not (np.isfinite(progress_shaping) and progress_shaping >= 0.0):
-            raise ValueError(f"progress_shaping must be a finite number >= 0, got {progress_shaping!r}")
-        if not (0.0 < shaping_gamma <= 1.0):
-            raise ValueError(f"shaping_gamma must be in (0, 1], got {shaping_gamma!r}")
+        from goop_env.wrappers import check_training_reward
+
+        check_training_reward(progress_shaping, shaping_gamma, goal_bonus)
+        self.goal_bonus = float(goal_bonus)
         self.game = GoopVectorEnv(scenario, num_envs, perturb=perturb, max_cycles=max_cycles, observation=observation,
                                   action=action, autoreset_mode=autoreset_mode)
         if agent not in self.game.possible_agents:
@@ -416,6 +418,7 @@ class GoopLearnerVecEnv(VectorEnv):
             self.own_actions.reset(self.game, self.game.X)
         info = infos[self.agent]
         self._distance = info["goal_distance"].copy()
+        self._bonus_paid = np.zeros(self.num_envs, dtype=bool)
         return observations[self.agent], info
 
     def step(self, actions: Any):
@@ -435,6 +438,13 @@ class GoopLearnerVecEnv(VectorEnv):
             reward = shaped if restarted is None else np.where(restarted, 0.0, shaped)
             info = {**info, "env_reward": rewards[self.agent]}
             self._distance = info["goal_distance"].copy()
+        if self.goal_bonus > 0.0:
+            stepped = info.get("final_info", info)["goal_reached"]  # the step's (before a same-step reset)
+            restarted = self.game.last_reset if self.game.autoreset_mode == AutoresetMode.NEXT_STEP else None
+            pay = stepped & ~self._bonus_paid if restarted is None else stepped & ~self._bonus_paid & ~restarted
+            reward = reward + self.goal_bonus * pay
+            self._bonus_paid = (self._bonus_paid | pay) & ~self.game.last_reset
+            info = {**info, "env_reward": rewards[self.agent]}
         self._reset_others(self.game.last_reset)
         if self.own_actions is not None and self.game.last_reset.any():
             self.own_actions.reset(self.game, self.game.X, self.game.last_reset)

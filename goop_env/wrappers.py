@@ -37,8 +37,18 @@ so for training one may add the potential-based term ``shaping_gamma * Phi(s') -
 ``shaping_gamma = 1`` (the default) it is ``c`` times the step's progress towards the goal and
 sums to ``c`` times the episode's net progress; with the learner's discount it leaves the optimal
 policies of the discounted problem unchanged, but then also pays ``c * (1 - gamma) * distance``
-per step for staying far away. ``info["env_reward"]`` is then the unshaped reward; evaluations
-always use the environment's own metrics.
+per step for staying far away.
+
+Optional goal bonus (``goal_bonus=b > 0``, off by default): ``b`` is added once per episode, at
+the first step at which the learner reaches its goal (the environment's goal rule,
+``info["goal_reached"]``). The environment's reward only sees the distance, and its ``reach_goal``
+term is nearly flat within a few metres of the goal (``2 h / (h + 100)`` for ``h`` metres
+beyond the tolerance), so it hardly tells passing through the goal from passing 3 m beside it;
+the bonus rewards the level-1 preference itself being met (zero violation). It is not
+potential-based: it is a training signal, never part of an evaluation.
+
+With either option ``info["env_reward"]`` is the environment's own reward; evaluations always use
+the environment's own metrics.
 
 Seeding: ``reset(seed=s)`` seeds the environment with ``s`` and every other policy with a seed
 drawn from the wrapper's own generator (seeded by ``s``), so a seeded reset replays exactly.
@@ -61,10 +71,20 @@ from goop_env.observations import ObservationType
 from goop_env.policy import Policy
 from goop_env.scenarios import Scenario
 
-__all__ = ["SingleAgentEnv", "Others", "shared_vec_env", "to_unit_action", "from_unit_action"]
+__all__ = ["SingleAgentEnv", "Others", "shared_vec_env", "to_unit_action", "from_unit_action", "check_training_reward"]
 
 # the other agents' policies: a mapping agent -> Policy, or a callable building it from the GoopEnv
 Others = Mapping[str, Policy] | Callable[[GoopEnv], Mapping[str, Policy]]
+
+
+def check_training_reward(progress_shaping: float, shaping_gamma: float, goal_bonus: float = 0.0) -> None:
+    """The learner views' training-reward options, or a ``ValueError`` naming the bad one."""
+    if not (np.isfinite(progress_shaping) and progress_shaping >= 0.0):
+        raise ValueError(f"progress_shaping must be a finite number >= 0, got {progress_shaping!r}")
+    if not (0.0 < shaping_gamma <= 1.0):
+        raise ValueError(f"shaping_gamma must be in (0, 1], got {shaping_gamma!r}")
+    if not (np.isfinite(goal_bonus) and goal_bonus >= 0.0):
+        raise ValueError(f"goal_bonus must be a finite number >= 0, got {goal_bonus!r}")
 
 
 class SingleAgentEnv(gym.Env):
@@ -82,6 +102,7 @@ class SingleAgentEnv(gym.Env):
         action: the action type of the learner and of the game (:mod:`goop_env.actions`; default
             ``"unit"``).
         progress_shaping, shaping_gamma: the optional potential-based shaping (module docstring).
+        goal_bonus: the optional goal bonus (module docstring; 0: off).
         learner_action: the learner's own action type when it differs from the game's
             (:class:`~goop_env.actions.OwnActions`; e.g. ``"discrete"`` meta-actions for DQN
             while the other agents drive in control units, exactly as in any game; None: the
@@ -104,12 +125,11 @@ class SingleAgentEnv(gym.Env):
         observation: str | ObservationType | None = None,
         action: str | ActionType = "unit",
         learner_action: str | ActionType | None = None,
+        goal_bonus: float = 0.0,
     ):
-        if not (np.isfinite(progress_shaping) and progress_shaping >= 0.0):
-            raise ValueError(f"progress_shaping must be a finite number >= 0, got {progress_shaping!r}")
-        if not (0.0 < shaping_gamma <= 1.0):
-            raise ValueError(f"shaping_gamma must be in (0, 1], got {shaping_gamma!r}")
+        check_training_reward(progress_shaping, shaping_gamma, goal_bonus)
         self.progress_shaping, self.shaping_gamma = float(progress_shaping), float(shaping_gamma)
+        self.goal_bonus = float(goal_bonus)
         self.game = GoopEnv(scenario, render_mode=render_mode, perturb=perturb, max_cycles=max_cycles,
                             observation=observation, action=action)
         if agent not in self.game.possible_agents:
@@ -140,6 +160,7 @@ class SingleAgentEnv(gym.Env):
         if self.own_actions is not None:
             self.own_actions.reset(self.game, self.game.x.T[:, :, None])
         self._distance = float(infos[self.agent]["goal_distance"])
+        self._bonus_paid = False
         return self._obs(observations[self.agent]), infos[self.agent]
 
     def step(self, action: Any):
@@ -154,11 +175,15 @@ class SingleAgentEnv(gym.Env):
         self._last_obs = observations
         info = infos[self.agent]
         reward = float(rewards[self.agent])
+        if self.progress_shaping > 0.0 or self.goal_bonus > 0.0:
+            info = {**info, "env_reward": reward}
         if self.progress_shaping > 0.0:
             distance = float(info["goal_distance"])
-            info = {**info, "env_reward": reward}
             reward += self.progress_shaping * (self._distance - self.shaping_gamma * distance)
             self._distance = distance
+        if self.goal_bonus > 0.0 and info["goal_reached"] and not self._bonus_paid:
+            reward += self.goal_bonus
+            self._bonus_paid = True
         return (
             self._obs(observations[self.agent]),
             reward,

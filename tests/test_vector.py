@@ -207,3 +207,34 @@ def test_learner_on_own_meta_actions_in_a_unit_game_equals_single_agent_envs():
             assert r == pytest.approx(rewards[g], abs=1e-9)
     with pytest.raises(ValueError, match="'ambulance'"):
         vec.step(np.full(B, 9))
+
+
+def test_goal_bonus_is_paid_once_per_episode_batched_as_single():
+    from dataclasses import replace
+
+    from goop_env.scenarios import get_scenario
+
+    highway = get_scenario("highway")
+    near = replace(highway, players=(replace(highway.players[0], goal=(30.0, 0.0)), *highway.players[1:]))
+    vec = GoopLearnerVecEnv(near, "ambulance", batched_others_from("scripted:lane", "ambulance"), B, max_cycles=30,
+                            goal_bonus=5.0)
+    singles = [SingleAgentEnv(near, "ambulance", others_from("scripted:lane", "ambulance"), max_cycles=30,
+                              goal_bonus=5.0) for _ in range(B)]
+    vec.reset(seed=0)
+    for g, env in enumerate(singles):
+        env.reset(seed=g)
+    action = np.tile([0.2, 0.0], (B, 1))
+    bonus = np.zeros(B)
+    for _ in range(61):  # two episodes and a reset
+        _, rewards, _, _, info = vec.step(action)
+        bonus += rewards - info["env_reward"]
+        for g, env in enumerate(singles):
+            if env.game.agents:
+                r = env.step(action[g])[1]
+            else:  # (the batched game restarts at this step: reward 0)
+                env.reset()
+                r = 0.0
+            assert r == pytest.approx(rewards[g], abs=1e-9)
+    np.testing.assert_allclose(bonus, 10.0)  # reached in both episodes, paid once in each
+    with pytest.raises(ValueError, match="goal_bonus"):
+        SingleAgentEnv(near, "ambulance", others_from("scripted:lane", "ambulance"), goal_bonus=-1.0)
