@@ -24,7 +24,8 @@ rewards are normalised with ``VecNormalize``.
   on the held-out validation block (seeds :data:`VALIDATION_SEED` ``+ i``, with
   ``--perturb`` variations as in training); after training, the saved model on
   ``--final-episodes`` held-out variations, seeds ``HELD_OUT_SEED + i`` (the same episodes as
-  ``goop evaluate --seed 10000 --perturb``). Each reports the mean environment return, the
+  ``goop evaluate --seed 10000 --perturb``); ``--keep best`` saves the checkpoint of the best
+  validation evaluation instead of the last model (its ``selected_timesteps`` in the JSON). Each reports the mean environment return, the
   learner's goal rate (the environment's goal rule), the collision rate (any vehicle, as ``goop
   evaluate`` counts it), the learner's off-road rate and the mean episode length.
   ``--tensorboard DIR`` also logs SB3's training scalars and these (needs ``tensorboard``).
@@ -40,16 +41,19 @@ Written into ``--output-folder``:
   model), the training wall time, the goop version and the command line;
 - ``<agent>_<algo>_curve.csv`` and ``_curve.png``: the learning curve, one row per evaluation
   (``timesteps``, ``wall_time`` [s], ``mean_return``, ``goal_rate``, ``collision_rate``,
-  ``off_road_rate``, ``mean_length``, ``seeds``, ``final``), rewritten after every evaluation.
+  ``off_road_rate``, ``mean_length``, ``closest_to_goal`` [m], ``seeds``, ``final``), rewritten
+  after every evaluation.
 """
 
 from __future__ import annotations
 
+import copy
 import importlib.util
 import inspect
 import json
 import shlex
 import sys
+import tempfile
 import time
 from dataclasses import dataclass, field, fields
 from importlib import metadata
@@ -65,12 +69,13 @@ __all__ = ["TrainConfig", "FLAGS", "VECS", "ACTIONS", "VALIDATION_SEED", "train"
 
 VECS = ("batched", "dummy", "subproc")
 ACTIONS = ("unit", "discrete")  # the learner's action types (goop_env.actions)
+KEEPS = ("last", "best")
 VALIDATION_SEED = HELD_OUT_SEED + 1000
 """First seed of the periodic evaluations during training: held out from training too, and a
 different block from the final evaluation's seeds ``HELD_OUT_SEED ..`` (so that watching the curve
 does not select on the published episodes)."""
 CURVE_FIELDS = ["timesteps", "wall_time", "mean_return", "goal_rate", "collision_rate", "off_road_rate",
-                "mean_length", "seeds", "final"]
+                "mean_length", "closest_to_goal", "seeds", "final"]
 
 
 def _flag(default: Any, text: str, parse: Callable[[str], Any] = str, replay: bool = True) -> Any:
@@ -114,6 +119,9 @@ class TrainConfig:
                                  "learner's gamma: policy-invariant; see goop_env.wrappers)", float)
     goal_bonus: float = _flag(0.0, "reward added once per episode when the learner first reaches its goal, "
                               "training only (0: off; see goop_env.wrappers)", float)
+    keep: str = _flag("last", "which model to save: last (the end of training) or best (the periodic evaluation "
+                      "with the highest goal rate minus collision rate, ties to the higher return; on the validation "
+                      "seeds, never the held-out ones)")
     tensorboard: str | None = _flag(None, "also log to this TensorBoard folder (needs the tensorboard package)",
                                     replay=False)
     threads: int = _flag(1, "torch threads (the machine is shared)", int, replay=False)
@@ -221,7 +229,19 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
             e = history[-1]
             _write(f"{'final (held-out)' if e.get('final') else 'eval'} at {e['timesteps']} steps: return "
                    f"{e['mean_return']:.2f}, goal {e['goal_rate']:.2f}, collision {e['collision_rate']:.2f}, "
-                   f"off road {e['off_road_rate']:.2f} ({e['episodes']} episodes, seeds {e['seeds']})")
+                   f"off road {e['off_road_rate']:.2f}, closest to goal {e['closest_to_goal']:.1f} m ({e['episodes']} episodes, "
+                   f"seeds {e['seeds']})")
+
+    checkpoints = tempfile.TemporaryDirectory(prefix="goop-train-")
+    best: dict[str, Any] = {}
+
+    def validate(timesteps: int) -> None:
+        entry = {"timesteps": timesteps, **evaluate(VALIDATION_SEED, config.eval_episodes)}
+        record(entry)
+        if config.keep == "best" and (not best or _merit(entry) > _merit(best["entry"])):
+            path = Path(checkpoints.name) / f"best-{timesteps}.zip"
+            model.save(str(path))
+            best.update(entry=entry, path=path, obs_rms=copy.deepcopy(venv.obs_rms))
 
     class PeriodicEval(BaseCallback):
         def _on_training_start(self) -> None:
@@ -230,10 +250,9 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         def _on_step(self) -> bool:
             if self.num_timesteps >= self.next_eval:
                 self.next_eval += config.eval_freq
-                entry = {"timesteps": int(self.num_timesteps), **evaluate(VALIDATION_SEED, config.eval_episodes)}
-                record(entry)
+                validate(int(self.num_timesteps))
                 for key in ("mean_return", "goal_rate", "collision_rate", "off_road_rate"):
-                    self.logger.record(f"eval/{key}", entry[key])
+                    self.logger.record(f"eval/{key}", history[-1][key])
             return True
 
     callbacks: list[Any] = [PeriodicEval()]
@@ -246,14 +265,23 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks),
                 tb_log_name=f"{config.agent}_{config.algo}")
     wall = time.perf_counter() - start
+    selected = trained = int(model.num_timesteps)
+    if config.keep == "best":
+        if history[-1]["timesteps"] != model.num_timesteps:  # (PPO may update once more after the last one)
+            validate(int(model.num_timesteps))
+        if best["entry"]["timesteps"] != model.num_timesteps:
+            selected = int(best["entry"]["timesteps"])
+            model = cls.load(str(best["path"]), env=venv, device="cpu")
+            venv.obs_rms = best["obs_rms"]  # the observation statistics it acted with
     if config.overwrite:
-        for stale in (curve_png,):
-            stale.unlink(missing_ok=True)
+        curve_png.unlink(missing_ok=True)
     with atomic_output(model_path) as tmp:
         model.save(str(tmp))
-    # the saved model (PPO may update once more after the last periodic evaluation) on the held-out seeds
-    record({"timesteps": int(model.num_timesteps), **evaluate(HELD_OUT_SEED, config.final_episodes), "final": True})
+    # the saved model on the held-out seeds
+    record({"timesteps": int(model.num_timesteps), **evaluate(HELD_OUT_SEED, config.final_episodes), "final": True,
+            "selected_timesteps": selected})
     save_learning_curve(history, curve_png, title=f"{config.agent} {config.algo} on {scenario.name}")
+    checkpoints.cleanup()
 
     obs_rms = venv.obs_rms
     space = probe.action_space
@@ -265,7 +293,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         "algo": config.algo,
         "others": config.others,
         "timesteps": config.timesteps,
-        "trained_timesteps": int(model.num_timesteps),
+        "trained_timesteps": trained,
         "seed": config.seed,
         "perturb": config.perturb,
         "observation": config.observation,
@@ -283,6 +311,8 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         "control_high": probe.high.tolist(),
         "obs_normalization": {"mean": obs_rms.mean.tolist(), "var": obs_rms.var.tolist(),
                               "clip": float(venv.clip_obs), "epsilon": float(venv.epsilon)},
+        "keep": config.keep,
+        "selected_timesteps": selected,
         "evaluations": history,
         "validation_seed": VALIDATION_SEED,
         "held_out_seed": HELD_OUT_SEED,
@@ -304,7 +334,8 @@ def evaluate_learner(model: Any, normalize: Callable[[Any], Any], scenario: Any,
     variation ``goop evaluate --seed SEED`` plays as its episode ``i``), all in one batched game
     (:class:`goop_env.vector.GoopVectorEnv`): the mean environment return (no shaping), goal rate,
     collision rate (any vehicle), off-road rate (the learner's centre left the drivable area) and
-    mean length."""
+    mean length, and the learner's closest distance to its goal [m] (mean over the episodes; the
+    distance at the steps, not between them)."""
     import numpy as np
 
     from agents.base import batched_others_from
@@ -324,6 +355,7 @@ def evaluate_learner(model: Any, normalize: Callable[[Any], Any], scenario: Any,
         own.reset(game, game.X)
     live = np.ones(episodes, dtype=bool)
     returns, lengths = np.zeros(episodes), np.zeros(episodes, dtype=int)
+    closest = np.full(episodes, np.inf)
     goal, collision, off_road = (np.zeros(episodes, dtype=bool) for _ in range(3))
     while live.any():
         joint = dict(drivers(game))
@@ -333,12 +365,14 @@ def evaluate_learner(model: Any, normalize: Callable[[Any], Any], scenario: Any,
         returns += np.where(live, rewards[agent], 0.0)
         lengths += live
         goal |= live & infos[agent]["goal_reached"]
+        closest = np.where(live, np.minimum(closest, infos[agent]["goal_distance"]), closest)
         collision |= live & np.any([infos[a]["collision"] for a in game.possible_agents], axis=0)
         off_road |= live & infos[agent]["off_limits"]
         live &= ~(terminations[agent] | truncations[agent])
     return {"episodes": int(episodes), "seeds": f"{seed}-{seed + episodes - 1}", "mean_return": float(returns.mean()),
             "goal_rate": float(goal.mean()), "collision_rate": float(collision.mean()),
-            "off_road_rate": float(off_road.mean()), "mean_length": float(lengths.mean())}
+            "off_road_rate": float(off_road.mean()), "mean_length": float(lengths.mean()),
+            "closest_to_goal": float(closest.mean())}
 
 
 def save_learning_curve(history: list[dict[str, Any]], path: Path, title: str = "") -> Path:
@@ -378,6 +412,8 @@ def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
         raise ValueError(f"--n-envs must be a positive integer, got {config.n_envs!r}")
     if config.observation not in OBSERVATION_TYPES:
         raise ValueError(f"--observation must be one of {sorted(OBSERVATION_TYPES)}, got {config.observation!r}")
+    if config.keep not in KEEPS:
+        raise ValueError(f"--keep must be one of {KEEPS}, got {config.keep!r}")
     if config.action is not None and config.action not in ACTIONS:
         raise ValueError(f"--action must be one of {ACTIONS}, got {config.action!r}")
     action = _learner_action(config)
@@ -411,6 +447,11 @@ def _hyper(config: TrainConfig, n_envs: int) -> dict[str, Any]:
         base = {"learning_rate": 3e-4, "buffer_size": 200_000, "learning_starts": min(1000, config.timesteps // 2),
                 "batch_size": 256, "gamma": 0.99, "tau": 0.005}
     return {**base, **config.hyperparameters}
+
+
+def _merit(entry: dict[str, Any]) -> tuple[float, float]:
+    """What ``--keep best`` maximises over the validation evaluations."""
+    return entry["goal_rate"] - entry["collision_rate"], entry["mean_return"]
 
 
 def _curve_rows(history: list[dict[str, Any]]) -> list[dict[str, Any]]:

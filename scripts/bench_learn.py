@@ -7,6 +7,13 @@ observations, one torch thread).
 
     python scripts/bench_learn.py            # 3 x 65,536 learner steps per env kind
     python scripts/bench_learn.py --quick    # about a minute
+    python scripts/bench_learn.py --sweep 16,32,64,128   # batched only, goop train's PPO defaults per n_envs
+
+``--sweep`` measures the batched VecEnv alone at each ``n_envs``, with the hyperparameters
+``goop train`` would use there (:func:`goop.training._hyper`: ``n_steps``, ``batch_size``,
+``n_epochs`` depend on ``n_envs``), on ``goop train``'s default game (kinematics observations,
+``car_0=scripted:yield,car_1=scripted:lane``, Monte Carlo variations): what picks the default
+``--n-envs`` of PPO.
 
 A learner step is one step of one env copy; the rate is the steps ``learn()`` took divided by
 its wall time (the model is built before the clock starts).
@@ -18,7 +25,8 @@ import argparse
 import time
 
 
-def rate(kind: str, n_envs: int, timesteps: int, hyper: dict) -> float:
+def rate(kind: str, n_envs: int, timesteps: int, hyper: dict, game: dict | None = None,
+         others: str = "scripted:yield") -> float:
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.monitor import Monitor
@@ -30,7 +38,7 @@ def rate(kind: str, n_envs: int, timesteps: int, hyper: dict) -> float:
 
     torch.set_num_threads(1)
     if kind == "batched":
-        venv = sb3_vec_env("highway", "ambulance", batched_others_from("scripted:yield", "ambulance"), n_envs)
+        venv = sb3_vec_env("highway", "ambulance", batched_others_from(others, "ambulance"), n_envs, **(game or {}))
     else:
         others = others_from("scripted:yield", "ambulance")
         makers = [lambda: Monitor(SingleAgentEnv("highway", "ambulance", others)) for _ in range(n_envs)]
@@ -50,7 +58,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer steps, one repeat")
     parser.add_argument("--n-envs", type=int, default=64)
     parser.add_argument("--repeats", type=int, default=None)
+    parser.add_argument("--sweep", default=None, metavar="N,N,...",
+                        help="batched only, at these n_envs, with goop train's PPO defaults")
     args = parser.parse_args(argv)
+    if args.sweep:
+        return sweep([int(v) for v in args.sweep.split(",")], args.repeats or 1, args.quick)
     n = args.n_envs
     hyper = {"n_steps": 256, "batch_size": 1024, "n_epochs": 4, "learning_rate": 3e-4, "gamma": 0.99}
     timesteps = (2 if args.quick else 16) * hyper["n_steps"] * n
@@ -63,6 +75,22 @@ def main(argv: list[str] | None = None) -> int:
     best = max(rates["dummy"], rates["subproc"])
     print(f"batched / best of dummy, subproc: {rates['batched'] / best:.1f}x "
           f"(target >= 3x: {'met' if rates['batched'] >= 3 * best else 'NOT met'})")
+    return 0
+
+
+def sweep(sizes: list[int], repeats: int, quick: bool) -> int:
+    from goop.training import TrainConfig, _hyper
+
+    game = {"perturb": True, "observation": "kinematics"}
+    print("PPO learn() on the batched VecEnv, goop train's defaults per n_envs (best of "
+          f"{repeats}; kinematics, car_0=scripted:yield,car_1=scripted:lane, perturbed)")
+    for n in sizes:
+        timesteps = (4 if quick else 16) * 128 * max(n, 16)
+        hyper = _hyper(TrainConfig(timesteps=timesteps), n)
+        value = max(rate("batched", n, timesteps, hyper, game, "car_0=scripted:yield,car_1=scripted:lane")
+                    for _ in range(repeats))
+        print(f"  n_envs {n:4d}: {value:10,.0f} learner steps/s  (n_steps {hyper['n_steps']}, batch_size "
+              f"{hyper['batch_size']}, n_epochs {hyper['n_epochs']}; {timesteps:,} steps)")
     return 0
 
 

@@ -276,3 +276,18 @@ def test_perturb_is_the_default_and_no_perturb_replays():
     assert "--no-perturb" in command_line(exact)
     again = build_parser().parse_args(shlex.split(command_line(exact))[1:])
     assert TrainConfig(**{f.name: getattr(again, f.name) for f in FLAGS}) == exact
+
+
+def test_keep_best_saves_the_best_validation_checkpoint(tmp_path):
+    from goop.training import TrainConfig, train
+
+    path, config = train(TrainConfig(timesteps=1536, n_envs=2, eval_freq=512, eval_episodes=2, final_episodes=2,
+                                     keep="best", output_folder=str(tmp_path), quiet=True))
+    periodic = [e for e in config["evaluations"] if not e.get("final")]
+    best = max(periodic, key=lambda e: (e["goal_rate"] - e["collision_rate"], e["mean_return"]))
+    assert config["selected_timesteps"] == best["timesteps"] and config["trained_timesteps"] >= 1536
+    final = config["evaluations"][-1]
+    assert final["final"] and final["selected_timesteps"] == best["timesteps"]
+    assert json.loads(path.with_suffix(".json").read_text())["keep"] == "best"
+    with pytest.raises(ValueError, match="--keep"):
+        train(TrainConfig(keep="first", output_folder=str(tmp_path / "x")))
