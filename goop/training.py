@@ -25,9 +25,10 @@ rewards are normalised with ``VecNormalize``.
   ``--perturb`` variations as in training); after training, the saved model on
   ``--final-episodes`` held-out variations, seeds ``HELD_OUT_SEED + i`` (the same episodes as
   ``goop evaluate --seed 10000 --perturb``); ``--keep best`` saves the checkpoint of the best
-  validation evaluation instead of the last model (its ``selected_timesteps`` in the JSON). Each reports the mean environment return, the
-  learner's goal rate (the environment's goal rule), the collision rate (any vehicle, as ``goop
-  evaluate`` counts it), the learner's off-road rate and the mean episode length.
+  validation evaluation instead of the last model (its ``selected_timesteps`` in the JSON). Each
+  reports the mean environment return, the learner's goal rate (the environment's goal rule),
+  the collision rate (any vehicle, as ``goop evaluate`` counts it), the learner's off-road rate,
+  the mean episode length and the closest approach to the goal.
   ``--tensorboard DIR`` also logs SB3's training scalars and these (needs ``tensorboard``).
 
 Written into ``--output-folder``:
