@@ -398,6 +398,9 @@ def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
         value = getattr(config, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be a positive integer, got {value!r}")
+    if config.final_episodes > VALIDATION_SEED - HELD_OUT_SEED:
+        raise ValueError(f"--final-episodes must be at most {VALIDATION_SEED - HELD_OUT_SEED} (seeds {HELD_OUT_SEED}.. "
+                         f"stay below the validation seeds {VALIDATION_SEED}..), got {config.final_episodes!r}")
     if isinstance(config.seed, bool) or not isinstance(config.seed, int) or not 0 <= config.seed < HELD_OUT_SEED:
         raise ValueError(f"--seed must be an integer in 0..{HELD_OUT_SEED - 1} (the held-out seeds start at "
                          f"{HELD_OUT_SEED}), got {config.seed!r}")

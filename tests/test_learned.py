@@ -159,7 +159,8 @@ def test_evaluate_bad_teams_exit_2(tmp_path, capsys):
 def test_train_bad_input_exit_2(tmp_path, capsys):
     for extra in (["--algo", "a2c"], ["--agent", "truck"], ["--timesteps", "0"], ["--others", "nope"],
                   ["--observation", "pixels"], ["--action", "keyboard"], ["--algo", "dqn", "--action", "unit"],
-                  ["--algo", "sac", "--action", "discrete"], ["--seed", str(HELD_OUT_SEED)], ["--final-episodes", "0"]):
+                  ["--algo", "sac", "--action", "discrete"], ["--seed", str(HELD_OUT_SEED)], ["--final-episodes", "0"],
+                  ["--final-episodes", "1001"], ["--keep", "first"]):
         assert main(["train", "--output-folder", str(tmp_path), "--quiet", *extra]) == 2
         assert "goop: error:" in capsys.readouterr().err
 
