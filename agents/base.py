@@ -114,32 +114,62 @@ def kind_options(kind: str) -> frozenset[str]:
     return frozenset(p.name for p in parameters if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD))
 
 
-def others_from(spec: str, learner: str, **options: Any) -> Callable[[Any], dict[str, Policy]]:
+def others_from(spec: str | Mapping[str, Any], learner: str, **options: Any) -> Callable[[Any], dict[str, Policy]]:
     """A builder of the policies of every agent but ``learner``, from policy names: ``spec`` is
-    one policy for all of them (``"scripted:yield"``) or assignments
-    (``"car_0=scripted:yield,car_1=lexibr"``). It is what
-    :class:`~goop_env.wrappers.SingleAgentEnv` takes as ``others``."""
-    text = spec if "=" in spec else f"all={spec}"
+    one policy for all of them (``"scripted:yield"``), assignments
+    (``"car_0=scripted:yield,car_1=lexibr"``) or a mapping ``{agent: policy name or built
+    Policy}`` (a built policy is used as given: one that reads its environment, as scripted
+    drivers and planners do, must have been built for the learner view's game; pass a callable
+    ``others(game)`` to the view instead). It is what :class:`~goop_env.wrappers.SingleAgentEnv`
+    takes as ``others``."""
+    text, built = _split_others(spec, learner)
 
     def build(game: Any) -> dict[str, Policy]:
-        agents = [a for a in game.possible_agents if a != learner]
-        return make_policies(game, parse_assignments(text, agents), **options)
+        agents = [a for a in game.possible_agents if a != learner and a not in built]
+        named = make_policies(game, parse_assignments(text, agents), **options) if agents else {}
+        return {**built, **named}
 
     return build
 
 
-def batched_others_from(spec: str, learner: str, **options: Any) -> Any:
+def batched_others_from(spec: str | Mapping[str, str], learner: str, **options: Any) -> Any:
     """The other agents of a batched learner view (:class:`goop_env.vector.GoopLearnerVecEnv`)
-    from policy names, as :func:`others_from`: one scripted policy for all of them
-    (``"scripted"``, ``"scripted:yield"``) is the batched driver
-    (:class:`agents.scripted.BatchedScriptedDrivers`); anything else runs per game (the slow
-    path, :class:`goop_env.vector.per_env`)."""
-    kind, _, option = spec.partition(":")
-    if "=" not in spec and kind == "scripted":
+    from policy names, as :func:`others_from` (a mapping holds names only: a built policy drives
+    one game): when every other agent is scripted (``"scripted"``, ``"scripted:yield"``,
+    ``"car_0=scripted:yield,car_1=scripted:lane"``) they are batched drivers
+    (:class:`agents.scripted.BatchedScriptedDrivers`, one per behaviour); anything else runs per
+    game (the slow path, :class:`goop_env.vector.per_env`)."""
+    text, built = _split_others(spec, learner)
+    if built:
+        raise ValueError(f"policies for agent(s) {sorted(built)} of a batched learner view must be policy names "
+                         "(a built policy drives one game), got " + ", ".join(f"{a}={p!r}" for a, p in built.items()))
+    kinds = {policy.partition(":")[0] for policy in _assigned(text)}
+    if kinds == {"scripted"}:
         from agents.scripted import batched_scripted, make_scripted
 
         own = {k: v for k, v in options.items() if v is not None and k in make_scripted.options}
-        return batched_scripted(learner, option or None, **own)
+        return batched_scripted(learner, text, **own)
     from goop_env.vector import per_env
 
-    return per_env(others_from(spec, learner, **options))
+    return per_env(others_from(text, learner, **options))
+
+
+def _split_others(spec: str | Mapping[str, Any], learner: str) -> tuple[str, dict[str, Policy]]:
+    """``spec`` of :func:`others_from` as assignments text (``all=`` for one policy) and the
+    built policies it names."""
+    if isinstance(spec, str):
+        return (spec if "=" in spec else f"all={spec}"), {}
+    if not isinstance(spec, Mapping):
+        raise ValueError(f"others must be a policy name, AGENT=POLICY,... or a mapping agent -> policy, got {spec!r}")
+    if learner in spec:
+        raise ValueError(f"others names the learner {learner!r} itself; give the policies of the other agents")
+    for agent, policy in spec.items():
+        if not (isinstance(policy, str) and policy) and not isinstance(policy, Policy):
+            raise ValueError(f"policy for agent {agent!r} must be a policy name or have act() and reset(), got {policy!r}")
+    text = ",".join(f"{a}={p}" for a, p in spec.items() if isinstance(p, str))
+    return text, {a: p for a, p in spec.items() if not isinstance(p, str)}
+
+
+def _assigned(text: str) -> list[str]:
+    """The policy names of assignments text (``"all=X"`` or ``"a=X,b=Y"``)."""
+    return [item.partition("=")[2].strip() for item in text.split(",") if item.strip()]

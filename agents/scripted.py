@@ -155,12 +155,17 @@ class BatchedScriptedDrivers:
     ``drivers(game)`` returns ``{agent: (B, ...) actions}`` in the game's action type from its
     joint states ``game.X``; ``reset(mask)`` starts a new episode in the games ``mask`` (the
     target speed is then taken again from the next state, as a reset :class:`ScriptedDriver`
-    does). What :class:`~goop_env.vector.GoopLearnerVecEnv` takes as ``others``."""
+    does). What :class:`~goop_env.vector.GoopLearnerVecEnv` takes as ``others``. ``behaviour``
+    is one behaviour for every agent or one per agent."""
 
-    def __init__(self, game: Any, agents: list[str], behaviour: str = "lane", config: DriverConfig = DriverConfig()):
-        for agent in agents:
-            ScriptedDriver(game, agent, behaviour, config)  # the same checks
-        self.game, self.agents, self.behaviour, self.config = game, list(agents), behaviour, config
+    def __init__(self, game: Any, agents: list[str], behaviour: str | list[str] = "lane",
+                 config: DriverConfig = DriverConfig()):
+        behaviours = [behaviour] * len(agents) if isinstance(behaviour, str) else list(behaviour)
+        if len(behaviours) != len(agents):
+            raise ValueError(f"{len(behaviours)} scripted behaviours for {len(agents)} agents {agents}")
+        for agent, b in zip(agents, behaviours):
+            ScriptedDriver(game, agent, b, config)  # the same checks
+        self.game, self.agents, self.behaviours, self.config = game, list(agents), behaviours, config
         self.model, self.road = game.model, game.road
         players = {p.name: p for p in game.base_scenario.players}
         self.index = [game.agent_index[a] for a in agents]
@@ -179,10 +184,8 @@ class BatchedScriptedDrivers:
 
     def __call__(self, game: Any) -> dict[str, Any]:
         X = game.X
-        if self.behaviour == "constant":
-            U = np.zeros((self.model.control_dim, len(self.agents), game.num_envs))
-        else:
-            U = np.stack([self._control(X, k) for k in range(len(self.agents))], axis=1)
+        U = np.stack([np.zeros((self.model.control_dim, game.num_envs)) if b == "constant" else self._control(X, k)
+                      for k, b in enumerate(self.behaviours)], axis=1)
         return game.action_type.from_control_batch(game, X, self.agents, U)
 
     # -- helpers ----------------------------------------------------------------------------
@@ -199,7 +202,7 @@ class BatchedScriptedDrivers:
             start = np.full_like(speed, c.target_speed) if c.target_speed is not None else np.maximum(speed, 0.0)
             self._target[k] = np.where(unset, start, self._target[k])
         target_speed, target_offset = self._target[k], 0.0
-        if self.behaviour == "yield":
+        if self.behaviours[k] == "yield":
             close = self._ambulance_close(X, me, lane, direction, i)
             self.yielding_steps[k] += close
             target_speed = np.where(close, np.minimum(target_speed, c.yield_speed), target_speed)
@@ -240,14 +243,30 @@ class BatchedScriptedDrivers:
         return gap, lead_speed
 
 
-def batched_scripted(learner: str, option: str | None = None, **options: Any) -> Any:
-    """A builder ``game -> BatchedScriptedDrivers`` of every agent but ``learner`` with behaviour
-    ``option`` (default ``lane``) and :class:`DriverConfig` fields ``options``: what
+def batched_scripted(learner: str, assignments: str | None = None, **options: Any) -> Any:
+    """A builder ``game -> BatchedScriptedDrivers`` of every agent but ``learner``:
+    ``assignments`` gives each its behaviour, as a bare behaviour for all (``"yield"``, default
+    ``lane``) or as policy assignments of kind ``scripted`` (``"all=scripted:yield"``,
+    ``"car_0=scripted:yield,car_1=scripted:lane"``, :func:`agents.base.parse_assignments`);
+    ``options`` are :class:`DriverConfig` fields. What
     :class:`~goop_env.vector.GoopLearnerVecEnv` takes as ``others``."""
+    from agents.base import parse_assignments
+
     config = DriverConfig(**options)
+    text = assignments or "lane"
+    if "=" not in text:
+        text = f"all=scripted:{text}"
 
     def build(game: Any) -> BatchedScriptedDrivers:
-        return BatchedScriptedDrivers(game, [a for a in game.possible_agents if a != learner], option or "lane", config)
+        agents = [a for a in game.possible_agents if a != learner]
+        policies = parse_assignments(text, agents)
+        behaviours = []
+        for agent in agents:
+            kind, _, behaviour = policies[agent].partition(":")
+            if kind != "scripted":
+                raise ValueError(f"policy {policies[agent]!r} for agent {agent!r} is not scripted; batched drivers are")
+            behaviours.append(behaviour or "lane")
+        return BatchedScriptedDrivers(game, agents, behaviours, config)
 
     build.batched_builder = True
     return build

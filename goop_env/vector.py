@@ -8,7 +8,7 @@ call with array operations, and its learner views.
   ``infos[agent]`` a dict of arrays ``(B, ...)`` with the single env's keys (``violations``
   ``(B, K)``, ``violations_padded`` ``(B, K_max)``, ``collision``, ``goal_distance``,
   ``goal_reached``, ``lane``, ``on_road``, ``off_limits``). Every agent is live in every game
-  at every step (games restart on their own: autoreset).
+  at every step (games restart on their own, or when reset: the autoreset mode below).
 - :class:`GoopLearnerVecEnv`: a Gymnasium ``VectorEnv`` of one learning agent, the others driven
   by a batched policy (``others(game) -> {agent: (B, ...) actions}``, e.g.
   :class:`agents.scripted.BatchedScriptedDrivers`) or by per-game policies (:func:`per_env`,
@@ -39,6 +39,15 @@ Autoreset (Gymnasium's ``autoreset_mode``, in ``metadata["autoreset_mode"]``):
   the same call; the observation returned is the reset one, and ``infos[agent]`` adds
   ``final_obs`` ``(B, *shape)`` and ``final_info`` (the step's infos before the reset, dense
   ``(B, ...)`` arrays) with the masks ``_final_obs`` and ``_final_info`` (the games that ended).
+- ``"disabled"`` (``AutoresetMode.DISABLED``): nothing restarts on its own; reset the games that
+  ended with ``reset(options={"reset_mask": mask})`` (a ``(B,)`` bool array, as Gymnasium's
+  ``SyncVectorEnv`` takes it) before the next ``step``, which otherwise raises ``ValueError``
+  naming them.
+
+``reset(options={"reset_mask": mask})`` works in every mode: only the games in ``mask`` restart
+(with ``seed``, game ``i`` of the mask gets ``seed + i`` or ``seed[i]``); the others keep their
+state, observation and infos (their last step's). ``metadata["autoreset_mode"]`` is the
+``AutoresetMode``.
 
 Bad input (as in the single env): a missing or unknown agent, a wrong shape, NaN or infinity in
 any row, a discrete action out of range raises ``ValueError`` naming the agent (and the env
@@ -63,7 +72,8 @@ from goop_env.scenarios import Scenario
 
 __all__ = ["GoopVectorEnv", "GoopLearnerVecEnv", "per_env", "sb3_vec_env", "BatchedOthers"]
 
-_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+_MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
+          "disabled": AutoresetMode.DISABLED}
 
 # the other agents of a learner view: called with the GoopVectorEnv before every step, returns
 # {agent: (B, ...) actions} in the game's action type; an optional reset(mask) is called with
@@ -81,7 +91,8 @@ class GoopVectorEnv:
             ``reset(options={"perturb": ...})``).
         max_cycles: overrides the scenario's game length ``T_g`` [steps].
         observation, action: the observation and action types (as :class:`GoopEnv`).
-        autoreset_mode: ``"next_step"`` (default) or ``"same_step"`` (or the ``AutoresetMode``).
+        autoreset_mode: ``"next_step"`` (default), ``"same_step"`` or ``"disabled"`` (or the
+            ``AutoresetMode``).
     """
 
     def __init__(
@@ -97,7 +108,7 @@ class GoopVectorEnv:
     ):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
-        mode = _MODES.get(autoreset_mode, autoreset_mode)
+        mode = _MODES.get(autoreset_mode, autoreset_mode) if isinstance(autoreset_mode, (str, AutoresetMode)) else None
         if mode not in _MODES.values():
             raise ValueError(f"autoreset_mode must be one of {sorted(_MODES)}, got {autoreset_mode!r}")
         # one single game is the template: its spaces, bounds and per-player arrays are the batch's
@@ -140,6 +151,7 @@ class GoopVectorEnv:
         self._needs_reset = np.zeros(B, dtype=bool)
         self.last_reset = np.zeros(B, dtype=bool)  # the games the last reset/step call reset
         self._episode_perturb = self.perturb
+        self._last_infos: dict[str, dict[str, np.ndarray]] | None = None
 
     # -- the API ------------------------------------------------------------------------------
 
@@ -157,22 +169,34 @@ class GoopVectorEnv:
         return self._action_space
 
     def reset(self, seed: int | Sequence[int] | None = None, options: Mapping[str, Any] | None = None):
-        """Reset every game; ``seed``: game ``i`` gets ``seed + i`` (or ``seed[i]`` from a list)."""
+        """Reset every game, or the games ``options["reset_mask"]``; ``seed``: game ``i`` gets
+        ``seed + i`` (or ``seed[i]`` from a list). ``options["perturb"]`` overrides ``perturb``
+        from now on."""
+        options = dict(options or {})
+        mask = self._reset_mask(options.pop("reset_mask")) if "reset_mask" in options else None
+        games = np.ones(self.num_envs, dtype=bool) if mask is None else mask
         if seed is not None:
             seeds = [int(seed) + i for i in range(self.num_envs)] if np.isscalar(seed) else list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed must be an int or {self.num_envs} seeds, got {len(seeds)}")
-            self._rngs = [np.random.default_rng(s) for s in seeds]
-        self._episode_perturb = bool(dict(options or {}).get("perturb", self.perturb))
-        everything = np.ones(self.num_envs, dtype=bool)
-        self._reset_games(everything)
-        self._needs_reset[:] = False
-        self.last_reset = everything
-        stay = self.X[:2]
-        return self._observations(), self._infos(stay, self._zeros_violations(), None, None)
+            for g in np.flatnonzero(games):
+                self._rngs[g] = np.random.default_rng(seeds[g])
+        self._episode_perturb = bool(options.get("perturb", self.perturb))
+        self._reset_games(games)
+        self._needs_reset[games] = False
+        self.last_reset = games
+        infos = self._infos(self.X[:2], self._zeros_violations(), None, None)
+        if mask is not None and self._last_infos is not None:
+            infos = {a: {k: np.where(_column(mask, v), v, self._last_infos[a][k]) for k, v in info.items()}
+                     for a, info in infos.items()}
+        self._last_infos = infos
+        return self._observations(), infos
 
     def step(self, actions: Mapping[str, Any]):
         """Step every game (module docstring: autoreset); returns dicts ``agent -> (B, ...)``."""
+        if self.autoreset_mode == AutoresetMode.DISABLED and self._needs_reset.any():
+            raise ValueError(f"game(s) {np.flatnonzero(self._needs_reset).tolist()} ended (autoreset_mode disabled); "
+                             "reset them with reset(options={'reset_mask': mask}) before step()")
         U = self._validated_controls(actions)
         B = self.num_envs
         X = self.model.step(self.X, U)
@@ -221,6 +245,7 @@ class GoopVectorEnv:
             self.last_reset = done
         else:
             self._needs_reset = done
+        self._last_infos = infos
         term = {a: terminated for a in self.possible_agents}
         trunc = {a: truncated for a in self.possible_agents}
         return observations, rewards, term, trunc, infos
@@ -238,6 +263,13 @@ class GoopVectorEnv:
         self.single.close()
 
     # -- helpers ----------------------------------------------------------------------------
+
+    def _reset_mask(self, mask: Any) -> np.ndarray:
+        if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (self.num_envs,)):
+            raise ValueError(f"options['reset_mask'] must be a numpy bool array of shape ({self.num_envs},), got {mask!r}")
+        if not mask.any():
+            raise ValueError("options['reset_mask'] resets no game (all False)")
+        return mask.copy()
 
     def _check_known(self, agent: Any) -> None:
         if agent not in self.agent_index:
@@ -408,7 +440,7 @@ class GoopLearnerVecEnv(VectorEnv):
         if seed is not None:
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(int(np.ravel(seed)[0]))
         observations, infos = self.game.reset(seed=seed, options=options)
-        self._reset_others(np.ones(self.num_envs, dtype=bool))
+        self._reset_others(self.game.last_reset)  # every game, or the reset_mask's
         info = infos[self.agent]
         self._distance = info["goal_distance"].copy()
         return observations[self.agent], info

@@ -181,3 +181,67 @@ def test_ppo_trains_on_the_sb3_vec_env():
     venv.step_async(np.zeros((8, 2)))
     obs, rewards, dones, infos = venv.step_wait()
     assert obs.shape == (8, 18) and rewards.dtype == np.float32 and len(infos) == 8
+
+
+@pytest.mark.parametrize("mode", ["next_step", "same_step", "disabled"])
+def test_every_autoreset_mode_is_gymnasiums_sync_vector_env_of_single_agent_envs(mode):
+    """Gymnasium's own SyncVectorEnv of SingleAgentEnv copies, in the same autoreset mode, is the
+    reference: observations, rewards, terminations, truncations (and SAME_STEP's final_obs) agree;
+    under DISABLED both are reset with reset_mask by the caller."""
+    from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+    spec = "car_0=scripted:yield,car_1=scripted:lane"
+    vec = GoopLearnerVecEnv("highway", "ambulance", batched_others_from(spec, "ambulance"), B, perturb=True,
+                            max_cycles=7, autoreset_mode=mode)
+    ref = SyncVectorEnv([lambda: SingleAgentEnv("highway", "ambulance", others_from(spec, "ambulance"), perturb=True,
+                                                max_cycles=7) for _ in range(B)], autoreset_mode=AutoresetMode(
+                                                    vec.metadata["autoreset_mode"]))
+    assert vec.metadata["autoreset_mode"] == ref.metadata["autoreset_mode"]
+    np.testing.assert_allclose(vec.reset(seed=4)[0], ref.reset(seed=4)[0], atol=1e-6)
+    rng, ended = np.random.default_rng(0), 0
+    for _ in range(30):
+        action = rng.uniform(-1, 1, (B, 2)).astype(np.float32)
+        mine, theirs = vec.step(action), ref.step(action)
+        for x, y in zip(mine[:4], theirs[:4]):
+            np.testing.assert_allclose(x, y, atol=1e-5)
+        done = mine[2] | mine[3]
+        ended += done.sum()
+        if mode == "same_step" and done.any():
+            np.testing.assert_allclose(mine[4]["final_obs"][done], np.stack(theirs[4]["final_obs"][done]), atol=1e-6)
+        if mode == "disabled" and done.any():
+            with pytest.raises(ValueError, match=r"ended \(autoreset_mode disabled\); reset them"):
+                vec.step(action)
+            np.testing.assert_allclose(vec.reset(options={"reset_mask": done})[0],
+                                       ref.reset(options={"reset_mask": done})[0], atol=1e-6)
+    assert ended >= 2 * B
+
+
+def test_reset_mask_restarts_only_those_games_and_keeps_the_others():
+    vec = GoopVectorEnv("highway", 3, perturb=True, autoreset_mode="disabled")
+    vec.reset(seed=0)
+    zero = {a: np.zeros((3, 2)) for a in vec.possible_agents}
+    obs, _, _, _, infos = vec.step(zero)
+    mask = np.array([False, True, False])
+    again, reset_infos = vec.reset(seed=20, options={"reset_mask": mask})
+    np.testing.assert_array_equal(vec.t, [1, 0, 1])
+    np.testing.assert_array_equal(again["ambulance"][[0, 2]], obs["ambulance"][[0, 2]])
+    np.testing.assert_array_equal(reset_infos["car_0"]["violations"][0], infos["car_0"]["violations"][0])
+    single = GoopEnv("highway", perturb=True)
+    np.testing.assert_allclose(single.reset(seed=21)[0]["ambulance"], again["ambulance"][1], atol=TOL)  # seed + 1
+    for bad in (np.array([1, 0, 0]), np.zeros(3, dtype=bool), np.ones(2, dtype=bool)):
+        with pytest.raises(ValueError, match=r"reset_mask"):
+            vec.reset(options={"reset_mask": bad})
+    with pytest.raises(ValueError, match=r"autoreset_mode must be one of \['disabled', 'next_step', 'same_step'\]"):
+        GoopVectorEnv("highway", 2, autoreset_mode="sometimes")
+
+
+def test_batched_scripted_drivers_take_one_behaviour_per_agent():
+    spec = "car_0=scripted:yield,car_1=scripted:constant"
+    fast = GoopLearnerVecEnv("highway", "ambulance", batched_others_from(spec, "ambulance"), 2, perturb=True)
+    slow = GoopLearnerVecEnv("highway", "ambulance", per_env(others_from(spec, "ambulance")), 2, perturb=True)
+    assert fast.others.behaviours == ["yield", "constant"]
+    a, b = fast.reset(seed=0)[0], slow.reset(seed=0)[0]
+    for _ in range(30):
+        act = np.full((2, 2), 0.4)
+        a, b = fast.step(act)[0], slow.step(act)[0]
+    np.testing.assert_allclose(a, b, atol=1e-9)
