@@ -33,7 +33,7 @@ import numpy as np
 
 from goop_env.actions import control_as_action, from_unit_action
 
-__all__ = ["ALGOS", "SB3Policy", "load_model", "make_sb3", "config_path"]
+__all__ = ["ALGOS", "SB3Policy", "load_model", "model_file", "make_sb3", "config_path"]
 
 # algorithm name -> SB3 class name
 ALGOS = {"ppo": "PPO", "sac": "SAC"}
@@ -45,13 +45,20 @@ def config_path(model_path: str | Path) -> Path:
     return path.with_suffix(".json") if path.suffix == ".zip" else path.with_name(path.name + ".json")
 
 
-def load_model(path: str | Path) -> tuple[Any, dict[str, Any]]:
-    """Load the SB3 model at ``path`` (``.zip`` may be left out) and its config (``{}`` if none)."""
+def model_file(path: str | Path) -> Path:
+    """The model file ``path`` names (``.zip`` may be left out); a missing one raises
+    ``ValueError`` naming it. Cheap: nothing is loaded."""
     path = Path(path)
     if not path.is_file() and path.suffix != ".zip" and path.with_name(path.name + ".zip").is_file():
         path = path.with_name(path.name + ".zip")
     if not path.is_file():
         raise ValueError(f"sb3 model file {str(path)!r} not found (train one with `goop train`)")
+    return path
+
+
+def load_model(path: str | Path) -> tuple[Any, dict[str, Any]]:
+    """Load the SB3 model at ``path`` (``.zip`` may be left out) and its config (``{}`` if none)."""
+    path = model_file(path)
     config: dict[str, Any] = {}
     cfg_file = config_path(path)
     if not cfg_file.is_file():

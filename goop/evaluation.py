@@ -1,13 +1,24 @@
 """Teams of policies on the same seeded episodes, compared in one table (``goop evaluate``).
 
-    goop evaluate --scenario highway --episodes 20 --perturb --output-folder out/eval \\
+    goop evaluate --scenario highway --perturb --teams standard --output-folder out/eval
+    goop evaluate --scenario highway --perturb --output-folder out/eval \\
         --policies "planner=all=lexibr;learned=ambulance=sb3:models/ambulance_ppo.zip,car_0=scripted:yield,car_1=scripted:lane"
 
 A *team* is ``NAME=ASSIGNMENTS`` (the assignments as ``goop rollout --policy`` takes them); teams
-are separated by ``;``. Episode ``i`` of every team uses seed ``--seed + i`` (the same Monte Carlo
-variation with ``--perturb``), played by :func:`goop_env.rollout.rollout`. "Goal reached" and
-the time to goal are the environment's (the first step whose segment passes within the goal
-tolerance, ``record.goal_step``).
+are separated by ``;``. ``--teams standard`` is the benchmark's set (:func:`standard_teams`):
+``planner`` (every agent lexicographic IBR), ``planner+scripted`` (planner ambulance, scripted
+cars), ``learned`` (the learned ambulance ``--ambulance-model``, scripted cars),
+``learned+planner`` (learned ambulance, planner cars), ``scripted`` (lane-keeping ambulance,
+scripted cars), and with ``--cars-model`` also ``planner+learned`` (planner ambulance, the learned
+cars). Scripted cars: the first car yields (``scripted:yield``), the others keep their lane
+(``scripted:lane``), as the shipped ambulance was trained. Every model file is checked before
+anything runs.
+
+Episode ``i`` of every team uses seed ``--seed + i`` (the same Monte Carlo variation with
+``--perturb``), played by :func:`goop_env.rollout.rollout`. Defaults: with ``--perturb``, 50
+held-out variations from seed :data:`HELD_OUT_SEED` (the seeds training never uses); without it,
+20 episodes of the exact scenario. "Goal reached" and the time to goal are the environment's
+(the first step whose segment passes within the goal tolerance, ``record.goal_step``).
 
 Written into ``--output-folder``:
 
@@ -22,7 +33,9 @@ Written into ``--output-folder``:
   episode, level 1 first), the decision time [ms] (wall time of the team's ``act`` calls in one
   step, all its agents together: mean and max over steps) and the planner fallbacks; then a
   lexicographic scorecard: per agent, teams ranked on (collision rate, level 1, level 2, ...),
-  each compared at the first of these where they differ by more than 1 % (relative, or 1e-6).
+  each compared at the first of these where they differ by more than 1 % (relative, or 1e-6);
+- ``summary.png``: the table as bar charts per team (:func:`goop.figures.evaluation_figure`):
+  ambulance goal rate, collision rate, decision time, and every agent's per-level violations.
 
 The Markdown table is also printed.
 """
@@ -42,11 +55,20 @@ from typing import Any, Mapping, Sequence
 
 from goop.results import ResultsCSV
 
-__all__ = ["Team", "parse_teams", "evaluate", "summarize", "scorecard", "summary_csv", "HELD_OUT_SEED"]
+__all__ = ["Team", "parse_teams", "standard_teams", "TEAM_PRESETS", "evaluate", "summarize", "scorecard",
+           "summary_csv", "HELD_OUT_SEED", "HELD_OUT_EPISODES", "AMBULANCE_MODEL"]
 
 HELD_OUT_SEED = 10_000
 """First seed of the held-out Monte Carlo variations: training seeds stay below it; ``goop train``'s
 final evaluation and the published ``goop evaluate`` tables use seeds ``HELD_OUT_SEED, HELD_OUT_SEED + 1, ...``."""
+
+HELD_OUT_EPISODES = 50
+"""Held-out variations of a published evaluation (``goop evaluate --perturb``'s default)."""
+
+AMBULANCE_MODEL = "models/ambulance_ppo.zip"
+"""The shipped learned ambulance, the ``learned`` teams' default (``--ambulance-model``)."""
+
+TEAM_PRESETS = ("standard",)
 
 RTOL, ATOL = 0.01, 1e-6  # tie tolerance of the lexicographic scorecard
 _TEAM_NAME = re.compile(r"^[A-Za-z0-9_.+-]+$")
@@ -84,6 +106,33 @@ def parse_teams(text: str, agents: Sequence[str]) -> list[Team]:
     return teams
 
 
+def standard_teams(scenario: Any, ambulance_model: str = AMBULANCE_MODEL, cars_model: str | None = None) -> list[Team]:
+    """The benchmark's teams on ``scenario`` (module docstring), in the table's order; a model
+    file that does not exist raises ``ValueError`` naming it."""
+    from agents.learned import model_file
+
+    ambulance = _ambulance(scenario)
+    cars = [p.name for p in scenario.players if p.name != ambulance]
+    if ambulance is None or not cars:
+        raise ValueError(f"--teams standard needs an ambulance and cars; scenario {scenario.name!r} has "
+                         f"{[(p.name, p.role) for p in scenario.players]}")
+    for flag, path in (("--ambulance-model", ambulance_model), ("--cars-model", cars_model)):
+        if path is not None:
+            try:
+                model_file(path)
+            except ValueError as err:
+                raise ValueError(f"{flag}: {err}") from None
+    scripted = {car: "scripted:yield" if k == 0 else "scripted:lane" for k, car in enumerate(cars)}
+    planned = {car: "lexibr" for car in cars}
+    learned = f"sb3:{ambulance_model}"
+    teams = [("planner", "lexibr", planned), ("planner+scripted", "lexibr", scripted),
+             ("learned", learned, scripted), ("learned+planner", learned, planned),
+             ("scripted", "scripted:lane", scripted)]
+    if cars_model is not None:
+        teams.append(("planner+learned", "lexibr", {car: f"sb3:{cars_model}" for car in cars}))
+    return [Team(name, {ambulance: amb, **others}) for name, amb, others in teams]
+
+
 def evaluate(
     scenario: Any,
     teams: Sequence[Team],
@@ -103,6 +152,13 @@ def evaluate(
     from goop_env.env import GoopEnv
     from goop_env.rollout import rollout
 
+    from agents.learned import model_file
+
+    for team in teams:  # every model file exists (cheap), before any planner is compiled
+        for spec in team.assignments.values():
+            kind, _, path = spec.partition(":")
+            if kind == "sb3" and path:
+                model_file(path)
     label = scenario_label or scenario.name
     results = ResultsCSV(Path(folder) / "episodes.csv", _fields(scenario), _row_key)
     done = {} if overwrite else results.resume()

@@ -12,7 +12,8 @@
   [m] with the collision radius, over time [s].
 
 :func:`comparison_figure` stacks the road panels of several records (``goop rollout --compare
-highway,city``: the paper's Result 1 at a glance). :func:`save_trajectory_figure` and
+highway,city``: the paper's Result 1 at a glance). :func:`evaluation_figure` draws ``goop
+evaluate``'s table as bar charts per team. :func:`save_trajectory_figure` and
 :func:`save_figure` write atomically (PNG, or PDF / SVG by the suffix).
 """
 
@@ -28,11 +29,12 @@ import numpy as np
 from goop_env.files import atomic_output, check_suffix
 from goop_env.preferences import colliding
 
-__all__ = ["FIGURE_SUFFIXES", "trajectory_figure", "comparison_figure", "draw_road_panel", "save_figure",
-           "save_trajectory_figure"]
+__all__ = ["FIGURE_SUFFIXES", "trajectory_figure", "comparison_figure", "evaluation_figure", "draw_road_panel",
+           "save_figure", "save_trajectory_figure"]
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 MAX_PREDICTION_STAGES = 20  # predictions drawn per agent (evenly spread over the episode)
+_TEAM_COLORS = ("#4c72b0", "#55a868", "#c44e52", "#8172b2", "#ccb974", "#64b5cd", "#8c8c8c")
 
 
 def trajectory_figure(record: Any):
@@ -94,6 +96,63 @@ def comparison_figure(records: Sequence[Any]):
     fig = Figure(figsize=(13, 3.6 * len(records)), layout="constrained")
     for ax, record in zip(fig.subplots(len(records), 1, squeeze=False)[:, 0], records):
         draw_road_panel(ax, record)
+    return fig
+
+
+def evaluation_figure(table: Sequence[dict[str, Any]], scenario: Any, title: str | None = None):
+    """``goop evaluate``'s summary (the rows of :func:`goop.evaluation.summarize`) as bar charts,
+    one bar per team: the ambulance's goal rate, the collision rate and the decision time [ms]
+    (mean per step, the maximum as a black tick), then per agent its mean per-level violations
+    (summed over an episode; grouped by level, symmetric-log axis since the levels' units differ,
+    e.g. m² of distance against m² of leaving the lane). A ``matplotlib.figure.Figure``."""
+    from matplotlib.figure import Figure
+
+    if not table:
+        raise ValueError("an evaluation figure needs at least one team")
+    teams = [str(e["team"]) for e in table]
+    colors = [_TEAM_COLORS[k % len(_TEAM_COLORS)] for k in range(len(teams))]
+    agents = [p.name for p in scenario.players]
+    columns = 3
+    rows = 1 + -(-len(agents) // columns)
+    fig = Figure(figsize=(4.6 * columns, 3.3 * rows), layout="constrained")
+    axes = fig.subplots(rows, columns, squeeze=False)
+    x = np.arange(len(teams))
+    rates = [("ambulance_goal_rate", "ambulance goal rate"), ("collision_rate", "collision rate")]
+    for ax, (key, label) in zip(axes[0], rates):
+        values = [float(e.get(key, np.nan)) for e in table]
+        ax.bar(x, np.nan_to_num(values), color=colors)
+        for k, v in enumerate(values):
+            ax.text(k, (0.0 if np.isnan(v) else v) + 0.02, "–" if np.isnan(v) else f"{v:.2f}", ha="center", fontsize=8)
+        ax.set_ylim(0.0, 1.1)
+        ax.set_title(label)
+    ax = axes[0][2]
+    ax.bar(x, [float(e["decide_ms_mean"]) for e in table], color=colors)
+    ax.plot(x, [float(e["decide_ms_max"]) for e in table], "_", color="k", ms=18, mew=2, label="max over steps")
+    ax.set_yscale("log")
+    ax.set_title("decision time per step [ms] (mean)")
+    ax.legend(fontsize=8)
+    for ax in axes[0]:
+        ax.set_xticks(x, teams, rotation=30, ha="right", fontsize=8)
+    width = 0.8 / len(teams)
+    for k, agent in enumerate(agents):
+        ax = axes[1 + k // columns][k % columns]
+        levels = list(scenario.player(agent).preference.names)
+        for j, team in enumerate(table):
+            values = [float(team[f"{agent}_L{i}_{name}"]) for i, name in enumerate(levels, 1)]
+            ax.bar(np.arange(len(levels)) + (j - (len(teams) - 1) / 2) * width, values, width, color=colors[j],
+                   label=teams[j])
+        ax.set_yscale("symlog", linthresh=1e-2)
+        ax.set_ylim(bottom=0.0)
+        if not any(float(team[f"{agent}_L{i}_{name}"]) for team in table for i, name in enumerate(levels, 1)):
+            ax.set_ylim(0.0, 1.0)
+            ax.text(0.5, 0.5, "no violations", transform=ax.transAxes, ha="center", color="0.4")
+        ax.set_xticks(np.arange(len(levels)), [f"L{i} {name}" for i, name in enumerate(levels, 1)], fontsize=8)
+        ax.set_title(f"{agent}: violations per episode (mean)")
+        ax.grid(axis="y", alpha=0.3)
+    axes[1][0].legend(fontsize=7)
+    for k in range(len(agents), (rows - 1) * columns):
+        axes[1 + k // columns][k % columns].set_visible(False)
+    fig.suptitle(title or f"{scenario.name}: {int(table[0]['episodes'])} episodes per team")
     return fig
 
 

@@ -23,11 +23,22 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--scenario", default="highway", help="built-in scenario name or TOML file (default: highway)")
-    p.add_argument("--policies", required=True, help='teams: "NAME=AGENT=POLICY,...;NAME=all=POLICY"')
-    p.add_argument("--episodes", type=positive_int, default=20, help="episodes per team (default: 20)")
-    p.add_argument("--seed", type=int, default=0, help="seed of episode 0; episode i uses seed + i (default: 0)")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--policies", help='teams: "NAME=AGENT=POLICY,...;NAME=all=POLICY"')
+    which.add_argument("--teams", choices=evaluation.TEAM_PRESETS,
+                       help="a preset of teams: standard = planner, planner+scripted, learned, learned+planner, "
+                       "scripted (and planner+learned with --cars-model)")
+    p.add_argument("--ambulance-model", metavar="PATH", default=None,
+                   help=f"--teams standard: the learned ambulance (default: {evaluation.AMBULANCE_MODEL})")
+    p.add_argument("--cars-model", metavar="PATH", default=None,
+                   help="--teams standard: learned cars (one shared model), adds the team planner+learned")
+    p.add_argument("--episodes", type=positive_int, default=None,
+                   help=f"episodes per team (default: {evaluation.HELD_OUT_EPISODES} with --perturb, else 20)")
+    p.add_argument("--seed", type=int, default=evaluation.HELD_OUT_SEED,
+                   help="seed of episode 0; episode i uses seed + i (default: goop.evaluation.HELD_OUT_SEED = "
+                   f"{evaluation.HELD_OUT_SEED}, the held-out variations training never sees)")
     p.add_argument("--perturb", action="store_true", help="Monte Carlo variations of the initial states")
-    p.add_argument("--output-folder", default="out/eval", help="where episodes.csv and summary.{md,csv} go")
+    p.add_argument("--output-folder", default="out/eval", help="where episodes.csv, summary.{md,csv,png} go")
     p.add_argument("--overwrite", action="store_true", help="start afresh instead of resuming episodes.csv")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     planner = p.add_argument_group("planner options (default: the scenario's / planner's)")
@@ -40,8 +51,19 @@ def run(args: argparse.Namespace) -> int:
     from goop.scenarios import resolve_scenario
     from goop_env.files import atomic_write_text
 
+    from goop.cli import UsageError
+    from goop.figures import evaluation_figure, save_figure
+
     scenario = resolve_scenario(args.scenario)
-    teams = evaluation.parse_teams(args.policies, scenario.agents)
+    if args.teams is None and (args.ambulance_model or args.cars_model):
+        raise UsageError("--ambulance-model and --cars-model go with --teams standard; with --policies name "
+                         "the models in the teams (sb3:PATH)")
+    if args.teams is not None:
+        teams = evaluation.standard_teams(scenario, args.ambulance_model or evaluation.AMBULANCE_MODEL, args.cars_model)
+    else:
+        teams = evaluation.parse_teams(args.policies, scenario.agents)
+    if args.episodes is None:
+        args.episodes = evaluation.HELD_OUT_EPISODES if args.perturb else 20
     options = {name: getattr(args, name) for name in PLANNER}
     if any(spec.startswith("sb3") for t in teams for spec in t.assignments.values()):
         import torch
@@ -54,14 +76,18 @@ def run(args: argparse.Namespace) -> int:
     markdown, table = evaluation.summarize(rows, teams, scenario, command="goop evaluate " + shlex.join(_argv(args)))
     atomic_write_text(folder / "summary.md", markdown)
     atomic_write_text(folder / "summary.csv", evaluation.summary_csv(table))
+    save_figure(evaluation_figure(table, scenario), folder / "summary.png")
     print(markdown)
     return 0
 
 
 def _argv(args: argparse.Namespace) -> list[str]:
     """The evaluate flags that reproduce ``args``."""
-    out = ["--scenario", args.scenario, "--policies", args.policies, "--episodes", str(args.episodes),
-           "--seed", str(args.seed), "--output-folder", args.output_folder]
+    out = ["--scenario", args.scenario]
+    out += ["--policies", args.policies] if args.teams is None else ["--teams", args.teams]
+    for flag, value in (("--ambulance-model", args.ambulance_model), ("--cars-model", args.cars_model)):
+        out += [flag, value] if value else []
+    out += ["--episodes", str(args.episodes), "--seed", str(args.seed), "--output-folder", args.output_folder]
     if args.perturb:
         out.append("--perturb")
     return out + planner_argv(args, PLANNER)
