@@ -61,7 +61,7 @@ from goop_env.observations import ObservationType
 from goop_env.policy import Policy
 from goop_env.scenarios import Scenario
 
-__all__ = ["SingleAgentEnv", "Others", "shared_vec_env", "to_unit_action", "from_unit_action"]
+__all__ = ["SingleAgentEnv", "Others", "shared_vec_env", "fixed_shape_infos", "to_unit_action", "from_unit_action"]
 
 # the other agents' policies: a mapping agent -> Policy, or a callable building it from the GoopEnv
 Others = Mapping[str, Policy] | Callable[[GoopEnv], Mapping[str, Policy]]
@@ -230,3 +230,30 @@ def _seedable_sb3(venv: Any) -> Any:
             return observations
 
     return SeedableSB3VecEnv(venv)
+
+
+def fixed_shape_infos(env: Any) -> Any:
+    """The parallel env ``env`` with ``infos`` of one shape for every agent, for libraries that
+    stack all agents in one group (TorchRL's ``PettingZooWrapper`` with
+    ``MarlGroupMapType.ALL_IN_ONE_GROUP``, BenchMARL): ``violations`` (length K, which differs
+    between players) is left out, ``violations_padded`` (length K_max, zeros for the levels a
+    player does not have) carries the same numbers. Everything else is ``env``'s."""
+    from pettingzoo.utils import BaseParallelWrapper
+
+    class FixedShapeInfos(BaseParallelWrapper):
+        def reset(self, seed: int | None = None, options: Mapping[str, Any] | None = None):
+            observations, infos = super().reset(seed=seed, options=options)
+            return observations, _fixed(infos)
+
+        def step(self, actions: Mapping[str, Any]):
+            *out, infos = super().step(actions)
+            return (*out, _fixed(infos))
+
+        def state(self) -> np.ndarray:
+            return self.env.state()
+
+    return FixedShapeInfos(env)
+
+
+def _fixed(infos: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+    return {a: {k: v for k, v in info.items() if k != "violations"} for a, info in infos.items()}
