@@ -114,7 +114,8 @@ def test_evaluate_two_teams_writes_table_and_resumes(tiny_model, tmp_path, capsy
     printed = capsys.readouterr().out
     assert "| learned |" in printed and "| scripted |" in printed and "scorecard" in printed
     rows = list(csv.DictReader(open(out / "episodes.csv")))
-    assert [(r["team"], r["seed"]) for r in rows] == [("learned", "0"), ("scripted", "0"), ("learned", "1"), ("scripted", "1")]
+    assert [(r["team"], r["seed"]) for r in rows] == [("learned", "10000"), ("scripted", "10000"), ("learned", "10001"),
+                                                     ("scripted", "10001")]  # the held-out seeds by default
     assert rows[0]["variation"] == rows[1]["variation"] != rows[2]["variation"] == rows[3]["variation"]
     summary = list(csv.DictReader(open(out / "summary.csv")))
     assert [s["team"] for s in summary] == ["learned", "scripted"]
@@ -187,3 +188,41 @@ def test_a_model_warns_when_loaded_into_another_game(tiny_model):
     other = replace(get_scenario("highway"), collision_radius=3.0)
     with pytest.warns(UserWarning, match=r"another game.*collision_radius"):
         make_policies(GoopEnv(other), team)
+
+
+def test_standard_teams_are_the_benchmark_set_and_missing_models_fail_first(tiny_model, tmp_path, capsys):
+    from goop.evaluation import standard_teams
+
+    teams = standard_teams(get_scenario("highway"), str(tiny_model), cars_model=str(tiny_model))
+    assert [t.name for t in teams] == ["planner", "planner+scripted", "learned", "learned+planner", "scripted",
+                                       "planner+learned"]
+    spec = {t.name: t.assignments for t in teams}
+    scripted = {"car_0": "scripted:yield", "car_1": "scripted:lane"}
+    assert spec["planner"] == {"ambulance": "lexibr", "car_0": "lexibr", "car_1": "lexibr"}
+    assert spec["learned"] == {"ambulance": f"sb3:{tiny_model}", **scripted}
+    assert spec["learned+planner"] == {"ambulance": f"sb3:{tiny_model}", "car_0": "lexibr", "car_1": "lexibr"}
+    assert spec["scripted"] == {"ambulance": "scripted:lane", **scripted} and spec["planner+scripted"]["car_0"] == "scripted:yield"
+    assert spec["planner+learned"]["car_1"] == f"sb3:{tiny_model}"
+    out = tmp_path / "eval"
+    for argv, message in [(["--teams", "standard", "--ambulance-model", "no/such.zip"], "--ambulance-model: sb3 model file 'no/such.zip' not found"),
+                          (["--teams", "standard", "--ambulance-model", str(tiny_model), "--cars-model", "gone.zip"], "--cars-model"),
+                          (["--policies", "a=all=scripted:lane", "--cars-model", str(tiny_model)], "go with --teams standard"),
+                          (["--teams", "best"], "invalid choice: 'best'"),
+                          (["--teams", "standard", "--policies", "a=all=lexibr"], "not allowed with argument")]:
+        assert main(["evaluate", "--perturb", "--output-folder", str(out), "--quiet", *argv]) == 2
+        assert message in capsys.readouterr().err
+        assert not out.exists()
+
+
+def test_evaluate_defaults_to_50_held_out_variations_and_draws_the_bar_chart(tmp_path, capsys):
+    from goop.evaluation import HELD_OUT_EPISODES, HELD_OUT_SEED
+
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--policies", "lane=all=scripted:lane;yield=ambulance=scripted:lane,all=scripted:yield",
+                 "--perturb", "--output-folder", str(out), "--quiet"]) == 0
+    rows = list(csv.DictReader(open(out / "episodes.csv")))
+    assert len(rows) == 2 * HELD_OUT_EPISODES == 100
+    assert sorted({int(r["seed"]) for r in rows}) == list(range(HELD_OUT_SEED, HELD_OUT_SEED + 50))
+    assert (out / "summary.png").read_bytes()[1:4] == b"PNG"
+    assert f"--episodes 50 --seed {HELD_OUT_SEED}" in (out / "summary.md").read_text()
+    assert sorted(p.name for p in out.iterdir()) == ["episodes.csv", "summary.csv", "summary.md", "summary.png"]
