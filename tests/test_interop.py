@@ -122,3 +122,23 @@ def test_readme_recipe_runs(code, modules, tmp_path, monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         exec(compile(code, "README.md (Use with)", "exec"), {"__name__": "readme_recipe"})
+
+
+def test_fixed_shape_infos_keep_the_padded_violations_only():
+    from pettingzoo.test import parallel_api_test
+
+    from goop_env.wrappers import fixed_shape_infos
+
+    env = fixed_shape_infos(goop_env.parallel_env("highway"))
+    parallel_api_test(fixed_shape_infos(goop_env.parallel_env("highway")), num_cycles=30)
+    plain = goop_env.parallel_env("highway")
+    _, infos = env.reset(seed=0)
+    plain.reset(seed=0)
+    zero = {a: np.zeros(2, dtype=np.float32) for a in env.possible_agents}
+    *_, infos = env.step(zero)
+    *_, reference = plain.step(zero)
+    assert {len(info["violations_padded"]) for info in infos.values()} == {3}
+    assert all("violations" not in info for info in infos.values())
+    for agent, info in reference.items():
+        np.testing.assert_array_equal(infos[agent]["violations_padded"], info["violations_padded"])
+    np.testing.assert_array_equal(env.state(), plain.state())
