@@ -142,9 +142,9 @@ def evaluation_figure(table: Sequence[dict[str, Any]], scenario: Any, title: str
             ax.bar(np.arange(len(levels)) + (j - (len(teams) - 1) / 2) * width, values, width, color=colors[j],
                    label=teams[j])
         ax.set_yscale("symlog", linthresh=1e-2)
-        ax.set_ylim(bottom=0.0)
-        if not any(float(team[f"{agent}_L{i}_{name}"]) for team in table for i, name in enumerate(levels, 1)):
-            ax.set_ylim(0.0, 1.0)
+        top = max(float(team[f"{agent}_L{i}_{name}"]) for team in table for i, name in enumerate(levels, 1))
+        ax.set_ylim(0.0, max(1.0, 3.0 * top))  # below 1e-2 the axis is linear: tiny violations stay visible as such
+        if top == 0.0:
             ax.text(0.5, 0.5, "no violations", transform=ax.transAxes, ha="center", color="0.4")
         ax.set_xticks(np.arange(len(levels)), [f"L{i} {name}" for i, name in enumerate(levels, 1)], fontsize=8)
         ax.set_title(f"{agent}: violations per episode (mean)")
