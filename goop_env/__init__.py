@@ -13,7 +13,9 @@ views) on import; ``goop_env.rendering`` (pygame, highway-env) on first
 
 Registered IDs (``pettingzoo.make("parallel", ID)``, pettingzoo 1.27 or later; older versions
 have no registry and the environment works without it): ``goop/Highway-v0``, ``goop/City-v0``,
-``goop/Overtake-v0``, ``goop/OvertakeK2-v0``.
+``goop/Overtake-v0``, ``goop/OvertakeK2-v0``. The Gymnasium IDs of the single-agent learner views
+(``goop/HighwayAmbulance-v0``, ...) are registered by ``import goop`` (their other agents' policies
+are built by ``agents``, which this package does not import).
 """
 
 from goop_env import (actions, dynamics, files, observations, policy, preferences, road, rollout,  # noqa: F401

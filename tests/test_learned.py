@@ -214,15 +214,18 @@ def test_standard_teams_are_the_benchmark_set_and_missing_models_fail_first(tiny
         assert not out.exists()
 
 
-def test_evaluate_defaults_to_50_held_out_variations_and_draws_the_bar_chart(tmp_path, capsys):
+def test_evaluate_defaults_to_50_held_out_variations_and_draws_the_bar_chart(tmp_path, capsys, monkeypatch):
+    import goop.evaluation as evaluation
     from goop.evaluation import HELD_OUT_EPISODES, HELD_OUT_SEED
 
+    assert HELD_OUT_EPISODES == 50 and HELD_OUT_SEED == 10_000
+    monkeypatch.setattr(evaluation, "HELD_OUT_EPISODES", 4)  # the default as read at run time; 4 keep the test fast
     out = tmp_path / "eval"
     assert main(["evaluate", "--policies", "lane=all=scripted:lane;yield=ambulance=scripted:lane,all=scripted:yield",
                  "--perturb", "--output-folder", str(out), "--quiet"]) == 0
     rows = list(csv.DictReader(open(out / "episodes.csv")))
-    assert len(rows) == 2 * HELD_OUT_EPISODES == 100
-    assert sorted({int(r["seed"]) for r in rows}) == list(range(HELD_OUT_SEED, HELD_OUT_SEED + 50))
+    assert len(rows) == 2 * 4
+    assert sorted({int(r["seed"]) for r in rows}) == list(range(HELD_OUT_SEED, HELD_OUT_SEED + 4))
     assert (out / "summary.png").read_bytes()[1:4] == b"PNG"
-    assert f"--episodes 50 --seed {HELD_OUT_SEED}" in (out / "summary.md").read_text()
+    assert f"--episodes 4 --seed {HELD_OUT_SEED}" in (out / "summary.md").read_text()
     assert sorted(p.name for p in out.iterdir()) == ["episodes.csv", "summary.csv", "summary.md", "summary.png"]
