@@ -9,6 +9,7 @@
   (star), and each vehicle's preference order in the legend (highest priority first). The
   lateral axis is stretched and points down, as in the videos;
 - bottom: speed [m/s], lateral offset from the own lane's centre [m] and the pairwise distances
+  (with more than ``MAX_PAIRWISE`` vehicles, each vehicle's distance to its nearest other)
   [m] with the collision radius, over time [s].
 
 :func:`comparison_figure` stacks the road panels of several records (``goop rollout --compare
@@ -33,6 +34,7 @@ __all__ = ["FIGURE_SUFFIXES", "trajectory_figure", "comparison_figure", "draw_ro
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 MAX_PREDICTION_STAGES = 20  # predictions drawn per agent (evenly spread over the episode)
+MAX_PAIRWISE = 4  # up to this many vehicles every pair's distance is drawn; beyond, each one's nearest other
 
 
 def trajectory_figure(record: Any):
@@ -63,11 +65,21 @@ def trajectory_figure(record: Any):
         ax_speed.plot(times, speed, color=colors[agent], label=agent)
         ax_lat.plot(times, lateral, color=colors[agent], label=agent)
     d_min = np.inf
-    for i, j in itertools.combinations(range(len(agents)), 2):
-        d = np.linalg.norm(states[:, i, :2] - states[:, j, :2], axis=1)
-        d_min = min(d_min, float(d.min()))
-        ax_dist.plot(times, d, color=colors[agents[i]], ls=(0, (6, 2)), label=f"{agents[i]} - {agents[j]}")
-        ax_dist.plot(times, d, color=colors[agents[j]], ls=(6, (6, 2)))
+    if len(agents) <= MAX_PAIRWISE:
+        for i, j in itertools.combinations(range(len(agents)), 2):
+            d = np.linalg.norm(states[:, i, :2] - states[:, j, :2], axis=1)
+            d_min = min(d_min, float(d.min()))
+            ax_dist.plot(times, d, color=colors[agents[i]], ls=(0, (6, 2)), label=f"{agents[i]} - {agents[j]}")
+            ax_dist.plot(times, d, color=colors[agents[j]], ls=(6, (6, 2)))
+        dist_label = "pairwise distance [m]"
+    else:  # traffic: N (N - 1) / 2 pairs would be unreadable; each vehicle's nearest other
+        gaps = np.linalg.norm(states[:, :, None, :2] - states[:, None, :, :2], axis=-1)
+        gaps[:, np.arange(len(agents)), np.arange(len(agents))] = np.inf
+        for i, agent in enumerate(agents):
+            d = gaps[:, i].min(axis=1)
+            d_min = min(d_min, float(d.min()))
+            ax_dist.plot(times, d, color=colors[agent], label=agent)
+        dist_label = "distance to the nearest other [m]"
     ax_dist.axhline(scenario.collision_radius, color="r", ls=":", lw=1.5, label=f"collision radius {scenario.collision_radius:g} m")
     ax_dist.set_yscale("log")
     ax_dist.set_ylim(bottom=max(min(0.5 * scenario.collision_radius, 0.8 * d_min), 1e-2))
@@ -75,7 +87,7 @@ def trajectory_figure(record: Any):
     ax_dist.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax_dist.yaxis.set_minor_formatter(NullFormatter())
     for ax, ylabel in ((ax_speed, "speed [m/s]"), (ax_lat, "lateral offset from own lane centre [m]"),
-                       (ax_dist, "pairwise distance [m]")):
+                       (ax_dist, dist_label)):
         ax.set_xlabel("time [s]")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)

@@ -13,7 +13,7 @@ views) on import; ``goop_env.rendering`` (pygame, highway-env) on first
 
 Registered IDs (``pettingzoo.make("parallel", ID)``, pettingzoo 1.27 or later; older versions
 have no registry and the environment works without it): ``goop/Highway-v0``, ``goop/City-v0``,
-``goop/Overtake-v0``, ``goop/OvertakeK2-v0``.
+``goop/Overtake-v0``, ``goop/OvertakeK2-v0``, ``goop/HighwayTraffic-v0``.
 """
 
 from goop_env import (actions, dynamics, files, observations, policy, preferences, road, rollout,  # noqa: F401
@@ -29,6 +29,7 @@ REGISTERED_IDS = {
     "goop/City-v0": "city",
     "goop/Overtake-v0": "overtake",
     "goop/OvertakeK2-v0": "overtake-k2",
+    "goop/HighwayTraffic-v0": "highway-traffic",
 }
 
 

@@ -12,7 +12,13 @@ perturbation of initial positions and speeds, and the environment's default ``ob
 
 Built-in scenarios (see :data:`SCENARIOS`): ``highway``, ``city`` (the paper's qualitative
 study: the same road and initial states, different preference orders), ``overtake`` (the
-efficiency study, K = 3) and ``overtake-k2`` (K = 2).
+efficiency study, K = 3), ``overtake-k2`` (K = 2) and ``highway-traffic`` (the ambulance of
+``highway`` among 6 cars in both directions, drawn by :class:`Traffic`).
+
+Traffic: a scenario's ``traffic`` field (a :class:`Traffic`: ``n_cars``, ``seed``, ``start``,
+``gap`` (spacing), ``speed``, ``lanes``, the cars' ``preference``) generates its last players from
+a seeded generator; its file keeps the generator, not the cars, so a file with ``n_cars = 8`` is a
+scenario with 8 cars; ``scenario.with_traffic(n_cars=8, seed=3)`` in code.
 
 ``Scenario.to_toml()`` writes a file that :func:`load_scenario` reads back.
 """
@@ -31,7 +37,7 @@ import numpy as np
 from goop_env.actions import ACTION_TYPES
 from goop_env.dynamics import MODELS, Model, make_model
 from goop_env.observations import OBSERVATION_TYPES
-from goop_env.preferences import Context, Preference
+from goop_env.preferences import Context, Preference, colliding
 from goop_env.road import Road, RoadSpec
 
 __all__ = [
@@ -40,6 +46,7 @@ __all__ = [
     "PlayerSpec",
     "Scenario",
     "SCENARIOS",
+    "Traffic",
     "get_scenario",
     "load_scenario",
     "scenario_from_dict",
@@ -63,6 +70,13 @@ def _pair(where: str, value: Any, **kw: bool) -> tuple[float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 2:
         raise ValueError(f"scenario field {where!r} must be a pair of numbers, got {value!r}")
     return (_finite(f"{where}[0]", value[0], **kw), _finite(f"{where}[1]", value[1], **kw))
+
+
+def _ordered(where: str, value: Any, **kw: bool) -> tuple[float, float]:
+    low, high = _pair(where, value, **kw)
+    if low > high:
+        raise ValueError(f"scenario field {where!r} must be a range (low, high) with low <= high, got {value!r}")
+    return low, high
 
 
 def _int(where: str, value: Any, minimum: int) -> int:
@@ -139,6 +153,104 @@ class Perturbation:
         object.__setattr__(self, "speed", _finite("perturbation.speed", self.speed, nonneg=True))
 
 
+# the cars of the two-way road cruise: their goal counts as reached anywhere on the road, so
+# reach_goal does not drive them to full throttle for the whole game (it stays their last level)
+_CRUISING_GOAL = {"name": "reach_goal", "tolerance": 250.0}
+_HIGHWAY_CARS = ("not_brake", "stay_in_lane", _CRUISING_GOAL)  # the highway cars' order, highest first
+
+
+@dataclass(frozen=True)
+class Traffic:
+    """Cars generated from a seeded generator (``numpy.random.default_rng(seed)``), appended to a
+    scenario's other players as ``car_0 .. car_{n_cars-1}``:
+
+    - ``n_cars``: how many; ``lanes``: the lanes they drive in (None: every lane of the road), as
+      evenly as they divide (shuffled: which car gets the extra one is drawn);
+    - in each lane, in order along the road, the first car's centre is at ``x = start +
+      U(0, gap[1] - gap[0])`` [m] and every next one ``U(gap[0], gap[1])`` [m] further (the
+      spacing, i.e. the density: mean gap ``(gap[0] + gap[1]) / 2``); lateral position the
+      lane's centre;
+    - speeds ``U(speed[0], speed[1])`` [m/s] along the lane's direction of travel (both
+      directions on a two-way road);
+    - each car's goal is the end of the road in its lane's direction, its ``preference``
+      (default: the highway cars', cruising) and its top speed ``max_speed`` (None: the model's).
+
+    Cars are named in order of ``x``. The same fields give the same cars; the scenario checks that
+    they fit on the road and that no two vehicles overlap in any Monte Carlo variation (the
+    generator is a start, the perturbation varies it)."""
+
+    n_cars: int
+    seed: int = 0
+    start: float = 15.0
+    gap: tuple[float, float] = (15.0, 35.0)
+    speed: tuple[float, float] = (6.0, 10.0)
+    lanes: tuple[int, ...] | None = None
+    preference: Preference = field(default_factory=lambda: Preference.of(*_HIGHWAY_CARS))
+    max_speed: float | None = None
+
+    def __post_init__(self) -> None:
+        _int("traffic.n_cars", self.n_cars, 1)
+        _int("traffic.seed", self.seed, 0)
+        object.__setattr__(self, "start", _finite("traffic.start", self.start))
+        object.__setattr__(self, "gap", _ordered("traffic.gap", self.gap, positive=True))
+        object.__setattr__(self, "speed", _ordered("traffic.speed", self.speed, nonneg=True))
+        if self.lanes is not None:
+            if isinstance(self.lanes, (str, bytes)) or not isinstance(self.lanes, (list, tuple)) or not self.lanes:
+                raise ValueError(f"scenario field 'traffic.lanes' must be a non-empty list of lane indices, "
+                                 f"got {self.lanes!r}")
+            for lane in self.lanes:
+                _int("traffic.lanes", lane, 0)
+            if len(set(self.lanes)) != len(self.lanes):
+                raise ValueError(f"scenario field 'traffic.lanes' lists a lane twice, got {list(self.lanes)!r}")
+            object.__setattr__(self, "lanes", tuple(self.lanes))
+        if not isinstance(self.preference, Preference):
+            raise ValueError(f"scenario field 'traffic.preference' must be a Preference, got {self.preference!r}")
+        if self.max_speed is not None:
+            object.__setattr__(self, "max_speed", _finite("traffic.max_speed", self.max_speed, positive=True))
+
+    def cars(self, road: RoadSpec) -> tuple[PlayerSpec, ...]:
+        """The generated cars on ``road`` (module docstring of :class:`Traffic`)."""
+        geometry = Road(road)
+        lanes = self.lanes if self.lanes is not None else tuple(range(geometry.n_lanes))
+        if max(lanes) >= geometry.n_lanes:
+            raise ValueError(f"scenario field 'traffic.lanes' must be lanes < {geometry.n_lanes}, got {list(lanes)!r}")
+        rng = np.random.default_rng(self.seed)
+        lane_of = rng.permutation(np.resize(np.array(lanes), self.n_cars))
+        low, high = self.gap
+        drawn = []
+        for lane in lanes:
+            count = int(np.sum(lane_of == lane))
+            if count == 0:
+                continue
+            xs = self.start + np.cumsum(np.concatenate([[rng.uniform(0.0, high - low)], rng.uniform(low, high, count - 1)]))
+            speeds = rng.uniform(*self.speed, count)
+            drawn += [(round(float(x), 2), int(lane), round(float(v), 2)) for x, v in zip(xs[:count], speeds)]
+        drawn.sort(key=lambda c: (c[0], c[1]))
+        cars = []
+        for k, (x, lane, v) in enumerate(drawn):
+            direction, y = float(geometry.directions[lane]), geometry.lane_centre(lane)
+            goal = (geometry.length if direction > 0 else 0.0, y)
+            cars.append(PlayerSpec(f"car_{k}", "car", (x, y), (direction * v, 0.0), lane, goal, self.preference,
+                                   self.max_speed))
+        return tuple(cars)
+
+    def farthest(self, road: RoadSpec) -> float:
+        """The largest ``x`` [m] a car can get, whatever the seed: ``start``, the first gap's
+        jitter and ``gap[1]`` for every further car of the fullest lane."""
+        n_lanes = len(self.lanes) if self.lanes is not None else Road(road).n_lanes
+        per_lane = -(-self.n_cars // n_lanes)
+        return self.start + (self.gap[1] - self.gap[0]) + (per_lane - 1) * self.gap[1]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "n_cars": self.n_cars, "seed": self.seed, "start": self.start, "gap": list(self.gap),
+            "speed": list(self.speed),
+            **({} if self.lanes is None else {"lanes": list(self.lanes)}),
+            "preference": self.preference.to_list(),
+            **({} if self.max_speed is None else {"max_speed": self.max_speed}),
+        }
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A game of ordered preference on the road (see the module docstring)."""
@@ -157,6 +269,7 @@ class Scenario:
     perturbation: Perturbation = Perturbation()
     observation: str = "full"
     action: str = "continuous"
+    traffic: Traffic | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -186,6 +299,8 @@ class Scenario:
                     raise ValueError(
                         f"scenario field 'players[{p.name}].preference.{obj.name}.lane' must be < {n_lanes}, got {lane!r}"
                     )
+        if self.traffic is not None:
+            self._check_traffic(n_lanes)
         if self.planner.order is not None and sorted(self.planner.order) != sorted(names):
             raise ValueError(f"scenario field 'planner.order' must list the players {names} once each, "
                              f"got {list(self.planner.order)}")
@@ -197,6 +312,57 @@ class Scenario:
         if self.action not in ACTION_TYPES:
             raise ValueError(f"scenario field 'action' must be one of {sorted(ACTION_TYPES)}, got {self.action!r}")
         object.__setattr__(self, "dynamics_params", dict(self.dynamics_params))
+
+    def _check_traffic(self, n_lanes: int) -> None:
+        """The generated cars are the last players, fit on the road and, whatever the seed,
+        overlap no other vehicle at the start of any Monte Carlo variation."""
+        traffic = self.traffic
+        if not isinstance(traffic, Traffic):
+            raise ValueError(f"scenario field 'traffic' must be a Traffic or None, got {traffic!r}")
+        n = traffic.n_cars
+        if len(self.players) < n or self.players[len(self.players) - n:] != traffic.cars(self.road):
+            raise ValueError(f"scenario field 'players': the last {n} players must be the cars 'traffic' generates "
+                             f"(Scenario.with_traffic builds them; traffic=None keeps edited cars)")
+        lanes = traffic.lanes if traffic.lanes is not None else tuple(range(n_lanes))
+        farthest = traffic.farthest(self.road)
+        if farthest > self.road.length:
+            raise ValueError(f"scenario field 'traffic.n_cars' = {traffic.n_cars} does not fit on the "
+                             f"{self.road.length:g} m road: cars may reach x = {farthest:g} m (start {traffic.start:g} m, "
+                             f"gap up to {traffic.gap[1]:g} m, {len(lanes)} lane(s))")
+        road, (dpx, dpy) = self.make_road(), self.perturbation.position
+        if self._may_overlap(traffic.gap[0] - 2 * dpx, 0.0):
+            raise ValueError(f"scenario field 'traffic.gap' must start above the collision length "
+                             f"{self.collision_radius:g} m plus twice the perturbation {dpx:g} m, got {list(traffic.gap)!r}")
+        centres = [road.lane_centre(lane) for lane in lanes]
+        for i, a in enumerate(lanes):
+            for b, cb in zip(lanes[i + 1:], centres[i + 1:]):
+                if self._may_overlap(0.0, abs(centres[i] - cb) - 2 * dpy):
+                    raise ValueError(f"scenario field 'traffic.lanes': cars in lanes {a} and {b} may overlap side by "
+                                     f"side (lanes {abs(centres[i] - cb):g} m apart), got {list(lanes)!r}")
+        for p in self.players[: len(self.players) - n]:
+            for lane, centre in zip(lanes, centres):
+                dx = max(traffic.start - p.position[0], p.position[0] - farthest, 0.0) - 2 * dpx
+                if self._may_overlap(dx, abs(p.position[1] - centre) - 2 * dpy):
+                    raise ValueError(f"scenario field 'traffic.start' = {traffic.start:g}: cars in lane {lane} may "
+                                     f"start on players[{p.name}] at {p.position}")
+
+    def _may_overlap(self, dx: float, dy: float) -> bool:
+        """Whether two centres at least ``dx`` apart along the road and ``dy`` across (negative:
+        zero) can be in a collision (the environment's test)."""
+        return colliding([(0.0, 0.0), (max(dx, 0.0), max(dy, 0.0))], self.collision_radius, self.collision_width)[0]
+
+    def with_traffic(self, traffic: Traffic | None = None, **changes: Any) -> "Scenario":
+        """This scenario with its generated cars replaced by those of ``traffic`` (None: its own
+        :class:`Traffic`) with ``changes`` to its fields, e.g. ``with_traffic(n_cars=8, seed=3)``."""
+        base = traffic if traffic is not None else self.traffic
+        if base is None:
+            raise ValueError(f"scenario {self.name!r} has no traffic; pass a Traffic")
+        try:
+            new = replace(base, **changes)
+        except TypeError as err:
+            raise ValueError(f"unknown traffic field in {sorted(changes)}: {err}") from err
+        explicit = self.players[: len(self.players) - self.traffic.n_cars] if self.traffic is not None else self.players
+        return replace(self, players=explicit + new.cars(self.road), traffic=new)
 
     # -- derived objects -------------------------------------------------------------------
 
@@ -251,11 +417,12 @@ class Scenario:
 
     def sample(self, rng: np.random.Generator) -> "Scenario":
         """A Monte Carlo variation: positions and speeds perturbed uniformly within the
-        half-widths of ``perturbation``; everything else unchanged."""
+        half-widths of ``perturbation``; everything else unchanged, but for ``traffic``: the
+        variation's cars are no longer the generator's, so it lists them as players."""
         px, py, vx, vy = self.varied_starts(self.sample_shifts(rng))
         players = tuple(replace(p, position=(float(px[i]), float(py[i])), velocity=(float(vx[i]), float(vy[i])))
                         for i, p in enumerate(self.players))
-        return replace(self, players=players)
+        return replace(self, players=players, traffic=None)
 
     def sample_shifts(self, rng: np.random.Generator) -> np.ndarray:
         """The random draw of one variation: ``(N, 3)`` uniform in ``[-1, 1]``, per player (in
@@ -303,6 +470,8 @@ class Scenario:
             # the interface defaults, written only when not the environment's defaults
             **({} if self.observation == "full" else {"observation": self.observation}),
             **({} if self.action == "continuous" else {"action": self.action}),
+            # generated cars are written as their generator, the other players one by one
+            **({} if self.traffic is None else {"traffic": self.traffic.to_dict()}),
             "players": [
                 {
                     "name": p.name,
@@ -314,7 +483,7 @@ class Scenario:
                     "preference": p.preference.to_list(),
                     **({} if p.max_speed is None else {"max_speed": p.max_speed}),
                 }
-                for p in self.players
+                for p in self.players[: len(self.players) - (self.traffic.n_cars if self.traffic else 0)]
             ],
         }
 
@@ -326,9 +495,10 @@ class Scenario:
 
 
 _TOP_KEYS = {"name", "description", "dt", "T_g", "collision_radius", "collision_width", "dynamics", "dynamics_params", "road",
-             "planner", "perturbation", "players", "observation", "action"}
+             "planner", "perturbation", "players", "observation", "action", "traffic"}
 _PLAYER_KEYS = {"name", "role", "position", "velocity", "lane", "goal", "preference", "max_speed"}
 _REQUIRED_PLAYER_KEYS = _PLAYER_KEYS - {"max_speed"}
+_TRAFFIC_KEYS = {"n_cars", "seed", "start", "gap", "speed", "lanes", "preference", "max_speed"}
 
 
 def _table(where: str, value: Any, keys: set[str]) -> dict[str, Any]:
@@ -371,6 +541,16 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         if "position" in pert:
             pert["position"] = tuple(pert["position"]) if isinstance(pert["position"], list) else pert["position"]
         kwargs["perturbation"] = Perturbation(**pert)
+    if "traffic" in data:
+        traffic = _table("traffic", data["traffic"], _TRAFFIC_KEYS)
+        if "n_cars" not in traffic:
+            raise ValueError("scenario field 'traffic.n_cars' is missing")
+        if "preference" in traffic:
+            if not isinstance(traffic["preference"], list):
+                raise ValueError(f"scenario field 'traffic.preference' must be a list, got {traffic['preference']!r}")
+            traffic["preference"] = Preference.of(*traffic["preference"])
+        kwargs["traffic"] = Traffic(**traffic)
+        players += kwargs["traffic"].cars(road)
     return Scenario(
         name=data["name"], description=data.get("description", ""), road=road, players=tuple(players), **kwargs
     )
@@ -444,18 +624,21 @@ def _overtake(name: str, description: str, ambulance: Preference, cars: Preferen
     )
 
 
+def _traffic(base: Scenario, name: str, description: str, traffic: Traffic) -> Scenario:
+    """``base``'s ambulance alone on its road, with ``traffic``'s cars."""
+    alone = replace(base, name=name, description=description, players=(base.player("ambulance"),))
+    return alone.with_traffic(traffic)
+
+
 _AMBULANCE_SPEED = {"name": "speed_limit", "v_max": 15.0}
 _CAR_SPEED = {"name": "speed_limit", "v_max": 8.0}
-# the cars of the two-way road cruise: their goal counts as reached anywhere on the road, so
-# reach_goal does not drive them to full throttle for the whole game (it stays their last level)
-_CRUISING_GOAL = {"name": "reach_goal", "tolerance": 250.0}
 
 SCENARIOS: dict[str, Scenario] = {
     "highway": _two_way(
         "highway",
         "Two-way road, highway preferences: cars would rather leave their lane than brake.",
         Preference.of("reach_goal", "stay_on_road"),
-        Preference.of("not_brake", "stay_in_lane", _CRUISING_GOAL),
+        Preference.of(*_HIGHWAY_CARS),
     ),
     "city": _two_way(
         "city",
@@ -476,6 +659,12 @@ SCENARIOS: dict[str, Scenario] = {
         Preference.of(_CAR_SPEED, "reach_goal"),
     ),
 }
+SCENARIOS["highway-traffic"] = _traffic(
+    SCENARIOS["highway"], "highway-traffic",
+    "Two-way road, highway preferences, the ambulance in traffic: 6 cars from the seeded traffic generator, both "
+    "directions.",
+    Traffic(n_cars=6, seed=0, start=15.0, gap=(15.0, 35.0), speed=(6.0, 10.0), preference=Preference.of(*_HIGHWAY_CARS)),
+)
 
 
 def get_scenario(name: str) -> Scenario:

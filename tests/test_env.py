@@ -27,13 +27,14 @@ def test_aec_api():
     api_test(goop_env.env("highway"), num_cycles=40)
 
 
-@pytest.mark.parametrize("env_id", ["goop/Highway-v0", "goop/City-v0", "goop/Overtake-v0", "goop/OvertakeK2-v0"])
+@pytest.mark.parametrize("env_id", sorted(goop_env.REGISTERED_IDS))
 def test_registered_ids(env_id):
     if not hasattr(pettingzoo, "make"):
         pytest.skip("this pettingzoo version has no registry")
     env = pettingzoo.make("parallel", env_id)
     obs, _ = env.reset(seed=0)
     assert set(obs) == set(env.possible_agents)
+    assert env.possible_agents == goop_env.get_scenario(goop_env.REGISTERED_IDS[env_id]).agents
 
 
 def test_spaces_identical_and_cached():

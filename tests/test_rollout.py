@@ -27,8 +27,9 @@ def test_scripted_rollout_runs_to_the_end_and_repeats(name):
     assert not any(first.collision.values())
     np.testing.assert_array_equal(first.states_array, second.states_array)
     assert first.violations == second.violations
-    assert first.states_array.shape == (env.T_g + 1, 3, env.model.state_dim)
-    assert first.actions_array.shape == (env.T_g, 3, env.model.control_dim)
+    N = len(env.possible_agents)
+    assert first.states_array.shape == (env.T_g + 1, N, env.model.state_dim)
+    assert first.actions_array.shape == (env.T_g, N, env.model.control_dim)
 
 
 def test_yielding_car_pulls_over_for_the_ambulance():

@@ -5,6 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from goop_env.preferences import colliding
 from goop_env.scenarios import SCENARIOS, get_scenario, load_scenario, scenario_from_dict
 
 
@@ -83,3 +84,81 @@ def test_unknown_scenario_lists_the_known_ones():
 def test_scenarios_are_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         get_scenario("highway").dt = 0.2
+
+
+# -- traffic -------------------------------------------------------------------------------------
+
+TRAFFIC = get_scenario("highway-traffic")
+
+
+def _overlapping(scenario):
+    return any(colliding([p.position for p in scenario.players], scenario.collision_radius, scenario.collision_width))
+
+
+@pytest.mark.parametrize("n_cars", [1, 4, 8])
+def test_traffic_builds_from_a_seed_reproducibly_and_seeds_differ(n_cars):
+    a, b = TRAFFIC.with_traffic(n_cars=n_cars, seed=7), TRAFFIC.with_traffic(n_cars=n_cars, seed=7)
+    assert a == b and a.players == b.players
+    assert len(a.players) == n_cars + 1 and a.agents == ["ambulance"] + [f"car_{k}" for k in range(n_cars)]
+    assert [p.position for p in a.players] != [p.position for p in TRAFFIC.with_traffic(n_cars=n_cars, seed=8).players]
+    assert scenario_from_dict(a.to_dict()) == a
+
+
+def test_traffic_cars_are_in_range_both_directions_and_start_apart():
+    traffic = TRAFFIC.traffic
+    assert 4 <= traffic.n_cars <= 8
+    road = TRAFFIC.make_road()
+    for seed in range(20):
+        s = TRAFFIC.with_traffic(seed=seed, n_cars=8)
+        cars = s.players[1:]
+        assert {p.lane for p in cars} == {0, 1}  # both directions
+        for p in cars:
+            direction = road.directions[p.lane]
+            assert traffic.start <= p.position[0] <= s.road.length and p.position[1] == road.lane_centre(p.lane)
+            assert traffic.speed[0] <= direction * p.velocity[0] <= traffic.speed[1] and p.velocity[1] == 0.0
+        assert not _overlapping(s)  # a collision-free start ...
+        for k in range(5):  # ... in every Monte Carlo variation
+            assert not _overlapping(s.sample(np.random.default_rng(k)))
+
+
+def test_a_variation_lists_its_cars_and_round_trips():
+    v = TRAFFIC.sample(np.random.default_rng(3))
+    assert v.traffic is None and v.agents == TRAFFIC.agents and v != TRAFFIC
+    assert scenario_from_dict(v.to_dict()) == v
+
+
+def test_traffic_file_is_data(tmp_path):
+    text = TRAFFIC.to_toml().replace("n_cars = 6", "n_cars = 3")
+    path = tmp_path / "t.toml"
+    path.write_text(text)
+    assert load_scenario(path) == TRAFFIC.with_traffic(n_cars=3)
+
+
+@pytest.mark.parametrize(
+    "changes, field",
+    [
+        ({"n_cars": 0}, "traffic.n_cars"),
+        ({"n_cars": 30}, "traffic.n_cars"),
+        ({"seed": -1}, "traffic.seed"),
+        ({"gap": [20.0, 10.0]}, "traffic.gap"),
+        ({"gap": [4.0, 30.0]}, "traffic.gap"),
+        ({"speed": [8.0, float("inf")]}, "traffic.speed"),
+        ({"lanes": [0, 2]}, "traffic.lanes"),
+        ({"start": 3.0}, "traffic.start"),
+        ({"preference": [{"name": "not_honk"}]}, "not_honk"),
+        ({"colour": "red"}, "colour"),
+    ],
+)
+def test_bad_traffic_values_name_the_field(changes, field):
+    data = TRAFFIC.to_dict()
+    data["traffic"].update(changes)
+    with pytest.raises(ValueError, match=field):
+        scenario_from_dict(data)
+
+
+def test_edited_cars_must_drop_the_generator():
+    moved = dataclasses.replace(TRAFFIC.players[1], position=(40.0, 0.0))
+    with pytest.raises(ValueError, match="traffic"):
+        dataclasses.replace(TRAFFIC, players=TRAFFIC.players[:1] + (moved,) + TRAFFIC.players[2:])
+    edited = dataclasses.replace(TRAFFIC, players=TRAFFIC.players[:1] + (moved,) + TRAFFIC.players[2:], traffic=None)
+    assert scenario_from_dict(edited.to_dict()) == edited
