@@ -16,6 +16,10 @@ call with array operations, and its learner views.
 - :func:`sb3_vec_env`: the learner view as a Stable-Baselines3 ``VecEnv``
   (``PPO("MlpPolicy", sb3_vec_env(...))`` trains on it directly).
 
+The learner views perturb by default (a Monte Carlo variation at every reset,
+:data:`~goop_env.wrappers.LEARNER_PERTURB`); :class:`GoopVectorEnv`, like ``GoopEnv``, plays the
+exact start unless ``perturb=True``.
+
 Same game, exactly: the dynamics (``model.step`` on component-first arrays ``(n, N, B)``), each
 player's clipping (``Context.clip_bounds``), the collision test (``preferences.colliding``), the
 drivable area (``Road.within_limits``), the objectives' residuals and per-level violations
@@ -60,6 +64,7 @@ from goop_env.env import GoopEnv, crash_penalty
 from goop_env.observations import ObservationType, make_observation
 from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario
+from goop_env.wrappers import LEARNER_PERTURB
 
 __all__ = ["GoopVectorEnv", "GoopLearnerVecEnv", "per_env", "sb3_vec_env", "BatchedOthers"]
 
@@ -360,7 +365,9 @@ class GoopLearnerVecEnv(VectorEnv):
 
     Args:
         scenario, num_envs, perturb, max_cycles, observation, action, autoreset_mode: as
-            :class:`GoopVectorEnv` (``action`` default ``"unit"``).
+            :class:`GoopVectorEnv`, but ``action`` default ``"unit"`` and ``perturb`` default
+            :data:`~goop_env.wrappers.LEARNER_PERTURB` (true: a Monte Carlo variation at every
+            reset of a game, as every learner view; False: the exact start).
         agent: the learner's agent id.
         others: ``others(game) -> {agent: (B, ...) actions}`` for every other agent (optionally
             with ``reset(mask)``; :class:`per_env` for per-game policies), or a callable building
@@ -375,7 +382,7 @@ class GoopLearnerVecEnv(VectorEnv):
         others: BatchedOthers | Callable[[GoopVectorEnv], BatchedOthers],
         num_envs: int = 1,
         *,
-        perturb: bool = False,
+        perturb: bool = LEARNER_PERTURB,
         max_cycles: int | None = None,
         observation: str | ObservationType | None = None,
         action: str | ActionType = "unit",
@@ -446,7 +453,8 @@ def sb3_vec_env(scenario: str | Scenario, agent: str, others: Any, num_envs: int
     ``infos`` is a list of B dicts, empty except for the games that ended, which carry
     ``terminal_observation``, ``TimeLimit.truncated`` and ``episode`` (return ``r``, length ``l``
     and wall time ``t`` since construction, as SB3's ``Monitor`` records them; the reward as
-    given to the learner, shaping included). ``kwargs`` go to :class:`GoopLearnerVecEnv`."""
+    given to the learner, shaping included). ``kwargs`` go to :class:`GoopLearnerVecEnv` (which
+    perturbs by default: ``perturb=False`` for the exact start)."""
     from stable_baselines3.common.vec_env import VecEnv
 
     learner = GoopLearnerVecEnv(scenario, agent, others, num_envs, autoreset_mode="same_step", **kwargs)

@@ -40,6 +40,14 @@ policies of the discounted problem unchanged, but then also pays ``c * (1 - gamm
 per step for staying far away. ``info["env_reward"]`` is then the unshaped reward; evaluations
 always use the environment's own metrics.
 
+Randomised starts: the learner views (:class:`SingleAgentEnv`, :func:`shared_vec_env`, and
+:class:`~goop_env.vector.GoopLearnerVecEnv` / :func:`~goop_env.vector.sb3_vec_env`) sample a Monte
+Carlo variation of the initial states (:meth:`~goop_env.scenarios.Scenario.sample`: positions and
+speeds within the scenario's ``perturbation``) at every reset by default
+(:data:`LEARNER_PERTURB`), from the generator that ``reset(seed=...)`` seeds, so a learner does not
+overfit one start; ``perturb=False`` (or ``reset(options={"perturb": False})``) plays the
+scenario's exact start, which :class:`~goop_env.env.GoopEnv` and ``parallel_env`` do unless asked.
+
 Seeding: ``reset(seed=s)`` seeds the environment with ``s`` and every other policy with a seed
 drawn from the wrapper's own generator (seeded by ``s``), so a seeded reset replays exactly.
 
@@ -61,7 +69,10 @@ from goop_env.observations import ObservationType
 from goop_env.policy import Policy
 from goop_env.scenarios import Scenario
 
-__all__ = ["SingleAgentEnv", "Others", "shared_vec_env", "to_unit_action", "from_unit_action"]
+__all__ = ["SingleAgentEnv", "Others", "shared_vec_env", "to_unit_action", "from_unit_action", "LEARNER_PERTURB"]
+
+# the learner views' default: a Monte Carlo variation of the initial states at every reset
+LEARNER_PERTURB = True
 
 # the other agents' policies: a mapping agent -> Policy, or a callable building it from the GoopEnv
 Others = Mapping[str, Policy] | Callable[[GoopEnv], Mapping[str, Policy]]
@@ -74,7 +85,8 @@ class SingleAgentEnv(gym.Env):
         scenario: a built-in scenario name or a :class:`Scenario`.
         agent: the learner's agent id.
         others: the other agents' policies (see :data:`Others`), one for every other agent.
-        perturb: sample a Monte Carlo variation of the initial states at every reset.
+        perturb: sample a Monte Carlo variation of the initial states at every reset (default
+            :data:`LEARNER_PERTURB`, true; False: the scenario's exact start).
         max_cycles: overrides the game length ``T_g`` [steps].
         render_mode: ``None`` or ``"rgb_array"``.
         observation: the observation type (:mod:`goop_env.observations`; None: the scenario's,
@@ -92,7 +104,7 @@ class SingleAgentEnv(gym.Env):
         agent: str,
         others: Others,
         *,
-        perturb: bool = False,
+        perturb: bool = LEARNER_PERTURB,
         max_cycles: int | None = None,
         render_mode: str | None = None,
         progress_shaping: float = 0.0,
@@ -191,7 +203,7 @@ def shared_vec_env(
     scenario: str | Scenario = "highway",
     n_envs: int = 1,
     *,
-    perturb: bool = False,
+    perturb: bool = LEARNER_PERTURB,
     max_cycles: int | None = None,
     num_cpus: int = 0,
     base_class: str = "stable_baselines3",
@@ -200,7 +212,8 @@ def shared_vec_env(
     entry of one vector env (``n_envs * N`` entries) acting with one shared policy.
 
     Observations and actions are the parallel env's own (``float32``, the default types: full
-    observations, actions in control units).
+    observations, actions in control units); ``perturb`` (default :data:`LEARNER_PERTURB`, true):
+    a Monte Carlo variation at every reset.
     ``base_class="stable_baselines3"`` returns an SB3 ``VecEnv``."""
     if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
         raise ValueError(f"n_envs must be a positive integer, got {n_envs!r}")

@@ -143,6 +143,16 @@ def test_rollout_with_policy_kind_baseline_reports_stats():
     assert set(overlays["plans"]) == set(env.possible_agents)
 
 
+def test_baseline_plays_traffic():
+    from agents.base import make_policies
+
+    env = GoopEnv(get_scenario("highway-traffic").with_traffic(n_cars=3), max_cycles=2)
+    policies = make_policies(env, {a: "baseline" for a in env.possible_agents}, T=2, T_l=2)
+    record = rollout(env, policies, seed=0, perturb=True)
+    (stage,) = record.policy_stats["ambulance"]["stages"]
+    assert stage["converged"] and not stage["fallbacks"] and not any(record.collision.values())
+
+
 def test_failure_falls_back_and_is_reported():
     env = GoopEnv("overtake-k2", max_cycles=4)
     policies = make_baseline(env, ["ambulance"], T=3, T_l=2, max_iter=1, max_rounds=1)

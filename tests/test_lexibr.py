@@ -213,6 +213,16 @@ def test_policies_share_one_plan_and_stats_contract():
     assert overlays is policies["ambulance"].overlays()  # one shared object, drawn once
 
 
+def test_planner_plays_traffic_with_every_vehicle():
+    env = GoopEnv(get_scenario("highway-traffic").with_traffic(n_cars=4), max_cycles=10)
+    policies = make_policies(env, {a: "lexibr" for a in env.possible_agents}, T=8, T_l=5, L=1)
+    record = rollout(env, policies, seed=0, perturb=True)
+    assert record.steps == 10 and not any(record.collision.values())
+    stages = record.policy_stats["ambulance"]["stages"]
+    assert len(stages) == 2 and all(set(s["level_times"]) == set(env.possible_agents) for s in stages)
+    assert set(policies["car_3"].overlays()["plans"]) == set(env.possible_agents)
+
+
 def test_mixed_control_planner_ambulance_scripted_cars():
     env = GoopEnv("highway")
     policies = make_policies(env, {"ambulance": "lexibr", "car_0": "scripted:yield", "car_1": "scripted:lane"})

@@ -73,6 +73,11 @@ def test_every_type_equals_b_single_envs(observation, action):
     _play("overtake", observation, action, steps=25, max_cycles=10)
 
 
+@pytest.mark.parametrize("observation", ["kinematics", "occupancy"])
+def test_traffic_equals_b_single_envs_under_ego_relative_types(observation):
+    _play("highway-traffic", observation, "discrete", steps=25, max_cycles=10)  # 6 others, 5 kinematics slots
+
+
 def test_same_step_autoreset_reports_the_final_step():
     vec = GoopVectorEnv("highway", 2, max_cycles=3, autoreset_mode="same_step")
     single = GoopEnv("highway", max_cycles=3)
@@ -134,12 +139,14 @@ def test_bad_discrete_row_names_env_and_agent():
     np.testing.assert_array_equal(vec.action_type._speed, targets[1])
 
 
-@pytest.mark.parametrize("behaviour, action", [("yield", "unit"), ("lane", "continuous"), ("yield", "discrete")])
-def test_learner_view_with_batched_drivers_equals_single_agent_envs(behaviour, action):
+@pytest.mark.parametrize("scenario, behaviour, action", [("highway", "yield", "unit"), ("highway", "lane", "continuous"),
+                                                       ("highway", "yield", "discrete"),
+                                                       ("highway-traffic", "yield", "unit")])
+def test_learner_view_with_batched_drivers_equals_single_agent_envs(scenario, behaviour, action):
     spec = f"scripted:{behaviour}"
-    vec = GoopLearnerVecEnv("highway", "ambulance", batched_others_from(spec, "ambulance"), B, perturb=True,
+    vec = GoopLearnerVecEnv(scenario, "ambulance", batched_others_from(spec, "ambulance"), B, perturb=True,
                             max_cycles=30, action=action, progress_shaping=0.1)
-    singles = [SingleAgentEnv("highway", "ambulance", others_from(spec, "ambulance"), perturb=True, max_cycles=30,
+    singles = [SingleAgentEnv(scenario, "ambulance", others_from(spec, "ambulance"), perturb=True, max_cycles=30,
                               action=action, progress_shaping=0.1) for _ in range(B)]
     obs, _ = vec.reset(seed=3)
     for g, env in enumerate(singles):

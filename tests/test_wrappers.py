@@ -5,10 +5,13 @@ import warnings
 import numpy as np
 import pytest
 
+import goop_env
 from goop_env.actions import from_unit_action, to_unit_action
+from goop_env.env import GoopEnv
+from goop_env.vector import GoopLearnerVecEnv, GoopVectorEnv, sb3_vec_env
 from goop_env.wrappers import SingleAgentEnv, shared_vec_env
 
-from agents.base import others_from
+from agents.base import batched_others_from, others_from
 from agents.scripted import make_scripted
 
 
@@ -139,9 +142,11 @@ def test_bad_input_is_refused():
 
 
 def test_others_from_policies_and_from_a_callable():
-    by_name = SingleAgentEnv("highway", "ambulance", others_from("car_0=scripted:yield,car_1=scripted:lane", "ambulance"))
+    by_name = SingleAgentEnv("highway", "ambulance", others_from("car_0=scripted:yield,car_1=scripted:lane", "ambulance"),
+                             perturb=False)  # the exact start (no crash within 20 steps)
     by_callable = SingleAgentEnv("highway", "ambulance",
-                                 lambda game: {**make_scripted(game, ["car_0"], "yield"), **make_scripted(game, ["car_1"], "lane")})
+                                 lambda game: {**make_scripted(game, ["car_0"], "yield"), **make_scripted(game, ["car_1"], "lane")},
+                                 perturb=False)
     a = np.array([0.5, 0.1], dtype=np.float32)
     for env in (by_name, by_callable):
         env.reset(seed=2)
@@ -191,3 +196,28 @@ def test_shared_vec_env_seeded_reset_replays():
     a.seed(5)
     b.seed(5)
     np.testing.assert_array_equal(a.reset(), b.reset())
+
+
+def test_learner_views_perturb_by_default_and_the_game_stays_exact():
+    exact = GoopEnv("highway").reset(seed=0)[0]["ambulance"]
+    assert not GoopEnv("highway").perturb and not goop_env.parallel_env("highway").perturb
+    np.testing.assert_array_equal(GoopEnv("highway").reset(seed=5)[0]["ambulance"], exact)  # seeds do not move it
+    others = others_from("scripted:yield", "ambulance")
+    single = SingleAgentEnv("highway", "ambulance", others)
+    first, second = single.reset(seed=0)[0], single.reset(seed=1)[0]
+    assert not np.allclose(first, exact) and not np.allclose(first, second)
+    np.testing.assert_array_equal(single.reset(seed=0)[0], first)  # a seeded reset replays
+    np.testing.assert_array_equal(single.reset(seed=0, options={"perturb": False})[0], exact)
+    np.testing.assert_array_equal(SingleAgentEnv("highway", "ambulance", others, perturb=False).reset(seed=3)[0], exact)
+    batched = batched_others_from("scripted:yield", "ambulance")
+    vec = GoopLearnerVecEnv("highway", "ambulance", batched, 2)
+    obs = vec.reset(seed=0)[0]
+    assert not np.allclose(obs[0], exact) and not np.allclose(obs[0], obs[1])
+    np.testing.assert_array_equal(GoopLearnerVecEnv("highway", "ambulance", batched, 2, perturb=False).reset(seed=0)[0][1],
+                                  exact)
+    assert sb3_vec_env("highway", "ambulance", batched, 2).learner.game.perturb
+    assert not GoopVectorEnv("highway", 2).perturb
+    shared = shared_vec_env("highway", n_envs=1)
+    shared.seed(0)
+    assert not np.allclose(shared.reset()[0], exact)
+    shared.close()
