@@ -207,6 +207,9 @@ class Traffic:
             raise ValueError(f"scenario field 'traffic.preference' must be a Preference, got {self.preference!r}")
         if self.max_speed is not None:
             object.__setattr__(self, "max_speed", _finite("traffic.max_speed", self.max_speed, positive=True))
+            if self.speed[1] > self.max_speed:
+                raise ValueError(f"scenario field 'traffic.speed' must stay within traffic.max_speed = "
+                                 f"{self.max_speed:g}, got {list(self.speed)!r}")
 
     def cars(self, road: RoadSpec) -> tuple[PlayerSpec, ...]:
         """The generated cars on ``road`` (module docstring of :class:`Traffic`)."""
@@ -224,7 +227,7 @@ class Traffic:
                 continue
             xs = self.start + np.cumsum(np.concatenate([[rng.uniform(0.0, high - low)], rng.uniform(low, high, count - 1)]))
             speeds = rng.uniform(*self.speed, count)
-            drawn += [(round(float(x), 2), int(lane), round(float(v), 2)) for x, v in zip(xs[:count], speeds)]
+            drawn += [(round(float(x), 2), int(lane), round(float(v), 2)) for x, v in zip(xs, speeds)]
         drawn.sort(key=lambda c: (c[0], c[1]))
         cars = []
         for k, (x, lane, v) in enumerate(drawn):

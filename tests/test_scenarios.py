@@ -144,6 +144,8 @@ def test_traffic_file_is_data(tmp_path):
         ({"gap": [4.0, 30.0]}, "traffic.gap"),
         ({"speed": [8.0, float("inf")]}, "traffic.speed"),
         ({"lanes": [0, 2]}, "traffic.lanes"),
+        ({"lanes": [1, 1]}, "traffic.lanes"),
+        ({"max_speed": 8.0}, "traffic.speed"),
         ({"start": 3.0}, "traffic.start"),
         ({"preference": [{"name": "not_honk"}]}, "not_honk"),
         ({"colour": "red"}, "colour"),
