@@ -90,7 +90,9 @@ class GoopEnv(ParallelEnv):
         scenario: a built-in scenario name or a :class:`Scenario`.
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
         perturb: sample a Monte Carlo variation of the initial states at every ``reset`` from the
-            seeded generator (also ``reset(options={"perturb": True})``).
+            seeded generator (also ``reset(options={"perturb": True})``). Default False: the
+            scenario's exact start (the paper's scenarios as stated); the learner views
+            (:mod:`goop_env.wrappers`, :mod:`goop_env.vector`) default to True.
         max_cycles: overrides the scenario's game length ``T_g`` [steps].
         observation: the observation type, a name or an instance (None: the scenario's field,
             ``"full"`` by default).

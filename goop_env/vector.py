@@ -83,7 +83,7 @@ class GoopVectorEnv:
         scenario: a built-in scenario name or a :class:`Scenario`.
         num_envs: the number of games B.
         perturb: sample a Monte Carlo variation at every reset of a game (also
-            ``reset(options={"perturb": ...})``).
+            ``reset(options={"perturb": ...})``); default False, the exact start, as ``GoopEnv``.
         max_cycles: overrides the scenario's game length ``T_g`` [steps].
         observation, action: the observation and action types (as :class:`GoopEnv`).
         autoreset_mode: ``"next_step"`` (default) or ``"same_step"`` (or the ``AutoresetMode``).
