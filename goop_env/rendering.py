@@ -37,7 +37,8 @@ from goop_env.preferences import colliding  # noqa: E402
 __all__ = ["Renderer", "agent_colors", "violated_levels", "AMBULANCE_COLOR", "CAR_COLORS", "VIOLATION_THRESHOLD"]
 
 AMBULANCE_COLOR = (235, 50, 50)
-CAR_COLORS = ((100, 200, 255), (230, 200, 40), (60, 200, 60), (200, 0, 150), (255, 140, 0), (150, 110, 255))
+CAR_COLORS = ((100, 200, 255), (230, 200, 40), (60, 200, 60), (200, 0, 150), (255, 140, 0), (150, 110, 255),
+              (0, 180, 170), (255, 120, 190), (170, 120, 60), (170, 170, 170))  # distinct up to 10 cars (traffic)
 OFF_ROAD_COLOR = (70, 95, 70)  # the verges: drivable, off the road
 BEYOND_LIMIT_COLOR = (95, 75, 60)  # beyond the hard limit of the drivable area (a crash)
 CAPTION_BACKGROUND = (25, 25, 25)

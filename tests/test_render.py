@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from goop_env.env import GoopEnv
-from goop_env.rendering import AMBULANCE_COLOR, Renderer, _dashes, violated_levels
+from goop_env.rendering import AMBULANCE_COLOR, Renderer, _dashes, agent_colors, violated_levels
 from goop_env.rollout import rollout
 from goop.video import VideoWriter, record_frames, write_video
 
@@ -30,6 +30,18 @@ def test_rgb_array_frame_is_uint8_and_not_blank(env):
     assert len(colors) > 50  # road, markings, vehicles, anti-aliased labels and caption text
     assert frame.std() > 20  # not a flat (e.g. black) image
     assert _count_color(frame, AMBULANCE_COLOR) > 50  # the ambulance is on screen, in its colour
+
+
+def test_traffic_frame_shows_every_car_in_its_own_colour():
+    from goop_env.scenarios import get_scenario
+
+    env = GoopEnv(get_scenario("highway-traffic").with_traffic(n_cars=8), render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    colors = agent_colors(env.scenario)
+    assert len(set(colors.values())) == len(env.possible_agents) == 9
+    assert all(_count_color(frame, c) > 20 for c in colors.values())  # at least its caption swatch
+    env.close()
 
 
 def test_renderer_is_cached_on_the_env(env):
