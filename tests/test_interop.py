@@ -142,3 +142,14 @@ def test_fixed_shape_infos_keep_the_padded_violations_only():
     for agent, info in reference.items():
         np.testing.assert_array_equal(infos[agent]["violations_padded"], info["violations_padded"])
     np.testing.assert_array_equal(env.state(), plain.state())
+
+
+def test_the_benchmarl_tasks_are_the_registered_scenarios():
+    pytest.importorskip("benchmarl")
+    from goop.benchmarl import GoopTask
+
+    assert {t.name for t in GoopTask} == {s.upper().replace("-", "_") for s in goop_env.REGISTERED_IDS.values()}
+    task = GoopTask.HIGHWAY_TRAFFIC.get_task(config={"max_cycles": 12})
+    env = task.get_env_fun(1, True, 0, "cpu")()
+    assert task.max_steps(env) == 12 and list(task.group_map(env)) == ["agents"]
+    assert env.rollout(5)["next", "agents", "info", "violations_padded"].shape[1] == len(env.group_map["agents"])
