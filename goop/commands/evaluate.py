@@ -48,11 +48,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from goop.scenarios import resolve_scenario
-    from goop_env.files import atomic_write_text
-
     from goop.cli import UsageError
     from goop.figures import evaluation_figure, save_figure
+    from goop.scenarios import resolve_scenario
+    from goop_env.files import atomic_write_text
 
     scenario = resolve_scenario(args.scenario)
     if args.teams is None and (args.ambulance_model or args.cars_model):
