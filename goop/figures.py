@@ -9,13 +9,15 @@
   (star), and each vehicle's preference order in the legend (highest priority first). The
   lateral axis is stretched and points down, as in the videos;
 - bottom: speed [m/s], lateral offset from the own lane's centre [m] and the pairwise distances
+  (with more than ``MAX_PAIRWISE`` vehicles, each vehicle's distance to its nearest other)
   [m] with the collision radius, over time [s].
 
 :func:`learning_curve_figure` draws ``goop train``'s evaluations against the learner steps
 (mean return; goal, collision and off-road rates; the final held-out evaluation marked apart).
 
 :func:`comparison_figure` stacks the road panels of several records (``goop rollout --compare
-highway,city``: the paper's Result 1 at a glance). :func:`save_trajectory_figure` and
+highway,city``: the paper's Result 1 at a glance). :func:`evaluation_figure` draws ``goop
+evaluate``'s table as bar charts per team. :func:`save_trajectory_figure` and
 :func:`save_figure` write atomically (PNG, or PDF / SVG by the suffix).
 """
 
@@ -31,11 +33,13 @@ import numpy as np
 from goop_env.files import atomic_output, check_suffix
 from goop_env.preferences import colliding
 
-__all__ = ["FIGURE_SUFFIXES", "trajectory_figure", "comparison_figure", "draw_road_panel", "save_figure",
-           "save_trajectory_figure", "learning_curve_figure"]
+__all__ = ["FIGURE_SUFFIXES", "trajectory_figure", "comparison_figure", "evaluation_figure", "draw_road_panel",
+           "save_figure", "save_trajectory_figure", "learning_curve_figure"]
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 MAX_PREDICTION_STAGES = 20  # predictions drawn per agent (evenly spread over the episode)
+MAX_PAIRWISE = 4  # up to this many vehicles every pair's distance is drawn; beyond, each one's nearest other
+_TEAM_COLORS = ("#4c72b0", "#55a868", "#c44e52", "#8172b2", "#ccb974", "#64b5cd", "#8c8c8c")
 
 
 def trajectory_figure(record: Any):
@@ -66,11 +70,21 @@ def trajectory_figure(record: Any):
         ax_speed.plot(times, speed, color=colors[agent], label=agent)
         ax_lat.plot(times, lateral, color=colors[agent], label=agent)
     d_min = np.inf
-    for i, j in itertools.combinations(range(len(agents)), 2):
-        d = np.linalg.norm(states[:, i, :2] - states[:, j, :2], axis=1)
-        d_min = min(d_min, float(d.min()))
-        ax_dist.plot(times, d, color=colors[agents[i]], ls=(0, (6, 2)), label=f"{agents[i]} - {agents[j]}")
-        ax_dist.plot(times, d, color=colors[agents[j]], ls=(6, (6, 2)))
+    if len(agents) <= MAX_PAIRWISE:
+        for i, j in itertools.combinations(range(len(agents)), 2):
+            d = np.linalg.norm(states[:, i, :2] - states[:, j, :2], axis=1)
+            d_min = min(d_min, float(d.min()))
+            ax_dist.plot(times, d, color=colors[agents[i]], ls=(0, (6, 2)), label=f"{agents[i]} - {agents[j]}")
+            ax_dist.plot(times, d, color=colors[agents[j]], ls=(6, (6, 2)))
+        dist_label = "pairwise distance [m]"
+    else:  # traffic: N (N - 1) / 2 pairs would be unreadable; each vehicle's nearest other
+        gaps = np.linalg.norm(states[:, :, None, :2] - states[:, None, :, :2], axis=-1)
+        gaps[:, np.arange(len(agents)), np.arange(len(agents))] = np.inf
+        for i, agent in enumerate(agents):
+            d = gaps[:, i].min(axis=1)
+            d_min = min(d_min, float(d.min()))
+            ax_dist.plot(times, d, color=colors[agent], label=agent)
+        dist_label = "distance to the nearest other [m]"
     ax_dist.axhline(scenario.collision_radius, color="r", ls=":", lw=1.5, label=f"collision radius {scenario.collision_radius:g} m")
     ax_dist.set_yscale("log")
     ax_dist.set_ylim(bottom=max(min(0.5 * scenario.collision_radius, 0.8 * d_min), 1e-2))
@@ -78,7 +92,7 @@ def trajectory_figure(record: Any):
     ax_dist.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
     ax_dist.yaxis.set_minor_formatter(NullFormatter())
     for ax, ylabel in ((ax_speed, "speed [m/s]"), (ax_lat, "lateral offset from own lane centre [m]"),
-                       (ax_dist, "pairwise distance [m]")):
+                       (ax_dist, dist_label)):
         ax.set_xlabel("time [s]")
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
@@ -97,6 +111,63 @@ def comparison_figure(records: Sequence[Any]):
     fig = Figure(figsize=(13, 3.6 * len(records)), layout="constrained")
     for ax, record in zip(fig.subplots(len(records), 1, squeeze=False)[:, 0], records):
         draw_road_panel(ax, record)
+    return fig
+
+
+def evaluation_figure(table: Sequence[dict[str, Any]], scenario: Any, title: str | None = None):
+    """``goop evaluate``'s summary (the rows of :func:`goop.evaluation.summarize`) as bar charts,
+    one bar per team: the ambulance's goal rate, the collision rate and the decision time [ms]
+    (mean per step, the maximum as a black tick), then per agent its mean per-level violations
+    (summed over an episode; grouped by level, symmetric-log axis since the levels' units differ,
+    e.g. m² of distance against m² of leaving the lane). A ``matplotlib.figure.Figure``."""
+    from matplotlib.figure import Figure
+
+    if not table:
+        raise ValueError("an evaluation figure needs at least one team")
+    teams = [str(e["team"]) for e in table]
+    colors = [_TEAM_COLORS[k % len(_TEAM_COLORS)] for k in range(len(teams))]
+    agents = [p.name for p in scenario.players]
+    columns = 3
+    rows = 1 + -(-len(agents) // columns)
+    fig = Figure(figsize=(4.6 * columns, 3.3 * rows), layout="constrained")
+    axes = fig.subplots(rows, columns, squeeze=False)
+    x = np.arange(len(teams))
+    rates = [("ambulance_goal_rate", "ambulance goal rate"), ("collision_rate", "collision rate")]
+    for ax, (key, label) in zip(axes[0], rates):
+        values = [float(e.get(key, np.nan)) for e in table]
+        ax.bar(x, np.nan_to_num(values), color=colors)
+        for k, v in enumerate(values):
+            ax.text(k, (0.0 if np.isnan(v) else v) + 0.02, "–" if np.isnan(v) else f"{v:.2f}", ha="center", fontsize=8)
+        ax.set_ylim(0.0, 1.1)
+        ax.set_title(label)
+    ax = axes[0][2]
+    ax.bar(x, [float(e["decide_ms_mean"]) for e in table], color=colors)
+    ax.plot(x, [float(e["decide_ms_max"]) for e in table], "_", color="k", ms=18, mew=2, label="max over steps")
+    ax.set_yscale("log")
+    ax.set_title("decision time per step [ms] (mean)")
+    ax.legend(fontsize=8)
+    for ax in axes[0]:
+        ax.set_xticks(x, teams, rotation=30, ha="right", fontsize=8)
+    width = 0.8 / len(teams)
+    for k, agent in enumerate(agents):
+        ax = axes[1 + k // columns][k % columns]
+        levels = list(scenario.player(agent).preference.names)
+        for j, team in enumerate(table):
+            values = [float(team[f"{agent}_L{i}_{name}"]) for i, name in enumerate(levels, 1)]
+            ax.bar(np.arange(len(levels)) + (j - (len(teams) - 1) / 2) * width, values, width, color=colors[j],
+                   label=teams[j])
+        ax.set_yscale("symlog", linthresh=1e-2)
+        top = max(float(team[f"{agent}_L{i}_{name}"]) for team in table for i, name in enumerate(levels, 1))
+        ax.set_ylim(0.0, max(1.0, 3.0 * top))  # below 1e-2 the axis is linear: tiny violations stay visible as such
+        if top == 0.0:
+            ax.text(0.5, 0.5, "no violations", transform=ax.transAxes, ha="center", color="0.4")
+        ax.set_xticks(np.arange(len(levels)), [f"L{i} {name}" for i, name in enumerate(levels, 1)], fontsize=8)
+        ax.set_title(f"{agent}: violations per episode (mean)")
+        ax.grid(axis="y", alpha=0.3)
+    axes[1][0].legend(fontsize=7)
+    for k in range(len(agents), (rows - 1) * columns):
+        axes[1 + k // columns][k % columns].set_visible(False)
+    fig.suptitle(title or f"{scenario.name}: {int(table[0]['episodes'])} episodes per team")
     return fig
 
 
