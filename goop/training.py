@@ -106,8 +106,8 @@ class TrainConfig:
     action: str | None = _flag(None, "the learner's action type: unit ([-1, 1] to the control box) or discrete "
                                "(meta-actions; its own controller, the others drive in control units); "
                                "None: discrete for dqn, unit otherwise")
-    n_envs: int | None = _flag(None, "parallel environments (None: 64 for ppo, the fastest measured with "
-                               "scripts/bench_learn.py; 8 for dqn; 1 for sac)", int)
+    n_envs: int | None = _flag(None, "parallel environments (None: 128 for ppo, measured with "
+                               "scripts/bench_learn.py --sweep; 8 for dqn; 1 for sac)", int)
     vec: str = _flag("batched", "how the n_envs copies run: batched (goop_env.vector, one process, array "
                      "operations; the fastest measured, scripts/bench_learn.py), dummy (SB3 DummyVecEnv) or "
                      "subproc (SB3 SubprocVecEnv) of single envs")
@@ -386,7 +386,7 @@ def save_learning_curve(history: list[dict[str, Any]], path: Path, title: str = 
 # -- helpers --------------------------------------------------------------------------------
 
 
-_DEFAULT_N_ENVS = {"ppo": 64, "sac": 1, "dqn": 8}
+_DEFAULT_N_ENVS = {"ppo": 128, "sac": 1, "dqn": 8}  # PPO: scripts/bench_learn.py --sweep (models/README.md)
 
 
 def _validate(config: TrainConfig, algos: dict[str, str]) -> None:

@@ -5,7 +5,7 @@
     python scripts/train_ambulance.py --evaluate-only     # only the comparison of models/README.md
 
 It calls ``goop train`` (the recipe of ``models/README.md``: kinematics observations, 64 batched
-games, training-only progress shaping 0.05 and goal bonus 20, 6M steps) and then ``goop evaluate``
+games (the shipped run's; the default is now 128), training-only progress shaping 0.05 and goal bonus 20, 6M steps) and then ``goop evaluate``
 on the 50 held-out variations (seeds ``HELD_OUT_SEED``..) with the exact arguments recorded there.
 """
 
@@ -23,7 +23,8 @@ from goop.evaluation import HELD_OUT_SEED
 ROOT = Path(__file__).resolve().parent.parent
 OTHERS = "car_0=scripted:yield,car_1=scripted:lane"
 TRAIN = ["train", "--scenario", "highway", "--agent", "ambulance", "--algo", "ppo", "--others", OTHERS,
-         "--timesteps", "6000000", "--eval-freq", "500000", "--progress-shaping", "0.05", "--goal-bonus", "20"]
+         "--timesteps", "6000000", "--n-envs", "64", "--eval-freq", "500000", "--progress-shaping", "0.05",
+         "--goal-bonus", "20"]
 
 
 def teams(model: Path, planner: bool = True) -> str:
@@ -49,9 +50,9 @@ def run(argv: list[str] | None = None) -> int:
     if args.quick:
         folder = Path(tempfile.mkdtemp(prefix="goop-train-quick-"))
         train = [a if a != "6000000" else "2048" for a in TRAIN] + ["--output-folder", str(folder), "--quiet",
-                                                                    "--n-envs", "4", "--eval-episodes", "2",
-                                                                    "--final-episodes", "2"]
+                                                                    "--eval-episodes", "2", "--final-episodes", "2"]
         train[train.index("--eval-freq") + 1] = "1024"
+        train[train.index("--n-envs") + 1] = "4"
         code = goop(train)
         if code:
             return code
