@@ -30,6 +30,7 @@ PolicyKind = Callable[..., dict[str, Policy]]
 POLICY_KINDS: dict[str, str | PolicyKind] = {
     "scripted": "agents.scripted:make_scripted",
     "sb3": "agents.learned:make_sb3",
+    "distilled": "agents.distilled:make_distilled",
     "lexibr": "agents.lexibr:make_lexibr",
     "baseline": "agents.baseline:make_baseline",
 }

@@ -40,9 +40,10 @@ ALGOS = {"ppo": "PPO", "sac": "SAC"}
 
 
 def config_path(model_path: str | Path) -> Path:
-    """The training config JSON beside a model: ``models/ambulance_ppo.zip`` -> ``models/ambulance_ppo.json``."""
+    """The training config JSON beside a model: ``models/ambulance_ppo.zip`` -> ``models/ambulance_ppo.json``
+    (also for the distilled planner's ``.pt`` files, :mod:`agents.distilled`)."""
     path = Path(model_path)
-    return path.with_suffix(".json") if path.suffix == ".zip" else path.with_name(path.name + ".json")
+    return path.with_suffix(".json") if path.suffix in (".zip", ".pt") else path.with_name(path.name + ".json")
 
 
 def model_file(path: str | Path) -> Path:
@@ -137,21 +138,23 @@ def make_sb3(env: Any, agents: list[str], option: str | None = None) -> dict[str
 # -- helpers --------------------------------------------------------------------------------
 
 
-def _warn_if_another_game(env: Any, path: str, config: dict[str, Any]) -> None:
+def _warn_if_another_game(env: Any, path: str, config: dict[str, Any], what: str = "sb3 model",
+                          command: str = "goop train") -> None:
     """Warn when the model was trained on another game than ``env``'s scenario: the config
-    records the scenario (``scenario_spec``, written by ``goop train``); models trained before
-    it was recorded are warned about too, since the game may have changed since."""
+    records the scenario (``scenario_spec``, written by ``goop train`` and ``goop distill``); models
+    trained before it was recorded are warned about too, since the game may have changed since.
+    ``what`` names the model in the warning, ``command`` the command that retrains it."""
     if not config:
         return
     spec, current = config.get("scenario_spec"), env.base_scenario.to_dict()
     if spec is None:
-        warnings.warn(f"sb3 model {path!r} does not record the scenario it was trained on (trained by goop "
+        warnings.warn(f"{what} {path!r} does not record the scenario it was trained on (trained by goop "
                       f"{config.get('goop_version', '?')}); the game may have changed since (road, limits, "
-                      f"objectives): retrain it with `goop train`", stacklevel=3)
+                      f"objectives): retrain it with `{command}`", stacklevel=3)
         return
     differing = sorted(k for k in set(spec) | set(current) if k != "description" and spec.get(k) != current.get(k))
     if differing:
-        warnings.warn(f"sb3 model {path!r} was trained on another game than scenario {current['name']!r}: "
+        warnings.warn(f"{what} {path!r} was trained on another game than scenario {current['name']!r}: "
                       f"fields {differing} differ; its behaviour here is not what it learned", stacklevel=3)
 
 

@@ -1,5 +1,5 @@
 """The ``goop`` command: ``goop scenarios``, ``goop rollout``, ``goop replay``, ``goop benchmark``,
-``goop train``, ``goop evaluate``.
+``goop train``, ``goop distill``, ``goop evaluate``.
 
 Every subcommand lives in a module that provides ``add_parser(subparsers) -> ArgumentParser``;
 the parser it returns sets ``run=`` (a function ``run(args) -> int``) with ``set_defaults``. The
@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "replay": "goop.commands.replay",
     "benchmark": "goop.commands.benchmark",
     "train": "goop.commands.train",
+    "distill": "goop.commands.distill",
     "evaluate": "goop.commands.evaluate",
 }
 

@@ -1,0 +1,365 @@
+"""Distilling the lexicographic planner into a network (``goop distill``): behaviour cloning, then DAgger.
+
+    goop distill --scenario highway --agent ambulance --others car_0=scripted:yield,car_1=scripted:lane \\
+        --perturb --output models/ambulance_distilled.pt
+
+The **teacher** (``--teacher``, default ``lexibr``) drives ``--agent`` through the ``Policy`` API
+with the turn length ``--teacher-turn-length`` (default 1): it re-plans at every step, so its
+action at any state is a fresh decision stage from that state (warm-started, as in closed loop,
+from its plan at the previous step of the same episode). The other agents follow ``--others``.
+The **student** (:mod:`agents.distilled`) sees the agent's ``kinematics`` observation
+(``--n-slots``) and outputs a unit action; the loss is the mean squared error to the teacher's
+action mapped to ``[-1, 1]`` (:func:`goop_env.actions.to_unit_action`).
+
+Rounds (Ross, Gordon & Bagnell 2011):
+
+0. **behaviour cloning**: ``--bc-episodes`` episodes driven by the teacher; every step's
+   (features, teacher action) is a sample; the network is trained for ``--epochs`` passes;
+1. ... ``--dagger-iterations`` **DAgger**: ``--dagger-episodes`` episodes driven by the network
+   of the previous round (at each step, with probability ``--beta``, the teacher's action is
+   executed instead), every visited state labelled with the teacher's action; the samples are
+   added to all earlier ones and the network is trained again on the aggregate (``--epochs``
+   passes, continuing from its weights and its Adam state).
+
+Then ``--final-episodes`` episodes of the final network alone. Every episode of every round has
+its own seed, ``--seed``, ``--seed + 1``, ... (with ``--perturb`` its own Monte Carlo
+variation), all below :data:`goop.evaluation.HELD_OUT_SEED`, so ``goop evaluate --seed 10000``
+measures on variations never trained on. Every option is checked, and the teacher and the other
+policies built, before anything is written. Written:
+
+- ``--output`` (``.pt``): the final network's weights; beside it the ``.json`` config: the
+  scenario (``scenario_spec``, warned about when the model is loaded into another game), agent,
+  teacher and its options, others, features, layer sizes, control bounds, seeds, the per-round
+  history (samples, training loss, goal, collision and crash rates of the episodes each round collected,
+  with the policy that drove them, collection and fitting wall times), the total wall time, the
+  goop version and the command line;
+- with ``--checkpoint-folder``: ``round_<i>.pt`` and ``.json`` after every round (``round_0`` is
+  behaviour cloning alone), each loadable as ``distilled:PATH``.
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+import sys
+import time
+from dataclasses import dataclass, field, fields
+from importlib import metadata
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from goop.scenarios import resolve_scenario
+
+__all__ = ["DistillConfig", "FLAGS", "distill", "command_line", "parse_hidden"]
+
+
+def _flag(default: Any, text: str, parse: Callable[[str], Any] = str, replay: bool = True) -> Any:
+    """A :class:`DistillConfig` field that is also a ``goop distill`` flag ``--field-name``
+    (help ``text``, value read by ``parse``; a bool field is a switch); ``replay``: part of
+    :func:`command_line`."""
+    return field(default=default, metadata={"help": text, "parse": parse, "replay": replay})
+
+
+@dataclass
+class DistillConfig:
+    """What ``goop distill`` trains: every field is a flag ``--field-name``."""
+
+    scenario: str = _flag("highway", "built-in scenario name or TOML file")
+    agent: str = _flag("ambulance", "the agent the network drives")
+    teacher: str = _flag("lexibr", "the teacher's policy (lexibr, lexibr:ipopt, ...)")
+    teacher_turn_length: int = _flag(1, "the teacher's turn length T_l [steps] while labelling (1: a fresh "
+                                     "decision stage at every labelled state)", int)
+    others: str = _flag("car_0=scripted:yield,car_1=scripted:lane", "policies of the other agents: one for all "
+                        "(scripted:yield) or AGENT=POLICY,...")
+    output: str = _flag("models/ambulance_distilled.pt", "the model file (.pt); its config goes beside it (.json)")
+    checkpoint_folder: str | None = _flag(None, "also write round_<i>.pt/.json after every round here "
+                                          "(round_0: behaviour cloning only)")
+    seed: int = _flag(0, "seed of the first episode (episode j of the whole run uses seed + j) and of the "
+                      "network", int)
+    perturb: bool = _flag(False, "Monte Carlo variations of the initial states")
+    bc_episodes: int = _flag(200, "teacher episodes of behaviour cloning", int)
+    dagger_iterations: int = _flag(4, "DAgger rounds after behaviour cloning (0: behaviour cloning only)", int)
+    dagger_episodes: int = _flag(100, "episodes per DAgger round, driven by the network of the round before", int)
+    beta: float = _flag(0.0, "probability that the teacher's action is executed at a step of a DAgger episode", float)
+    final_episodes: int = _flag(20, "episodes of the final network alone, for the config's history (0: none)", int)
+    epochs: int = _flag(30, "passes over all samples after every round", int)
+    batch_size: int = _flag(256, "minibatch size", int)
+    learning_rate: float = _flag(1e-3, "Adam learning rate", float)
+    hidden: str = _flag("128,128", "hidden layer sizes, comma-separated")
+    n_slots: int = _flag(5, "other-vehicle slots of the kinematics features", int)
+    threads: int = _flag(1, "torch threads (the machine is shared)", int, replay=False)
+    overwrite: bool = _flag(False, "replace an existing model (and config, and checkpoints)", replay=False)
+    quiet: bool = _flag(False, "no progress bar or round lines", replay=False)
+
+
+FLAGS = [f for f in fields(DistillConfig) if f.metadata]
+
+
+def command_line(config: DistillConfig) -> str:
+    """The ``goop distill`` command that reproduces ``config``."""
+    parts = ["goop", "distill"]
+    for f in FLAGS:
+        value = getattr(config, f.name)
+        if not f.metadata["replay"] or value is None or value is False:
+            continue
+        parts.append("--" + f.name.replace("_", "-"))
+        if value is not True:
+            parts.append(repr(value) if isinstance(value, float) else str(value))
+    return shlex.join(parts)
+
+
+def parse_hidden(text: str) -> tuple[int, ...]:
+    """``"128,128"`` -> ``(128, 128)``; ``ValueError`` naming ``--hidden`` and the value otherwise."""
+    try:
+        sizes = tuple(int(part) for part in str(text).split(","))
+    except ValueError:
+        sizes = ()
+    if not sizes or any(s < 1 for s in sizes):
+        raise ValueError(f"--hidden must be positive layer sizes separated by commas (e.g. 128,128), got {text!r}")
+    return sizes
+
+
+def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
+    """Train as ``config`` says (module docstring); return the model's path and its config dict."""
+    from agents.base import make_policies, others_from, parse_assignments
+    from agents.distilled import DistilledPolicy, FEATURES, Features, build_network, layers_of, save_model
+    from agents.learned import config_path
+    from goop.evaluation import HELD_OUT_SEED
+    from goop_env.env import GoopEnv
+
+    hidden = _validate(config, HELD_OUT_SEED)
+    scenario = resolve_scenario(config.scenario)
+    if config.agent not in scenario.agents:
+        raise ValueError(f"unknown --agent {config.agent!r}; scenario {scenario.name!r} has {list(scenario.agents)}")
+    output = Path(config.output)
+    checkpoints = Path(config.checkpoint_folder) if config.checkpoint_folder else None
+    rounds = 1 + config.dagger_iterations
+    targets = [output] + ([checkpoints / f"round_{i}.pt" for i in range(rounds)] if checkpoints else [])
+    for target in targets:
+        if target.is_dir():
+            raise ValueError(f"model path {str(target)!r} is a folder, expected a .pt file name")
+        existing = [p for p in (target, config_path(target)) if p.exists()]
+        if existing and not config.overwrite:
+            raise ValueError(f"{str(existing[0])!r} exists (a distilled model); pass --overwrite to replace it, "
+                             "or choose another --output / --checkpoint-folder")
+    if checkpoints is not None and checkpoints.exists() and not checkpoints.is_dir():
+        raise ValueError(f"--checkpoint-folder {str(checkpoints)!r} is not a folder")
+    # the teacher and the others are built (planner problems compiled) before anything is written
+    env = GoopEnv(scenario, perturb=config.perturb)
+    teacher = make_policies(env, parse_assignments(f"{config.agent}={config.teacher}", [config.agent]),
+                            T_l=config.teacher_turn_length)[config.agent]
+    others = others_from(config.others, config.agent)(env)
+    features = Features(env, config.n_slots)
+
+    import torch
+
+    torch.set_num_threads(config.threads)
+    torch.manual_seed(config.seed)
+    low, high = np.asarray(env.model.control_low, float), np.asarray(env.model.control_high, float)
+    network = build_network(features.dim, env.model.control_dim, hidden)
+    optimizer = torch.optim.Adam(network.parameters(), lr=config.learning_rate)
+    data: dict[str, Any] = {
+        "scenario": config.scenario,
+        "scenario_name": scenario.name,
+        "scenario_spec": scenario.to_dict(),  # the game it learned (agents.distilled warns when it differs)
+        "agent": config.agent,
+        "teacher": config.teacher,
+        "teacher_options": {"T_l": config.teacher_turn_length},
+        "others": config.others,
+        "features": {"type": FEATURES, "n_slots": config.n_slots},
+        "network": {"hidden": list(hidden), "activation": "tanh", "output": "unit action, tanh",
+                    "obs_dim": features.dim, "act_dim": env.model.control_dim},
+        "control_low": low.tolist(),
+        "control_high": high.tolist(),
+        "seed": config.seed,
+        "perturb": config.perturb,
+        "bc_episodes": config.bc_episodes,
+        "dagger_iterations": config.dagger_iterations,
+        "dagger_episodes": config.dagger_episodes,
+        "beta": config.beta,
+        "epochs": config.epochs,
+        "batch_size": config.batch_size,
+        "learning_rate": config.learning_rate,
+    }
+
+    def student() -> DistilledPolicy:
+        return DistilledPolicy(env, config.agent, "(training)", layers_of(network.state_dict()), data)
+
+    rng = np.random.default_rng(config.seed)
+    X: list[np.ndarray] = []
+    Y: list[np.ndarray] = []
+    history: list[dict[str, Any]] = []
+    next_seed = config.seed
+    start = time.perf_counter()
+    for r in range(rounds):
+        episodes = config.bc_episodes if r == 0 else config.dagger_episodes
+        driver = None if r == 0 else student()
+        t0 = time.perf_counter()
+        outcome = _collect(env, config.agent, teacher, driver, others, features, low, high,
+                           range(next_seed, next_seed + episodes), config.beta if r else 0.0, rng, X, Y,
+                           progress=not config.quiet, label=f"round {r}")
+        collection = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        loss = _fit(network, optimizer, np.concatenate(X), np.concatenate(Y), config.epochs, config.batch_size,
+                    config.seed + r)
+        entry = {"round": r, "kind": "bc" if r == 0 else "dagger",
+                 "driven_by": "teacher" if r == 0 else (f"network of round {r - 1}" +
+                                                        (f", teacher with probability {config.beta}" if config.beta else "")),
+                 "seeds": [next_seed, next_seed + episodes - 1], **outcome,
+                 "samples_total": int(sum(len(x) for x in X)), "loss": loss,
+                 "collection_time": collection, "fit_time": time.perf_counter() - t0}
+        history.append(entry)
+        next_seed += episodes
+        if not config.quiet:
+            _write(f"round {r} ({entry['kind']}): {outcome['samples']} samples ({entry['samples_total']} in all), "
+                   f"episodes by {entry['driven_by']}: goal rate {outcome['goal_rate']:.2f}, collision rate "
+                   f"{outcome['collision_rate']:.2f}, crash rate {outcome['crash_rate']:.2f}; loss {loss:.4f}")
+        if checkpoints is not None:
+            save_model(checkpoints / f"round_{r}.pt", network, {**data, "history": list(history),
+                                                                  "train_wall_time": time.perf_counter() - start,
+                                                                  **_provenance(config)})
+    if config.final_episodes:
+        t0 = time.perf_counter()
+        outcome = _collect(env, config.agent, None, student(), others, features, low, high,
+                           range(next_seed, next_seed + config.final_episodes), 0.0, rng, None, None,
+                           progress=not config.quiet, label="final")
+        history.append({"round": "final", "driven_by": f"network of round {rounds - 1}",
+                        "seeds": [next_seed, next_seed + config.final_episodes - 1], **outcome,
+                        "collection_time": time.perf_counter() - t0})
+        if not config.quiet:
+            _write(f"final network: goal rate {outcome['goal_rate']:.2f}, collision rate {outcome['collision_rate']:.2f}")
+    data.update(history=history, train_wall_time=time.perf_counter() - start, **_provenance(config))
+    save_model(output, network, data)
+    return output, data
+
+
+# -- helpers --------------------------------------------------------------------------------
+
+
+class _Driver:
+    """The agent's policy while collecting: at every step the features and (with a teacher) the
+    teacher's action as a unit action are recorded; the student's action is executed (the
+    teacher's with probability ``beta``, or always without a student)."""
+
+    def __init__(self, agent: str, teacher: Any, student: Any, features: Any, low: np.ndarray, high: np.ndarray,
+                 beta: float, rng: np.random.Generator):
+        self.agent, self.teacher, self.student, self.features = agent, teacher, student, features
+        self.low, self.high, self.beta, self.rng = low, high, beta, rng
+        self.X: list[np.ndarray] = []
+        self.Y: list[np.ndarray] = []
+
+    def reset(self, seed: int | None = None) -> None:
+        for policy in (self.teacher, self.student):
+            if policy is not None:
+                policy.reset(seed)
+
+    def act(self, observation: Any) -> Any:
+        from goop_env.actions import to_unit_action
+
+        action = None
+        if self.teacher is not None:
+            self.X.append(self.features(self.agent))
+            action = self.teacher.act(observation)  # control units: the environment's actions are continuous
+            self.Y.append(np.clip(to_unit_action(action, self.low, self.high), -1.0, 1.0))
+        if self.student is not None and not (action is not None and self.beta > 0 and self.rng.random() < self.beta):
+            action = self.student.act(observation)
+        return action
+
+
+def _collect(env: Any, agent: str, teacher: Any, student: Any, others: dict[str, Any], features: Any,
+             low: np.ndarray, high: np.ndarray, seeds: range, beta: float, rng: np.random.Generator,
+             X: list | None, Y: list | None, progress: bool, label: str) -> dict[str, Any]:
+    """Play one episode per seed; append the labelled samples to ``X``, ``Y``; return the
+    episodes' outcome (``episodes``, ``samples``, ``goal_rate``, ``collision_rate``)."""
+    from goop_env.rollout import rollout
+
+    driver = _Driver(agent, teacher, student, features, low, high, beta, rng)
+    policies = {a: (driver if a == agent else others[a]) for a in env.possible_agents}
+    goals = collisions = crashes = 0
+    iterator: Any = seeds
+    if progress:
+        from tqdm import tqdm
+
+        iterator = tqdm(seeds, desc=label, unit="episode", dynamic_ncols=True)
+    for seed in iterator:
+        record = rollout(env, policies, seed=seed)
+        goals += bool(record.goal_reached[agent])
+        collisions += any(record.collision.values())
+        crashes += any(record.collision.values()) or any(record.off_limits.values())
+    samples = len(driver.X)
+    if X is not None and samples:
+        X.append(np.asarray(driver.X, dtype=np.float32))
+        Y.append(np.asarray(driver.Y, dtype=np.float32))
+    n = max(len(seeds), 1)
+    return {"episodes": len(seeds), "samples": samples, "goal_rate": goals / n, "collision_rate": collisions / n,
+            "crash_rate": crashes / n}
+
+
+def _fit(network: Any, optimizer: Any, X: np.ndarray, Y: np.ndarray, epochs: int, batch_size: int, seed: int) -> float:
+    """``epochs`` passes of minibatch Adam on the mean squared error; the last pass's mean loss."""
+    import torch
+
+    inputs, targets = torch.as_tensor(X), torch.as_tensor(Y)
+    generator = torch.Generator().manual_seed(seed)
+    loss_fn = torch.nn.MSELoss()
+    mean = float("nan")
+    network.train()
+    for _ in range(epochs):
+        order = torch.randperm(len(inputs), generator=generator)
+        total = 0.0
+        for i in range(0, len(order), batch_size):
+            batch = order[i:i + batch_size]
+            optimizer.zero_grad()
+            loss = loss_fn(network(inputs[batch]), targets[batch])
+            loss.backward()
+            optimizer.step()
+            total += float(loss) * len(batch)
+        mean = total / len(order)
+    network.eval()
+    return mean
+
+
+def _validate(config: DistillConfig, held_out: int) -> tuple[int, ...]:
+    """Check every option (``ValueError`` naming the flag and the value); the hidden sizes."""
+    from goop_env.files import check_suffix
+
+    def integer(name: str, minimum: int) -> int:
+        value = getattr(config, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
+            raise ValueError(f"--{name.replace('_', '-')} must be {kind}, got {value!r}")
+        return value
+
+    for name in ("bc_episodes", "epochs", "batch_size", "threads", "n_slots", "teacher_turn_length"):
+        integer(name, 1)
+    for name in ("dagger_iterations", "final_episodes", "seed"):
+        integer(name, 0)
+    integer("dagger_episodes", 1 if config.dagger_iterations else 0)
+    if not (isinstance(config.beta, (int, float)) and 0.0 <= config.beta <= 1.0):
+        raise ValueError(f"--beta must be a probability in [0, 1], got {config.beta!r}")
+    if not (isinstance(config.learning_rate, (int, float)) and math.isfinite(config.learning_rate)
+            and config.learning_rate > 0):
+        raise ValueError(f"--learning-rate must be a finite number > 0, got {config.learning_rate!r}")
+    hidden = parse_hidden(config.hidden)
+    check_suffix(config.output, "distilled model", (".pt",))
+    total = config.bc_episodes + config.dagger_iterations * config.dagger_episodes + config.final_episodes
+    if config.seed + total > held_out:
+        raise ValueError(f"--seed {config.seed} with {total} episodes would use seeds up to {config.seed + total - 1}, "
+                         f"into the held-out variations (seeds from {held_out}, goop.evaluation.HELD_OUT_SEED)")
+    return hidden
+
+
+def _provenance(config: DistillConfig) -> dict[str, Any]:
+    try:
+        version = metadata.version("goop")
+    except metadata.PackageNotFoundError:
+        version = "unknown"
+    return {"goop_version": version, "command": command_line(config), "argv": list(sys.argv)}
+
+
+def _write(line: str) -> None:
+    from tqdm import tqdm
+
+    tqdm.write(line)
