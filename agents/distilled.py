@@ -24,6 +24,7 @@ scenario (``scenario_spec`` differs) is warned about when loaded.
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -60,8 +61,10 @@ def save_model(path: str | Path, network: Any, config: Mapping[str, Any]) -> Pat
     from goop_env.files import atomic_output, atomic_write_text
 
     path = Path(path)
+    buffer = io.BytesIO()  # (saved to a buffer: a file would name its temporary name inside the archive)
+    torch.save({k: v.detach().cpu() for k, v in network.state_dict().items()}, buffer)
     with atomic_output(path) as tmp:
-        torch.save({k: v.detach().cpu() for k, v in network.state_dict().items()}, tmp)
+        tmp.write_bytes(buffer.getvalue())
     atomic_write_text(config_path(path), json.dumps(dict(config), indent=2) + "\n")
     return path
 

@@ -272,7 +272,8 @@ def _collect(env: Any, agent: str, teacher: Any, student: Any, others: dict[str,
              low: np.ndarray, high: np.ndarray, seeds: range, beta: float, rng: np.random.Generator,
              X: list | None, Y: list | None, progress: bool, label: str) -> dict[str, Any]:
     """Play one episode per seed; append the labelled samples to ``X``, ``Y``; return the
-    episodes' outcome (``episodes``, ``samples``, ``goal_rate``, ``collision_rate``)."""
+    episodes' outcome (``episodes``, ``samples``, ``goal_rate``, ``collision_rate`` as ``goop evaluate``
+    counts it, ``crash_rate``: a collision or a vehicle beyond the drivable area)."""
     from goop_env.rollout import rollout
 
     driver = _Driver(agent, teacher, student, features, low, high, beta, rng)
@@ -315,7 +316,7 @@ def _fit(network: Any, optimizer: Any, X: np.ndarray, Y: np.ndarray, epochs: int
             loss = loss_fn(network(inputs[batch]), targets[batch])
             loss.backward()
             optimizer.step()
-            total += float(loss) * len(batch)
+            total += float(loss.detach()) * len(batch)
         mean = total / len(order)
     network.eval()
     return mean
