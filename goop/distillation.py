@@ -6,10 +6,17 @@
 The **teacher** (``--teacher``, default ``lexibr``) drives ``--agent`` through the ``Policy`` API
 with the turn length ``--teacher-turn-length`` (default 1): it re-plans at every step, so its
 action at any state is a fresh decision stage from that state (warm-started, as in closed loop,
-from its plan at the previous step of the same episode). The other agents follow ``--others``.
+from its plan at the previous step of the same episode). The other agents follow ``--others``
+(built with their own defaults: a planner among them keeps the scenario's turn length).
 The **student** (:mod:`agents.distilled`) sees the agent's ``kinematics`` observation
 (``--n-slots``) and outputs a unit action; the loss is the mean squared error to the teacher's
 action mapped to ``[-1, 1]`` (:func:`goop_env.actions.to_unit_action`).
+
+**Parameter sharing**: ``--agent car_0,car_1`` trains one network for several agents: the teacher
+is one policy for all of them (one planner: IBR among them), every agent's (features, teacher
+action) is a sample of the same data set, and the network drives all of them. The kinematics
+features are ego-relative in the ego's lane frame, so a car driving -x sees the road as one
+driving +x does.
 
 Rounds (Ross, Gordon & Bagnell 2011):
 
@@ -67,7 +74,8 @@ class DistillConfig:
     """What ``goop distill`` trains: every field is a flag ``--field-name``."""
 
     scenario: str = _flag("highway", "built-in scenario name or TOML file")
-    agent: str = _flag("ambulance", "the agent the network drives")
+    agent: str = _flag("ambulance", "the agent the network drives, or several separated by commas (car_0,car_1): "
+                       "one network shared by all of them (parameter sharing; the teacher plans for all of them)")
     teacher: str = _flag("lexibr", "the teacher's policy (lexibr, lexibr:ipopt, ...)")
     teacher_turn_length: int = _flag(1, "the teacher's turn length T_l [steps] while labelling (1: a fresh "
                                      "decision stage at every labelled state)", int)
@@ -123,7 +131,7 @@ def parse_hidden(text: str) -> tuple[int, ...]:
 
 def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
     """Train as ``config`` says (module docstring); return the model's path and its config dict."""
-    from agents.base import make_policies, others_from, parse_assignments
+    from agents.base import make_policies, parse_assignments
     from agents.distilled import DistilledPolicy, FEATURES, Features, build_network, layers_of, save_model
     from agents.learned import config_path
     from goop.evaluation import HELD_OUT_SEED
@@ -131,8 +139,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
 
     hidden = _validate(config, HELD_OUT_SEED)
     scenario = resolve_scenario(config.scenario)
-    if config.agent not in scenario.agents:
-        raise ValueError(f"unknown --agent {config.agent!r}; scenario {scenario.name!r} has {list(scenario.agents)}")
+    learners = _learners(config.agent, list(scenario.agents))
     output = Path(config.output)
     checkpoints = Path(config.checkpoint_folder) if config.checkpoint_folder else None
     rounds = 1 + config.dagger_iterations
@@ -148,9 +155,10 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
         raise ValueError(f"--checkpoint-folder {str(checkpoints)!r} is not a folder")
     # the teacher and the others are built (planner problems compiled) before anything is written
     env = GoopEnv(scenario, perturb=config.perturb)
-    teacher = make_policies(env, parse_assignments(f"{config.agent}={config.teacher}", [config.agent]),
-                            T_l=config.teacher_turn_length)[config.agent]
-    others = others_from(config.others, config.agent)(env)
+    teacher = make_policies(env, {a: config.teacher for a in learners}, T_l=config.teacher_turn_length)
+    rest = [a for a in env.possible_agents if a not in learners]
+    others = make_policies(env, parse_assignments(config.others if "=" in config.others else f"all={config.others}",
+                                                  rest)) if rest else {}
     features = Features(env, config.n_slots)
 
     import torch
@@ -165,6 +173,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
         "scenario_name": scenario.name,
         "scenario_spec": scenario.to_dict(),  # the game it learned (agents.distilled warns when it differs)
         "agent": config.agent,
+        "agents": learners,
         "teacher": config.teacher,
         "teacher_options": {"T_l": config.teacher_turn_length},
         "others": config.others,
@@ -184,8 +193,9 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
         "learning_rate": config.learning_rate,
     }
 
-    def student() -> DistilledPolicy:
-        return DistilledPolicy(env, config.agent, "(training)", layers_of(network.state_dict()), data)
+    def student() -> dict[str, DistilledPolicy]:
+        layers = layers_of(network.state_dict())
+        return {a: DistilledPolicy(env, a, "(training)", layers, data) for a in learners}
 
     rng = np.random.default_rng(config.seed)
     X: list[np.ndarray] = []
@@ -197,7 +207,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
         episodes = config.bc_episodes if r == 0 else config.dagger_episodes
         driver = None if r == 0 else student()
         t0 = time.perf_counter()
-        outcome = _collect(env, config.agent, teacher, driver, others, features, low, high,
+        outcome = _collect(env, learners, teacher, driver, others, features, low, high,
                            range(next_seed, next_seed + episodes), config.beta if r else 0.0, rng, X, Y,
                            progress=not config.quiet, label=f"round {r}")
         collection = time.perf_counter() - t0
@@ -222,7 +232,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
                                                                   **_provenance(config)})
     if config.final_episodes:
         t0 = time.perf_counter()
-        outcome = _collect(env, config.agent, None, student(), others, features, low, high,
+        outcome = _collect(env, learners, None, student(), others, features, low, high,
                            range(next_seed, next_seed + config.final_episodes), 0.0, rng, None, None,
                            progress=not config.quiet, label="final")
         history.append({"round": "final", "driven_by": f"network of round {rounds - 1}",
@@ -239,16 +249,15 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
 
 
 class _Driver:
-    """The agent's policy while collecting: at every step the features and (with a teacher) the
-    teacher's action as a unit action are recorded; the student's action is executed (the
+    """A learning agent's policy while collecting: at every step its features and (with a teacher)
+    the teacher's action as a unit action are recorded; the student's action is executed (the
     teacher's with probability ``beta``, or always without a student)."""
 
     def __init__(self, agent: str, teacher: Any, student: Any, features: Any, low: np.ndarray, high: np.ndarray,
-                 beta: float, rng: np.random.Generator):
+                 beta: float, rng: np.random.Generator, X: list, Y: list):
         self.agent, self.teacher, self.student, self.features = agent, teacher, student, features
         self.low, self.high, self.beta, self.rng = low, high, beta, rng
-        self.X: list[np.ndarray] = []
-        self.Y: list[np.ndarray] = []
+        self.X, self.Y = X, Y
 
     def reset(self, seed: int | None = None) -> None:
         for policy in (self.teacher, self.student):
@@ -268,17 +277,23 @@ class _Driver:
         return action
 
 
-def _collect(env: Any, agent: str, teacher: Any, student: Any, others: dict[str, Any], features: Any,
-             low: np.ndarray, high: np.ndarray, seeds: range, beta: float, rng: np.random.Generator,
-             X: list | None, Y: list | None, progress: bool, label: str) -> dict[str, Any]:
-    """Play one episode per seed; append the labelled samples to ``X``, ``Y``; return the
-    episodes' outcome (``episodes``, ``samples``, ``goal_rate``, ``collision_rate`` as ``goop evaluate``
-    counts it, ``crash_rate``: a collision or a vehicle beyond the drivable area)."""
+def _collect(env: Any, learners: list[str], teacher: dict[str, Any] | None, student: dict[str, Any] | None,
+             others: dict[str, Any], features: Any, low: np.ndarray, high: np.ndarray, seeds: range, beta: float,
+             rng: np.random.Generator, X: list | None, Y: list | None, progress: bool, label: str) -> dict[str, Any]:
+    """Play one episode per seed; append the labelled samples (of every learning agent) to ``X``,
+    ``Y``; return the episodes' outcome: ``episodes``, ``samples``, ``goal_rate`` (over episodes and
+    learning agents), ``collision_rate`` (as ``goop evaluate`` counts it), ``crash_rate`` (a
+    collision or a vehicle beyond the drivable area) and ``level_1``: per learning agent, its
+    level-1 violation summed over an episode, mean over the episodes."""
     from goop_env.rollout import rollout
 
-    driver = _Driver(agent, teacher, student, features, low, high, beta, rng)
-    policies = {a: (driver if a == agent else others[a]) for a in env.possible_agents}
+    xs: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    drivers = {a: _Driver(a, None if teacher is None else teacher[a], None if student is None else student[a],
+                          features, low, high, beta, rng, xs, ys) for a in learners}
+    policies = {a: drivers.get(a) or others[a] for a in env.possible_agents}
     goals = collisions = crashes = 0
+    level_1 = dict.fromkeys(learners, 0.0)
     iterator: Any = seeds
     if progress:
         from tqdm import tqdm
@@ -286,16 +301,19 @@ def _collect(env: Any, agent: str, teacher: Any, student: Any, others: dict[str,
         iterator = tqdm(seeds, desc=label, unit="episode", dynamic_ncols=True)
     for seed in iterator:
         record = rollout(env, policies, seed=seed)
-        goals += bool(record.goal_reached[agent])
+        goals += sum(bool(record.goal_reached[a]) for a in learners)
         collisions += any(record.collision.values())
         crashes += any(record.collision.values()) or any(record.off_limits.values())
-    samples = len(driver.X)
-    if X is not None and samples:
-        X.append(np.asarray(driver.X, dtype=np.float32))
-        Y.append(np.asarray(driver.Y, dtype=np.float32))
+        totals = record.total_violations()
+        for a in learners:
+            level_1[a] += float(totals[a][0]) if totals[a] else 0.0
+    if X is not None and xs:
+        X.append(np.asarray(xs, dtype=np.float32))
+        Y.append(np.asarray(ys, dtype=np.float32))
     n = max(len(seeds), 1)
-    return {"episodes": len(seeds), "samples": samples, "goal_rate": goals / n, "collision_rate": collisions / n,
-            "crash_rate": crashes / n}
+    return {"episodes": len(seeds), "samples": len(xs), "goal_rate": goals / (n * len(learners)),
+            "collision_rate": collisions / n, "crash_rate": crashes / n,
+            "level_1": {a: v / n for a, v in level_1.items()}}
 
 
 def _fit(network: Any, optimizer: Any, X: np.ndarray, Y: np.ndarray, epochs: int, batch_size: int, seed: int) -> float:
@@ -320,6 +338,15 @@ def _fit(network: Any, optimizer: Any, X: np.ndarray, Y: np.ndarray, epochs: int
         mean = total / len(order)
     network.eval()
     return mean
+
+
+def _learners(text: str, agents: list[str]) -> list[str]:
+    """The learning agents named by ``--agent`` (comma-separated), in scenario order."""
+    names = [a.strip() for a in str(text).split(",") if a.strip()]
+    unknown = [a for a in names if a not in agents]
+    if not names or unknown:
+        raise ValueError(f"unknown --agent {text!r}; expected one or more of {agents}, separated by commas")
+    return [a for a in agents if a in names]
 
 
 def _validate(config: DistillConfig, held_out: int) -> tuple[int, ...]:
