@@ -13,7 +13,6 @@ from goop_env.rollout import rollout
 from goop_env.scenarios import get_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = ROOT / "models" / "ambulance_distilled.pt"
 TINY = ["--bc-episodes", "2", "--dagger-iterations", "1", "--dagger-episodes", "1", "--final-episodes", "1",
         "--epochs", "1", "--hidden", "16", "--perturb", "--quiet"]
 
@@ -96,18 +95,39 @@ def test_missing_model_and_model_of_another_game(tiny_model, tmp_path):
         make_distilled(GoopEnv("overtake"), ["ambulance"], str(tiny_model))
 
 
-@pytest.mark.skipif(not SHIPPED.is_file(), reason="no shipped distilled model")
-def test_shipped_model_records_the_current_scenario_and_acts():
+def test_one_network_shared_by_several_agents(tmp_path):
+    from agents.base import make_policies
+
+    output = tmp_path / "cars.pt"
+    code = main(["distill", *TINY, "--agent", "car_1,car_0", "--others", "ambulance=scripted:lane",
+                 "--output", str(output)])
+    assert code == 0
+    config = json.loads(output.with_suffix(".json").read_text())
+    assert config["agents"] == ["car_0", "car_1"] and set(config["history"][0]["level_1"]) == {"car_0", "car_1"}
+    assert config["history"][0]["samples"] == 2 * 2 * get_scenario("highway").T_g  # both cars, every step
+    env = GoopEnv("highway", perturb=True)
+    policies = make_policies(env, {"ambulance": "scripted:lane", "car_0": f"distilled:{output}",
+                                   "car_1": f"distilled:{output}"})
+    assert all(a[0] is b[0] for a, b in zip(policies["car_0"].layers, policies["car_1"].layers))  # one network
+    record = rollout(env, policies, seed=1)
+    assert record.steps > 0
+
+
+SHIPPED_MODELS = [ROOT / "models" / "ambulance_distilled.pt", ROOT / "models" / "cars_distilled.pt"]
+
+
+@pytest.mark.parametrize("path", [p for p in SHIPPED_MODELS if p.is_file()], ids=lambda p: p.name)
+def test_shipped_model_records_the_current_scenario_and_acts(path):
     import warnings
 
     from agents.distilled import make_distilled
 
-    config = json.loads(SHIPPED.with_suffix(".json").read_text())
+    config = json.loads(path.with_suffix(".json").read_text())
     assert config["scenario_spec"] == get_scenario(config["scenario"]).to_dict()
     env = GoopEnv(config["scenario"], perturb=True)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        policy = make_distilled(env, [config["agent"]], str(SHIPPED))[config["agent"]]
+        policies = make_distilled(env, config.get("agents") or [config["agent"]], str(path))
     observations, _ = env.reset(seed=0)
-    assert env.action_space(config["agent"]).contains(np.asarray(policy.act(observations[config["agent"]]),
-                                                                 dtype=np.float32))
+    for agent, policy in policies.items():
+        assert env.action_space(agent).contains(np.asarray(policy.act(observations[agent]), dtype=np.float32))
