@@ -7,7 +7,9 @@ The **teacher** (``--teacher``, default ``lexibr``) drives ``--agent`` through t
 with the turn length ``--teacher-turn-length`` (default 1): it re-plans at every step, so its
 action at any state is a fresh decision stage from that state (warm-started, as in closed loop,
 from its plan at the previous step of the same episode). The other agents follow ``--others``
-(built with their own defaults: a planner among them keeps the scenario's turn length).
+(built with their own defaults: a planner among them keeps the scenario's turn length); several
+alternatives separated by ``;`` are taken in turn, episode ``j`` of the run playing alternative
+``j mod n`` (e.g. scripted cars in one episode, planner cars in the next).
 The **student** (:mod:`agents.distilled`) sees the agent's ``kinematics`` observation
 (``--n-slots``) and outputs a unit action; the loss is the mean squared error to the teacher's
 action mapped to ``[-1, 1]`` (:func:`goop_env.actions.to_unit_action`).
@@ -80,7 +82,8 @@ class DistillConfig:
     teacher_turn_length: int = _flag(1, "the teacher's turn length T_l [steps] while labelling (1: a fresh "
                                      "decision stage at every labelled state)", int)
     others: str = _flag("car_0=scripted:yield,car_1=scripted:lane", "policies of the other agents: one for all "
-                        "(scripted:yield) or AGENT=POLICY,...")
+                        "(scripted:yield) or AGENT=POLICY,...; alternatives separated by ';' are played in turn, "
+                        "one per episode")
     output: str = _flag("models/ambulance_distilled.pt", "the model file (.pt); its config goes beside it (.json)")
     checkpoint_folder: str | None = _flag(None, "also write round_<i>.pt/.json after every round here "
                                           "(round_0: behaviour cloning only)")
@@ -157,8 +160,9 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
     env = GoopEnv(scenario, perturb=config.perturb)
     teacher = make_policies(env, {a: config.teacher for a in learners}, T_l=config.teacher_turn_length)
     rest = [a for a in env.possible_agents if a not in learners]
-    others = make_policies(env, parse_assignments(config.others if "=" in config.others else f"all={config.others}",
-                                                  rest)) if rest else {}
+    alternatives = [part.strip() for part in config.others.split(";") if part.strip()] or [""]
+    others = [make_policies(env, parse_assignments(spec if "=" in spec else f"all={spec}", rest)) if rest else {}
+              for spec in alternatives]
     features = Features(env, config.n_slots)
 
     import torch
@@ -207,7 +211,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
         episodes = config.bc_episodes if r == 0 else config.dagger_episodes
         driver = None if r == 0 else student()
         t0 = time.perf_counter()
-        outcome = _collect(env, learners, teacher, driver, others, features, low, high,
+        outcome = _collect(env, learners, teacher, driver, others, config.seed, features, low, high,
                            range(next_seed, next_seed + episodes), config.beta if r else 0.0, rng, X, Y,
                            progress=not config.quiet, label=f"round {r}")
         collection = time.perf_counter() - t0
@@ -232,7 +236,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
                                                                   **_provenance(config)})
     if config.final_episodes:
         t0 = time.perf_counter()
-        outcome = _collect(env, learners, None, student(), others, features, low, high,
+        outcome = _collect(env, learners, None, student(), others, config.seed, features, low, high,
                            range(next_seed, next_seed + config.final_episodes), 0.0, rng, None, None,
                            progress=not config.quiet, label="final")
         history.append({"round": "final", "driven_by": f"network of round {rounds - 1}",
@@ -278,9 +282,11 @@ class _Driver:
 
 
 def _collect(env: Any, learners: list[str], teacher: dict[str, Any] | None, student: dict[str, Any] | None,
-             others: dict[str, Any], features: Any, low: np.ndarray, high: np.ndarray, seeds: range, beta: float,
+             others: list[dict[str, Any]], first_seed: int, features: Any, low: np.ndarray, high: np.ndarray,
+             seeds: range, beta: float,
              rng: np.random.Generator, X: list | None, Y: list | None, progress: bool, label: str) -> dict[str, Any]:
-    """Play one episode per seed; append the labelled samples (of every learning agent) to ``X``,
+    """Play one episode per seed (the others of episode ``seed - first_seed`` of the run: its
+    alternative, in turn); append the labelled samples (of every learning agent) to ``X``,
     ``Y``; return the episodes' outcome: ``episodes``, ``samples``, ``goal_rate`` (over episodes and
     learning agents), ``collision_rate`` (as ``goop evaluate`` counts it), ``crash_rate`` (a
     collision or a vehicle beyond the drivable area) and ``level_1``: per learning agent, its
@@ -291,7 +297,6 @@ def _collect(env: Any, learners: list[str], teacher: dict[str, Any] | None, stud
     ys: list[np.ndarray] = []
     drivers = {a: _Driver(a, None if teacher is None else teacher[a], None if student is None else student[a],
                           features, low, high, beta, rng, xs, ys) for a in learners}
-    policies = {a: drivers.get(a) or others[a] for a in env.possible_agents}
     goals = collisions = crashes = 0
     level_1 = dict.fromkeys(learners, 0.0)
     iterator: Any = seeds
@@ -300,6 +305,8 @@ def _collect(env: Any, learners: list[str], teacher: dict[str, Any] | None, stud
 
         iterator = tqdm(seeds, desc=label, unit="episode", dynamic_ncols=True)
     for seed in iterator:
+        alternative = others[(seed - first_seed) % len(others)]
+        policies = {a: drivers.get(a) or alternative[a] for a in env.possible_agents}
         record = rollout(env, policies, seed=seed)
         goals += sum(bool(record.goal_reached[a]) for a in learners)
         collisions += any(record.collision.values())

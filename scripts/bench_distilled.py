@@ -4,7 +4,7 @@ Every ``act`` call of the ambulance's policy is timed (``time.perf_counter`` aro
 ``--episodes`` seeded Monte Carlo variations of ``highway`` from ``goop.evaluation.HELD_OUT_SEED``,
 with ``car_0=scripted:yield,car_1=scripted:lane``; printed per policy: mean, median, 99th
 percentile and max per step [ms], and the mean over the planner's decision stages (the steps that
-re-plan). Policies: the planner as shipped (``lexibr``, T_l = 5), the teacher as distilled
+re-plan: the total over the episode / the number of decision stages). Policies: the planner as shipped (``lexibr``, T_l = 5), the teacher as distilled
 (``lexibr`` with T_l = 1: a decision stage at every step) and ``distilled:MODEL``.
 
     python scripts/bench_distilled.py --quick
@@ -37,6 +37,10 @@ class Timed:
 
     def reset(self, seed=None):
         self.policy.reset(seed)
+
+    def stats(self):
+        stats = getattr(self.policy, "stats", None)
+        return stats() if stats is not None else {}
 
     def act(self, observation):
         t0 = time.perf_counter()
