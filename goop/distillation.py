@@ -137,6 +137,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
     from agents.base import make_policies, parse_assignments
     from agents.distilled import DistilledPolicy, FEATURES, Features, build_network, layers_of, save_model
     from agents.learned import config_path
+    from goop.commands.common import check_output_path
     from goop.evaluation import HELD_OUT_SEED
     from goop_env.env import GoopEnv
 
@@ -148,8 +149,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
     rounds = 1 + config.dagger_iterations
     targets = [output] + ([checkpoints / f"round_{i}.pt" for i in range(rounds)] if checkpoints else [])
     for target in targets:
-        if target.is_dir():
-            raise ValueError(f"model path {str(target)!r} is a folder, expected a .pt file name")
+        check_output_path(target, "distilled model", (".pt",))  # a .pt file name in a writable folder
         existing = [p for p in (target, config_path(target)) if p.exists()]
         if existing and not config.overwrite:
             raise ValueError(f"{str(existing[0])!r} exists (a distilled model); pass --overwrite to replace it, "
@@ -358,8 +358,6 @@ def _learners(text: str, agents: list[str]) -> list[str]:
 
 def _validate(config: DistillConfig, held_out: int) -> tuple[int, ...]:
     """Check every option (``ValueError`` naming the flag and the value); the hidden sizes."""
-    from goop_env.files import check_suffix
-
     def integer(name: str, minimum: int) -> int:
         value = getattr(config, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
@@ -378,7 +376,6 @@ def _validate(config: DistillConfig, held_out: int) -> tuple[int, ...]:
             and config.learning_rate > 0):
         raise ValueError(f"--learning-rate must be a finite number > 0, got {config.learning_rate!r}")
     hidden = parse_hidden(config.hidden)
-    check_suffix(config.output, "distilled model", (".pt",))
     total = config.bc_episodes + config.dagger_iterations * config.dagger_episodes + config.final_episodes
     if config.seed + total > held_out:
         raise ValueError(f"--seed {config.seed} with {total} episodes would use seeds up to {config.seed + total - 1}, "

@@ -99,11 +99,12 @@ def test_one_network_shared_by_several_agents(tmp_path):
     from agents.base import make_policies
 
     output = tmp_path / "cars.pt"
-    code = main(["distill", *TINY, "--agent", "car_1,car_0", "--others", "ambulance=scripted:lane",
-                 "--output", str(output)])
+    code = main(["distill", *TINY, "--agent", "car_1,car_0", "--others",
+                 "ambulance=scripted:lane;ambulance=scripted:constant", "--output", str(output)])
     assert code == 0
     config = json.loads(output.with_suffix(".json").read_text())
     assert config["agents"] == ["car_0", "car_1"] and set(config["history"][0]["level_1"]) == {"car_0", "car_1"}
+    assert config["others"] == "ambulance=scripted:lane;ambulance=scripted:constant"  # played in turn
     assert config["history"][0]["samples"] == 2 * 2 * get_scenario("highway").T_g  # both cars, every step
     env = GoopEnv("highway", perturb=True)
     policies = make_policies(env, {"ambulance": "scripted:lane", "car_0": f"distilled:{output}",
@@ -113,7 +114,8 @@ def test_one_network_shared_by_several_agents(tmp_path):
     assert record.steps > 0
 
 
-SHIPPED_MODELS = [ROOT / "models" / "ambulance_distilled.pt", ROOT / "models" / "cars_distilled.pt"]
+SHIPPED_MODELS = [ROOT / "models" / name for name in
+                  ("ambulance_distilled.pt", "ambulance_distilled_mixed.pt", "cars_distilled.pt")]
 
 
 @pytest.mark.parametrize("path", [p for p in SHIPPED_MODELS if p.is_file()], ids=lambda p: p.name)
