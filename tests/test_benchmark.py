@@ -33,8 +33,8 @@ def test_tiny_study_through_the_command_writes_rows_table_and_figure_and_resumes
         assert int(r["n_stages"]) == 1 and r["collision"] == "False"
     base, l1, l2 = rows
     assert base["l1"] == "" and float(l1["l1"]) > 0 and float(l2["l1"]) >= 0
-    assert float(l2["solve_time"]) > float(l1["solve_time"])  # two iterations cost more than one
-    assert float(base["solve_time"]) > float(l1["solve_time"])
+    assert float(l2["iterations"]) > float(l1["iterations"])  # L = 2 ran a second IBR iteration (no wall-time
+    # comparison here: timings are the benchmark's output, not something a test on a shared machine can assert)
     table = (out / "table1.md").read_text()
     assert "| Baseline |" in table and "| L=1 |" in table and "| L=2 |" in table
     assert "44.5 s" in table and "3.28e-04" in table  # the paper's figures beside ours
