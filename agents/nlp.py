@@ -49,7 +49,14 @@ def default_solver_options(solver: str) -> dict[str, Any]:
     (see :class:`agents.lexibr.problem.LevelProblem`); fatrop stops at 1e-4 (below the
     lexicographic tolerance, 1e-3 relative; feasibility is checked numerically afterwards
     anyway), ~10 % faster than 1e-6. IPOPT keeps 1e-6: at 1e-4 the closed-loop city rollout of
-    Result 1 changes qualitatively."""
+    Result 1 changes qualitatively.
+
+    fatrop starts its barrier at ``mu_init`` 1e-5 (default 0.1) with the slacks of the
+    inequalities pushed 0.1 into the interior (``bound_push``, default 0.01): every solve starts
+    from a good guess (the shifted plan, the previous level's solution), so a barrier restarted
+    at 0.1 only walks back to it; on ``overtake`` (T = 20) 14.5 -> 8.9 iterations per solve,
+    -27 % CPU per solve (this fatrop takes no dual warm start: ``warm_start_init_point`` is
+    rejected)."""
     if solver == "ipopt":
         return {
             "ipopt.print_level": 0,
@@ -65,7 +72,7 @@ def default_solver_options(solver: str) -> dict[str, Any]:
     if solver == "fatrop":
         return {
             "print_time": False,
-            "fatrop": {"print_level": 0, "max_iter": 200, "tol": 1e-4},
+            "fatrop": {"print_level": 0, "max_iter": 200, "tol": 1e-4, "mu_init": 1e-5, "bound_push": 0.1},
         }
     if solver == "sqp":
         return {

@@ -15,7 +15,7 @@ from goop_env.scenarios import get_scenario
 from agents.baseline.kkt import flatten_player
 from agents.lexibr.best_response import LevelOutcome, LevelStatus
 from agents.lexibr.problem import LevelProblem, SafetyProblem, player_pieces
-from agents.nlp import StageNLP, call_solver, merge_options
+from agents.nlp import StageNLP, call_solver, default_solver_options, merge_options
 
 
 def _integrator(N: int = 3) -> tuple[StageNLP, list, list, object]:
@@ -80,7 +80,7 @@ def test_options_deep_merged_and_rejected_options_named():
     assert merged == {"fatrop": {"max_iter": 1, "tol": 1e-4}, "print_time": True}
     nlp, x, u, x0 = _integrator(2)
     problem = nlp.build("integrator", "fatrop", ca.sumsqr(ca.vertcat(*u)), x0, {"fatrop": {"max_iter": 7}})
-    assert problem.options["fatrop"] == {"print_level": 0, "max_iter": 7, "tol": 1e-4}
+    assert problem.options["fatrop"] == {**default_solver_options("fatrop")["fatrop"], "max_iter": 7}
     with pytest.raises(ValueError, match="ipopt.max_iter"):
         nlp.build("integrator", "fatrop", ca.sumsqr(ca.vertcat(*u)), x0, {"ipopt.max_iter": 3})
 
