@@ -208,13 +208,23 @@ class CompiledNLP:
     options: dict[str, Any] = field(repr=False)
     build_time: float = 0.0
 
-    @property
+    @cached_property
     def nw(self) -> int:
         return int(self.w.numel())
 
-    @property
+    @cached_property
     def ng(self) -> int:
         return int(self.g.numel())
+
+    @cached_property
+    def _np(self) -> int:
+        return int(self.p.numel())
+
+    @cached_property
+    def _bounds(self) -> tuple[Any, Any, Any, Any]:
+        """``lbx``, ``ubx``, ``lbg``, ``ubg`` as CasADi DMs, converted once: CasADi converts a numpy
+        array element by element, ~40 µs for 300 entries, on every call otherwise."""
+        return tuple(ca.DM(_column(b)) for b in (self.lbx, self.ubx, self.lbg, self.ubg))
 
     def function(self, name: str, *outputs: Any) -> Any:
         """A CasADi Function of ``(w, p)`` evaluating ``outputs``."""
@@ -225,18 +235,23 @@ class CompiledNLP:
         """Solve from the primal guess ``w0`` ``(nw,)`` (and dual guesses ``(ng,)``, ``(nw,)``)
         with parameters ``p``; ``ubg`` replaces the constraints' upper bounds. Wrong sizes are a
         ``ValueError``; a solver failure is reported in the result (see :func:`call_solver`)."""
-        ubg = self.ubg if ubg is None else ubg
-        for what, value, size in (("w0", w0, self.nw), ("p", p, int(self.p.numel())), ("ubg", ubg, self.ng),
+        for what, value, size in (("w0", w0, self.nw), ("p", p, self._np), ("ubg", ubg, self.ng),
                                   ("lam_g", lam_g, self.ng), ("lam_x", lam_x, self.nw)):
             if value is not None and np.shape(value) != (size,):
                 raise ValueError(f"{self.name}: {what} must have shape ({size},), got {np.shape(value)}")
-        return call_solver(self.solver, w0, p, self.lbx, self.ubx, self.lbg, ubg, lam_g, lam_x)
+        lbx, ubx, lbg, ubg_dm = self._bounds
+        if ubg is not None:  # only the entries that differ from the built bounds are sent
+            changed = np.flatnonzero(np.asarray(ubg, float) != self.ubg)
+            if changed.size:
+                ubg_dm = ca.DM(ubg_dm)
+                ubg_dm[changed.tolist()] = _column(np.asarray(ubg, float)[changed])
+        return call_solver(self.solver, w0, p, lbx, ubx, lbg, ubg_dm, lam_g, lam_x)
 
     def infeasibility(self, w: np.ndarray, p: np.ndarray, ubg: np.ndarray | None = None) -> float:
         """Largest violation of the constraints (upper bounds ``ubg`` if given) and of the
         variable bounds at ``w``."""
         ubg = self.ubg if ubg is None else ubg
-        g = np.asarray(self._g_fn(w, p)).ravel()
+        g = _numpy(self._g_fn(_column(w), _column(p)))
         viol = max(float(np.max(self.lbg - g, initial=0.0)), float(np.max(g - ubg, initial=0.0)))
         return max(viol, float(np.max(self.lbx - w, initial=0.0)), float(np.max(w - self.ubx, initial=0.0)))
 
@@ -261,20 +276,23 @@ def call_solver(solver: Any, w0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx
                 lbg: np.ndarray, ubg: np.ndarray, lam_g: np.ndarray | None = None,
                 lam_x: np.ndarray | None = None) -> SolverCall:
     """Call ``solver`` from the primal guess ``w0`` (and dual guesses, if given) with parameters
-    ``p`` and bounds; a solver failure (CasADi's ``RuntimeError``) is reported in the result,
-    never raised."""
+    ``p`` and bounds (numpy arrays or CasADi DMs); a solver failure (CasADi's ``RuntimeError``)
+    is reported in the result, never raised. The outputs are returned as numpy arrays (``f`` a
+    float). numpy arrays go in as columns: CasADi converts a 1-D array about twice as slowly."""
     args = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     if lam_g is not None:
         args["lam_g0"] = lam_g
     if lam_x is not None:
         args["lam_x0"] = lam_x
+    args = {k: _column(v) if isinstance(v, np.ndarray) else v for k, v in args.items()}
     t0 = time.perf_counter()
     try:
-        sol = solver(**args)
+        out = solver(**args)
         stats = solver.stats()
     except RuntimeError as err:  # a solver failure is a result, not an exception
         return SolverCall(None, {}, time.perf_counter() - t0, f"error: {err}")
     elapsed = time.perf_counter() - t0
+    sol = {k: float(v) if k == "f" else _numpy(v) for k, v in out.items()}
     status = str(stats.get("return_status", ""))
     if status.lstrip("-").isdigit():  # fatrop reports a number: say what it means
         status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
@@ -301,6 +319,16 @@ class _Block:
     @property
     def size(self) -> int:
         return len(self.low)
+
+
+def _column(a: Any) -> np.ndarray:
+    """A numpy array as a float column ``(n, 1)`` (CasADi's fastest numpy input)."""
+    return np.asarray(a, float).reshape(-1, 1)
+
+
+def _numpy(dm: Any) -> np.ndarray:
+    """A dense CasADi DM (or anything array-like) as a flat numpy array, column-major."""
+    return np.array(dm.nonzeros()) if isinstance(dm, ca.DM) and dm.is_dense() else np.asarray(dm, float).ravel(order="F")
 
 
 def _bound(value: Any, size: int) -> list[float]:

@@ -217,7 +217,7 @@ class LexicographicBestResponse:
         environment's), the largest hard-constraint violation (``<= 0`` is feasible: the
         collision residual ``radius^2 - d^2`` [m^2], the state bounds' excess, e.g. beyond the
         drivable area [m], and the terminal condition's) and the stage residuals ``(T, sum_k R_k)``."""
-        R = np.asarray(self._residual_fn(X[:-1].ravel(), U.ravel())).T
+        R = self._residual_fn(X[:-1].reshape(-1, 1), U.reshape(-1, 1)).full().T  # columns: CasADi's fast input
         hinge = np.maximum(R, 0.0) ** 2
         values = np.array([hinge[:, sl].sum() for sl in self._slices])
         collision = float(self._collision(X, others).max()) if others.shape[0] else -np.inf
