@@ -23,7 +23,9 @@ failure (CasADi's ``RuntimeError`` inside the call) reported in the result, neve
 
 from __future__ import annotations
 
+import contextlib
 import itertools
+import os
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -40,6 +42,7 @@ __all__ = [
     "SolverCall",
     "call_solver",
     "default_solver_options",
+    "jit_options",
     "merge_options",
 ]
 
@@ -86,6 +89,27 @@ def default_solver_options(solver: str) -> dict[str, Any]:
             "convexify_strategy": "regularize",
         }
     raise ValueError(f"unknown solver {solver!r}; expected one of {SOLVERS}")
+
+
+def jit_options(opts: Mapping[str, Any]) -> dict[str, Any]:
+    """``opts`` with CasADi's just-in-time compilation of the NLP functions completed when
+    ``"jit": True`` is asked for without a ``"compiler"``: gcc ``-O1`` through the caching
+    wrapper :mod:`agents.jit_cc` (an NLP compiled before is not compiled again; the source is
+    written with a fixed name in a temporary folder, see :func:`_nlpsol`). Off by default: a
+    first build compiles for ~1-3 s per NLP."""
+    opts = dict(opts)
+    if not opts.get("jit") or "compiler" in opts:
+        return opts
+    import sys
+    from pathlib import Path
+
+    from agents import jit_cc
+
+    wrapper = Path(jit_cc.__file__).resolve()
+    opts.update(compiler="shell", jit_temp_suffix=False, jit_cleanup=False)  # the same source text, so the cache hits
+    opts["jit_options"] = merge_options({"compiler": f"{sys.executable} {wrapper} gcc", "flags": ["-O1"],
+                                         "cleanup": False}, opts.get("jit_options"))
+    return opts
 
 
 def merge_options(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -163,7 +187,8 @@ class StageNLP:
             "nu": [sum(b.size for b in blocks) for blocks in self._controls],
             "ng": [sum(b.size for b in blocks) for blocks in self._paths],
         }
-        opts = merge_options(default_solver_options(solver), structure if solver == "fatrop" else None, options)
+        opts = jit_options(merge_options(default_solver_options(solver), structure if solver == "fatrop" else None,
+                                         options))
         w, g = _stack(variables), _stack(rows)
         nlp = {"x": w, "p": parameters, "f": objective, "g": g}
         plugin = "sqpmethod" if solver == "sqp" else solver
@@ -359,9 +384,18 @@ def _index(blocks: list[_Block]) -> dict[str, np.ndarray]:
 
 
 def _nlpsol(name: str, plugin: str, nlp: dict[str, Any], opts: dict[str, Any]) -> Any:
-    """``ca.nlpsol``, with options CasADi rejects reported as a ``ValueError`` naming them."""
+    """``ca.nlpsol``, with options CasADi rejects reported as a ``ValueError`` naming them. With
+    :func:`jit_options`, built in the cache's source folder (CasADi writes the generated C
+    source to the working folder)."""
+    jit = bool(opts.get("jit")) and "directory" not in opts.get("jit_options", {})
     try:
-        return ca.nlpsol(name, plugin, nlp, opts)
+        if not jit:
+            return ca.nlpsol(name, plugin, nlp, opts)
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="goop_jit_") as folder, contextlib.chdir(folder):
+            jit_opts = {**opts["jit_options"], "directory": folder + os.sep}
+            return ca.nlpsol(name, plugin, nlp, {**opts, "jit_options": jit_opts})  # the library stays loaded
     except RuntimeError as err:
         first = next((line for line in str(err).splitlines() if "option" in line.lower()), str(err).splitlines()[0])
         raise ValueError(f"solver {plugin!r} rejected the options {sorted(opts)}: {first.strip()}") from None

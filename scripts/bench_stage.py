@@ -6,6 +6,7 @@ stage (rollout wall time minus a scripted rollout's, over the stages) and, unles
 ``--no-profile``, a cProfile breakdown of a further rollout (top functions by tottime).
 
     python scripts/bench_stage.py --quick
+    python scripts/bench_stage.py --no-profile --jit   # the NLP functions compiled (cached)
 """
 
 from __future__ import annotations
@@ -48,10 +49,12 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3, help="rollouts measured (the median is reported)")
     ap.add_argument("--quick", action="store_true", help="one measured rollout and the profile")
     ap.add_argument("--no-profile", action="store_true")
+    ap.add_argument("--jit", action="store_true", help="compile the NLP functions (solver_options={'jit': True}, "
+                    "cached: see agents.nlp.jit_options)")
     ap.add_argument("--top", type=int, default=30)
     args = ap.parse_args()
     repeats = 1 if args.quick else args.repeats
-    opts = dict(T=args.T, T_l=args.T_l, L=args.L)
+    opts = dict(T=args.T, T_l=args.T_l, L=args.L, **({"solver_options": {"jit": True}} if args.jit else {}))
     scripted = min(run(args.scenario, "scripted", args.seed)[0] for _ in range(3))
     medians, e2e = [], []
     for _ in range(repeats):

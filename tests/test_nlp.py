@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import replace
 
 import casadi as ca
@@ -58,6 +59,22 @@ def test_other_solvers_get_no_fatrop_structure(solver):
     assert problem.structure is None and "structure_detection" not in problem.options
     call = problem.call(np.zeros(problem.nw), np.array([1.0]))
     assert call.sol is not None and call.stats["success"], call.status
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_jit_compiles_through_the_cache_once_and_solves_the_same(tmp_path, monkeypatch):
+    """``{"jit": True}``: the NLP functions compiled by gcc through agents.jit_cc; the second
+    build of the same NLP takes the object from the cache; the solution is the uncompiled one's."""
+    monkeypatch.setenv("GOOP_JIT_CACHE", str(tmp_path))
+    solutions = []
+    for options in (None, {"jit": True}, {"jit": True}):
+        nlp, x, u, x0 = _integrator(3)
+        problem = nlp.build("integrator", "fatrop", ca.sumsqr(ca.vertcat(*x) - 5.0), x0, options)
+        solutions.append(np.asarray(problem.call(np.zeros(problem.nw), np.array([0.0])).sol["x"]))
+        if options:
+            assert problem.options["compiler"] == "shell" and len(list(tmp_path.glob("*.o"))) == 1
+    np.testing.assert_allclose(solutions[1], solutions[0], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(solutions[2], solutions[1])
 
 
 def test_gap_rows_must_match_the_next_stage_states():
