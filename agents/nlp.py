@@ -302,8 +302,9 @@ def call_solver(solver: Any, w0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx
                 lam_x: np.ndarray | None = None) -> SolverCall:
     """Call ``solver`` from the primal guess ``w0`` (and dual guesses, if given) with parameters
     ``p`` and bounds (numpy arrays or CasADi DMs); a solver failure (CasADi's ``RuntimeError``)
-    is reported in the result, never raised. The outputs are returned as numpy arrays (``f`` a
-    float). numpy arrays go in as columns: CasADi converts a 1-D array about twice as slowly."""
+    is reported in the result, never raised. ``sol`` holds ``x``, ``lam_g``, ``lam_x`` as numpy
+    arrays and ``f`` as a float. numpy arrays go in as columns: CasADi converts a 1-D array
+    about twice as slowly."""
     args = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     if lam_g is not None:
         args["lam_g0"] = lam_g
@@ -317,7 +318,7 @@ def call_solver(solver: Any, w0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx
     except RuntimeError as err:  # a solver failure is a result, not an exception
         return SolverCall(None, {}, time.perf_counter() - t0, f"error: {err}")
     elapsed = time.perf_counter() - t0
-    sol = {k: float(v) if k == "f" else _numpy(v) for k, v in out.items()}
+    sol = {"f": float(out["f"]), **{k: _numpy(out[k]) for k in ("x", "lam_g", "lam_x")}}  # what the planners read
     status = str(stats.get("return_status", ""))
     if status.lstrip("-").isdigit():  # fatrop reports a number: say what it means
         status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
