@@ -100,6 +100,7 @@ def jit_options(opts: Mapping[str, Any]) -> dict[str, Any]:
     opts = dict(opts)
     if not opts.get("jit") or "compiler" in opts:
         return opts
+    import shlex
     import sys
     from pathlib import Path
 
@@ -107,7 +108,8 @@ def jit_options(opts: Mapping[str, Any]) -> dict[str, Any]:
 
     wrapper = Path(jit_cc.__file__).resolve()
     opts.update(compiler="shell", jit_temp_suffix=False, jit_cleanup=False)  # the same source text, so the cache hits
-    opts["jit_options"] = merge_options({"compiler": f"{sys.executable} {wrapper} gcc", "flags": ["-O1"],
+    command = f"{shlex.quote(sys.executable)} {shlex.quote(str(wrapper))} gcc"
+    opts["jit_options"] = merge_options({"compiler": command, "flags": ["-O1"],
                                          "cleanup": False}, opts.get("jit_options"))
     return opts
 
