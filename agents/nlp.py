@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import os
+import threading
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -40,6 +41,7 @@ __all__ = [
     "StageNLP",
     "CompiledNLP",
     "SolverCall",
+    "NumericFunction",
     "call_solver",
     "default_solver_options",
     "jit_options",
@@ -248,6 +250,14 @@ class CompiledNLP:
         return int(self.p.numel())
 
     @cached_property
+    def _buffer(self) -> NumericFunction:
+        """The solver on preallocated inputs and outputs, the constant bounds written once."""
+        buffer = NumericFunction(self.solver)
+        for i, bound in ((2, self.lbx), (3, self.ubx), (4, self.lbg), (5, self.ubg)):
+            buffer.args[i][:] = bound
+        return buffer
+
+    @cached_property
     def _bounds(self) -> tuple[Any, Any, Any, Any]:
         """``lbx``, ``ubx``, ``lbg``, ``ubg`` as CasADi DMs, converted once: CasADi converts a numpy
         array element by element, ~40 µs for 300 entries, on every call otherwise."""
@@ -266,7 +276,19 @@ class CompiledNLP:
                                   ("lam_g", lam_g, self.ng), ("lam_x", lam_x, self.nw)):
             if value is not None and np.shape(value) != (size,):
                 raise ValueError(f"{self.name}: {what} must have shape ({size},), got {np.shape(value)}")
-        lbx, ubx, lbg, ubg_dm = self._bounds
+        buffer = self._buffer
+        if buffer.lock.acquire(blocking=False):  # the usual case (see NumericFunction)
+            try:
+                args = buffer.args
+                args[0][:], args[1][:] = w0, p  # x0, p (lbx, ubx, lbg were written once)
+                args[5][:] = self.ubg if ubg is None else ubg
+                args[6][:] = 0.0 if lam_x is None else lam_x
+                args[7][:] = 0.0 if lam_g is None else lam_g
+                return call_solver(self.solver, w0, p, self.lbx, self.ubx, self.lbg, args[5], lam_g, lam_x,
+                                   buffer=buffer)
+            finally:
+                buffer.lock.release()
+        lbx, ubx, lbg, ubg_dm = self._bounds  # called concurrently: the converting call
         if ubg is not None:  # only the entries that differ from the built bounds are sent
             changed = np.flatnonzero(np.asarray(ubg, float) != self.ubg)
             if changed.size:
@@ -301,12 +323,27 @@ class SolverCall:
 
 def call_solver(solver: Any, w0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
                 lbg: np.ndarray, ubg: np.ndarray, lam_g: np.ndarray | None = None,
-                lam_x: np.ndarray | None = None) -> SolverCall:
+                lam_x: np.ndarray | None = None, *, buffer: NumericFunction | None = None) -> SolverCall:
     """Call ``solver`` from the primal guess ``w0`` (and dual guesses, if given) with parameters
     ``p`` and bounds (numpy arrays or CasADi DMs); a solver failure (CasADi's ``RuntimeError``)
     is reported in the result, never raised. ``sol`` holds ``x``, ``lam_g``, ``lam_x`` as numpy
     arrays and ``f`` as a float. numpy arrays go in as columns: CasADi converts a 1-D array
-    about twice as slowly."""
+    about twice as slowly. ``buffer``: the solver's :class:`NumericFunction` with every input
+    already written (the caller holds its lock): evaluated without any conversion (the same
+    solution and statistics, about 0.2 ms less per call here)."""
+    if buffer is not None:
+        t0 = time.perf_counter()
+        try:
+            failed = buffer.evaluate()
+            stats = buffer.stats()
+        except RuntimeError as err:
+            return SolverCall(None, {}, time.perf_counter() - t0, f"error: {err}")
+        elapsed = time.perf_counter() - t0
+        if failed:
+            return SolverCall(None, {}, elapsed, "error: evaluation failed")
+        res = buffer.res
+        sol = {"f": float(res[1][0]), "x": res[0].copy(), "lam_g": res[4].copy(), "lam_x": res[3].copy()}
+        return SolverCall(sol, stats, elapsed, _status(stats))
     args = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     if lam_g is not None:
         args["lam_g0"] = lam_g
@@ -321,10 +358,62 @@ def call_solver(solver: Any, w0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx
         return SolverCall(None, {}, time.perf_counter() - t0, f"error: {err}")
     elapsed = time.perf_counter() - t0
     sol = {"f": float(out["f"]), **{k: _numpy(out[k]) for k in ("x", "lam_g", "lam_x")}}  # what the planners read
+    return SolverCall(sol, stats, elapsed, _status(stats))
+
+
+def _status(stats: Mapping[str, Any]) -> str:
+    """A solver's return status in words (fatrop reports a number: say what it means)."""
     status = str(stats.get("return_status", ""))
-    if status.lstrip("-").isdigit():  # fatrop reports a number: say what it means
+    if status.lstrip("-").isdigit():
         status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
-    return SolverCall(sol, stats, elapsed, status)
+    return status
+
+
+class NumericFunction:
+    """A CasADi Function evaluated on preallocated numpy arrays (CasADi's ``FunctionBuffer``):
+    no conversion of inputs or outputs, about 1 µs of overhead instead of 40-50 µs for the
+    planners' small functions. ``args[i]`` / ``res[i]`` are the flat (column-major) arrays of
+    input / output ``i``; every input and output must be dense. One evaluation at a time: a
+    caller takes ``lock`` (without blocking; if it is held, e.g. by another thread, the caller
+    calls ``fn`` the usual way). Calling it, ``f(*inputs)``, returns copies of the outputs."""
+
+    def __init__(self, fn: Any):
+        for i in range(fn.n_in()):
+            if not fn.sparsity_in(i).is_dense():
+                raise ValueError(f"{fn.name()}: input {fn.name_in(i)!r} is not dense")
+        for i in range(fn.n_out()):
+            if not fn.sparsity_out(i).is_dense():
+                raise ValueError(f"{fn.name()}: output {fn.name_out(i)!r} is not dense")
+        self.fn = fn
+        self._buffer, self._eval = fn.buffer()
+        self.args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self.res = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        for i, a in enumerate(self.args):
+            self._buffer.set_arg(i, memoryview(a))
+        for i, r in enumerate(self.res):
+            self._buffer.set_res(i, memoryview(r))
+        self.lock = threading.Lock()
+
+    def evaluate(self) -> int:
+        """Evaluate on ``args`` into ``res``; CasADi's return flag (0: success)."""
+        self._eval()
+        return int(self._buffer.ret())
+
+    def stats(self) -> dict[str, Any]:
+        """The statistics of the last evaluation (e.g. a solver's)."""
+        return self._buffer.stats()
+
+    def __call__(self, *inputs: Any) -> list[np.ndarray]:
+        if not self.lock.acquire(blocking=False):
+            return [_numpy(out) for out in self.fn.call([_column(a) for a in inputs])]
+        try:
+            for a, value in zip(self.args, inputs):
+                a[:] = np.ravel(value)
+            if self.evaluate():
+                raise RuntimeError(f"{self.fn.name()}: evaluation failed")
+            return [r.copy() for r in self.res]
+        finally:
+            self.lock.release()
 
 
 # -- helpers -----------------------------------------------------------------------------------

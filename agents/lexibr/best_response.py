@@ -40,6 +40,7 @@ import numpy as np
 from goop_env.dynamics import Model
 from goop_env.preferences import Context, Preference, collision_residual
 
+from agents.nlp import NumericFunction
 from agents.lexibr.problem import FEASIBILITY_TOL, LevelProblem, LevelResult, SafetyProblem, player_pieces
 
 __all__ = ["BestResponse", "LexicographicBestResponse", "LevelOutcome", "LevelStatus"]
@@ -197,7 +198,8 @@ class LexicographicBestResponse:
         pieces = self.pieces
         stages = [ca.vertcat(*[pieces.residuals[j][t] for j in range(preference.K)]) for t in range(T)]
         self._residual_fn = ca.Function("residuals", [ca.vertcat(*pieces.x[:T]), ca.vertcat(*pieces.u)],
-                                        [ca.horzcat(*stages)])
+                                        [ca.densify(ca.horzcat(*stages))])
+        self._residuals = NumericFunction(self._residual_fn)  # no conversions: ~1 instead of ~40 µs
         offsets = np.cumsum([0] + [pieces.n_residuals(j) for j in range(preference.K)])
         self._slices = [slice(int(a), int(b)) for a, b in zip(offsets[:-1], offsets[1:])]
         self._duals: list[tuple[np.ndarray, np.ndarray] | None] = [None] * preference.K
@@ -217,7 +219,7 @@ class LexicographicBestResponse:
         environment's), the largest hard-constraint violation (``<= 0`` is feasible: the
         collision residual ``radius^2 - d^2`` [m^2], the state bounds' excess, e.g. beyond the
         drivable area [m], and the terminal condition's) and the stage residuals ``(T, sum_k R_k)``."""
-        R = self._residual_fn(X[:-1].reshape(-1, 1), U.reshape(-1, 1)).full().T  # columns: CasADi's fast input
+        R = self._residuals(X[:-1], U)[0].reshape(self.T, -1)  # (T, sum_k R_k): CasADi's column-major (sum R, T)
         hinge = np.maximum(R, 0.0) ** 2
         values = np.array([hinge[:, sl].sum() for sl in self._slices])
         collision = float(self._collision(X, others).max()) if others.shape[0] else -np.inf
