@@ -71,6 +71,10 @@ class _Semantics:
 
     speed_index: int | None = None
 
+    def _numeric_step(self, x: list[float], u: list[float]) -> list[float]:
+        """:meth:`step` on lists of floats (a model may supply a faster one with the same arithmetic)."""
+        return self.step(x, u)
+
     @property
     def state_low(self) -> np.ndarray:
         """Lower bounds of the state, shape ``(n,)`` (``-inf`` where unbounded)."""
@@ -154,11 +158,13 @@ class _Semantics:
         low, high = (self.state_low, self.state_high) if bounds is None else bounds
         low, high = np.asarray(low, float).tolist(), np.asarray(high, float).tolist()
         n = self.state_dim
+        bounded = [i for i in range(n) if low[i] > -math.inf or high[i] < math.inf]  # the others never clip
+        step = self._numeric_step
         x = np.asarray(x0, dtype=float).reshape(n).tolist()
         rows = [x]
         for u in U.tolist():
-            x = self.step(x, u)  # a new list (of floats, or numpy float64 scalars: the same values)
-            for i in range(n):
+            x = step(x, u)  # a new list (of floats, or numpy float64 scalars: the same values)
+            for i in bounded:
                 if x[i] < low[i]:
                     x[i] = low[i]
                 elif x[i] > high[i]:
@@ -201,15 +207,21 @@ class DoubleIntegrator(_Semantics):
 
     def step(self, x: Any, u: Any) -> Any:
         """Next state from state ``x`` and control ``u`` (numpy or CasADi)."""
+        return _stack(self._step_items(x, u), is_symbolic(x, u), x)
+
+    def _step_items(self, x: Any, u: Any) -> list[Any]:
+        """The next state's components (the same arithmetic on numbers, arrays or symbols); on
+        lists of floats it is :meth:`step` without the type tests (``roll_out``'s fast path)."""
         dt = self.dt
         h = 0.5 * dt * dt
-        items = [
+        return [
             x[0] + dt * x[2] + h * u[0],
             x[1] + dt * x[3] + h * u[1],
             x[2] + dt * u[0],
             x[3] + dt * u[1],
         ]
-        return _stack(items, is_symbolic(x, u), x)
+
+    _numeric_step = _step_items
 
     def position(self, x: Any) -> tuple[Any, Any]:
         return x[0], x[1]
