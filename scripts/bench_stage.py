@@ -56,16 +56,16 @@ def main() -> None:
     repeats = 1 if args.quick else args.repeats
     opts = dict(T=args.T, T_l=args.T_l, L=args.L, **({"solver_options": {"jit": True}} if args.jit else {}))
     scripted = min(run(args.scenario, "scripted", args.seed)[0] for _ in range(3))
-    medians, e2e = [], []
+    medians, cpu, e2e = [], [], []
     for _ in range(repeats):
         wall, record, planner, policies = run(args.scenario, "lexibr", args.seed, **opts)
         stages = planner.stats()["stages"]
-        times = np.array([s["time"] for s in stages]) * 1e3
-        medians.append(float(np.median(times)))
+        medians.append(float(np.median([s["time"] for s in stages])) * 1e3)
+        cpu.append(float(np.median([s["cpu_time"] for s in stages])) * 1e3)
         e2e.append((wall - scripted) / len(stages) * 1e3)
     print(f"{args.scenario} T={args.T} T_l={args.T_l} L={args.L}: {len(stages)} stages; "
-          f"stage median {np.median(medians):.2f} ms (record); end to end {np.median(e2e):.2f} ms/stage "
-          f"(scripted rollout {scripted * 1e3:.1f} ms)")
+          f"stage median {np.median(medians):.2f} ms (record; CPU {np.median(cpu):.2f} ms); "
+          f"end to end {np.median(e2e):.2f} ms/stage (scripted rollout {scripted * 1e3:.1f} ms)")
     if args.no_profile:
         return
     env = GoopEnv(args.scenario)
