@@ -23,7 +23,10 @@ failure (CasADi's ``RuntimeError`` inside the call) reported in the result, neve
 
 from __future__ import annotations
 
+import contextlib
 import itertools
+import os
+import threading
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -38,8 +41,10 @@ __all__ = [
     "StageNLP",
     "CompiledNLP",
     "SolverCall",
+    "NumericFunction",
     "call_solver",
     "default_solver_options",
+    "jit_options",
     "merge_options",
 ]
 
@@ -49,7 +54,14 @@ def default_solver_options(solver: str) -> dict[str, Any]:
     (see :class:`agents.lexibr.problem.LevelProblem`); fatrop stops at 1e-4 (below the
     lexicographic tolerance, 1e-3 relative; feasibility is checked numerically afterwards
     anyway), ~10 % faster than 1e-6. IPOPT keeps 1e-6: at 1e-4 the closed-loop city rollout of
-    Result 1 changes qualitatively."""
+    Result 1 changes qualitatively.
+
+    fatrop starts its barrier at ``mu_init`` 1e-5 (default 0.1) with the slacks of the
+    inequalities pushed 0.1 into the interior (``bound_push``, default 0.01): every solve starts
+    from a good guess (the shifted plan, the previous level's solution), so a barrier restarted
+    at 0.1 only walks back to it; on ``overtake`` (T = 20) 14.5 -> 8.9 iterations per solve,
+    -27 % CPU per solve (this fatrop takes no dual warm start: ``warm_start_init_point`` is
+    rejected)."""
     if solver == "ipopt":
         return {
             "ipopt.print_level": 0,
@@ -65,7 +77,7 @@ def default_solver_options(solver: str) -> dict[str, Any]:
     if solver == "fatrop":
         return {
             "print_time": False,
-            "fatrop": {"print_level": 0, "max_iter": 200, "tol": 1e-4},
+            "fatrop": {"print_level": 0, "max_iter": 200, "tol": 1e-4, "mu_init": 1e-5, "bound_push": 0.1},
         }
     if solver == "sqp":
         return {
@@ -79,6 +91,29 @@ def default_solver_options(solver: str) -> dict[str, Any]:
             "convexify_strategy": "regularize",
         }
     raise ValueError(f"unknown solver {solver!r}; expected one of {SOLVERS}")
+
+
+def jit_options(opts: Mapping[str, Any]) -> dict[str, Any]:
+    """``opts`` with CasADi's just-in-time compilation of the NLP functions completed when
+    ``"jit": True`` is asked for without a ``"compiler"``: gcc ``-O1`` through the caching
+    wrapper :mod:`agents.jit_cc` (an NLP compiled before is not compiled again; the source is
+    written with a fixed name in a temporary folder, see :func:`_nlpsol`). Off by default: a
+    first build compiles for ~1-3 s per NLP."""
+    opts = dict(opts)
+    if not opts.get("jit") or "compiler" in opts:
+        return opts
+    import shlex
+    import sys
+    from pathlib import Path
+
+    from agents import jit_cc
+
+    wrapper = Path(jit_cc.__file__).resolve()
+    opts.update(compiler="shell", jit_temp_suffix=False, jit_cleanup=False)  # the same source text, so the cache hits
+    command = f"{shlex.quote(sys.executable)} {shlex.quote(str(wrapper))} gcc"
+    opts["jit_options"] = merge_options({"compiler": command, "flags": ["-O1"],
+                                         "cleanup": False}, opts.get("jit_options"))
+    return opts
 
 
 def merge_options(*layers: Mapping[str, Any] | None) -> dict[str, Any]:
@@ -156,7 +191,8 @@ class StageNLP:
             "nu": [sum(b.size for b in blocks) for blocks in self._controls],
             "ng": [sum(b.size for b in blocks) for blocks in self._paths],
         }
-        opts = merge_options(default_solver_options(solver), structure if solver == "fatrop" else None, options)
+        opts = jit_options(merge_options(default_solver_options(solver), structure if solver == "fatrop" else None,
+                                         options))
         w, g = _stack(variables), _stack(rows)
         nlp = {"x": w, "p": parameters, "f": objective, "g": g}
         plugin = "sqpmethod" if solver == "sqp" else solver
@@ -201,13 +237,31 @@ class CompiledNLP:
     options: dict[str, Any] = field(repr=False)
     build_time: float = 0.0
 
-    @property
+    @cached_property
     def nw(self) -> int:
         return int(self.w.numel())
 
-    @property
+    @cached_property
     def ng(self) -> int:
         return int(self.g.numel())
+
+    @cached_property
+    def _np(self) -> int:
+        return int(self.p.numel())
+
+    @cached_property
+    def _buffer(self) -> NumericFunction:
+        """The solver on preallocated inputs and outputs, the constant bounds written once."""
+        buffer = NumericFunction(self.solver)
+        for i, bound in ((2, self.lbx), (3, self.ubx), (4, self.lbg), (5, self.ubg)):
+            buffer.args[i][:] = bound
+        return buffer
+
+    @cached_property
+    def _bounds(self) -> tuple[Any, Any, Any, Any]:
+        """``lbx``, ``ubx``, ``lbg``, ``ubg`` as CasADi DMs, converted once: CasADi converts a numpy
+        array element by element, ~40 µs for 300 entries, on every call otherwise."""
+        return tuple(ca.DM(_column(b)) for b in (self.lbx, self.ubx, self.lbg, self.ubg))
 
     def function(self, name: str, *outputs: Any) -> Any:
         """A CasADi Function of ``(w, p)`` evaluating ``outputs``."""
@@ -218,18 +272,35 @@ class CompiledNLP:
         """Solve from the primal guess ``w0`` ``(nw,)`` (and dual guesses ``(ng,)``, ``(nw,)``)
         with parameters ``p``; ``ubg`` replaces the constraints' upper bounds. Wrong sizes are a
         ``ValueError``; a solver failure is reported in the result (see :func:`call_solver`)."""
-        ubg = self.ubg if ubg is None else ubg
-        for what, value, size in (("w0", w0, self.nw), ("p", p, int(self.p.numel())), ("ubg", ubg, self.ng),
+        for what, value, size in (("w0", w0, self.nw), ("p", p, self._np), ("ubg", ubg, self.ng),
                                   ("lam_g", lam_g, self.ng), ("lam_x", lam_x, self.nw)):
             if value is not None and np.shape(value) != (size,):
                 raise ValueError(f"{self.name}: {what} must have shape ({size},), got {np.shape(value)}")
-        return call_solver(self.solver, w0, p, self.lbx, self.ubx, self.lbg, ubg, lam_g, lam_x)
+        buffer = self._buffer
+        if buffer.lock.acquire(blocking=False):  # the usual case (see NumericFunction)
+            try:
+                args = buffer.args
+                args[0][:], args[1][:] = w0, p  # x0, p (lbx, ubx, lbg were written once)
+                args[5][:] = self.ubg if ubg is None else ubg
+                args[6][:] = 0.0 if lam_x is None else lam_x
+                args[7][:] = 0.0 if lam_g is None else lam_g
+                return call_solver(self.solver, w0, p, self.lbx, self.ubx, self.lbg, args[5], lam_g, lam_x,
+                                   buffer=buffer)
+            finally:
+                buffer.lock.release()
+        lbx, ubx, lbg, ubg_dm = self._bounds  # called concurrently: the converting call
+        if ubg is not None:  # only the entries that differ from the built bounds are sent
+            changed = np.flatnonzero(np.asarray(ubg, float) != self.ubg)
+            if changed.size:
+                ubg_dm = ca.DM(ubg_dm)
+                ubg_dm[changed.tolist()] = _column(np.asarray(ubg, float)[changed])
+        return call_solver(self.solver, w0, p, lbx, ubx, lbg, ubg_dm, lam_g, lam_x)
 
     def infeasibility(self, w: np.ndarray, p: np.ndarray, ubg: np.ndarray | None = None) -> float:
         """Largest violation of the constraints (upper bounds ``ubg`` if given) and of the
         variable bounds at ``w``."""
         ubg = self.ubg if ubg is None else ubg
-        g = np.asarray(self._g_fn(w, p)).ravel()
+        g = _numpy(self._g_fn(_column(w), _column(p)))
         viol = max(float(np.max(self.lbg - g, initial=0.0)), float(np.max(g - ubg, initial=0.0)))
         return max(viol, float(np.max(self.lbx - w, initial=0.0)), float(np.max(w - self.ubx, initial=0.0)))
 
@@ -252,26 +323,97 @@ class SolverCall:
 
 def call_solver(solver: Any, w0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
                 lbg: np.ndarray, ubg: np.ndarray, lam_g: np.ndarray | None = None,
-                lam_x: np.ndarray | None = None) -> SolverCall:
+                lam_x: np.ndarray | None = None, *, buffer: NumericFunction | None = None) -> SolverCall:
     """Call ``solver`` from the primal guess ``w0`` (and dual guesses, if given) with parameters
-    ``p`` and bounds; a solver failure (CasADi's ``RuntimeError``) is reported in the result,
-    never raised."""
+    ``p`` and bounds (numpy arrays or CasADi DMs); a solver failure (CasADi's ``RuntimeError``)
+    is reported in the result, never raised. ``sol`` holds ``x``, ``lam_g``, ``lam_x`` as numpy
+    arrays and ``f`` as a float. numpy arrays go in as columns: CasADi converts a 1-D array
+    about twice as slowly. ``buffer``: the solver's :class:`NumericFunction` with every input
+    already written (the caller holds its lock): evaluated without any conversion (the same
+    solution and statistics, about 0.2 ms less per call here)."""
+    if buffer is not None:
+        t0 = time.perf_counter()
+        try:
+            failed = buffer.evaluate()
+            stats = buffer.stats()
+        except RuntimeError as err:
+            return SolverCall(None, {}, time.perf_counter() - t0, f"error: {err}")
+        elapsed = time.perf_counter() - t0
+        if failed:
+            return SolverCall(None, {}, elapsed, "error: evaluation failed")
+        res = buffer.res
+        sol = {"f": float(res[1][0]), "x": res[0].copy(), "lam_g": res[4].copy(), "lam_x": res[3].copy()}
+        return SolverCall(sol, stats, elapsed, _status(stats))
     args = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     if lam_g is not None:
         args["lam_g0"] = lam_g
     if lam_x is not None:
         args["lam_x0"] = lam_x
+    args = {k: _column(v) if isinstance(v, np.ndarray) else v for k, v in args.items()}
     t0 = time.perf_counter()
     try:
-        sol = solver(**args)
+        out = solver(**args)
         stats = solver.stats()
     except RuntimeError as err:  # a solver failure is a result, not an exception
         return SolverCall(None, {}, time.perf_counter() - t0, f"error: {err}")
     elapsed = time.perf_counter() - t0
+    sol = {"f": float(out["f"]), **{k: _numpy(out[k]) for k in ("x", "lam_g", "lam_x")}}  # what the planners read
+    return SolverCall(sol, stats, elapsed, _status(stats))
+
+
+def _status(stats: Mapping[str, Any]) -> str:
+    """A solver's return status in words (fatrop reports a number: say what it means)."""
     status = str(stats.get("return_status", ""))
-    if status.lstrip("-").isdigit():  # fatrop reports a number: say what it means
+    if status.lstrip("-").isdigit():
         status = "Solve_Succeeded" if stats.get("success") else f"fatrop_status_{status}"
-    return SolverCall(sol, stats, elapsed, status)
+    return status
+
+
+class NumericFunction:
+    """A CasADi Function evaluated on preallocated numpy arrays (CasADi's ``FunctionBuffer``):
+    no conversion of inputs or outputs, about 1 µs of overhead instead of 40-50 µs for the
+    planners' small functions. ``args[i]`` / ``res[i]`` are the flat (column-major) arrays of
+    input / output ``i``; every input and output must be dense. One evaluation at a time: a
+    caller takes ``lock`` (without blocking; if it is held, e.g. by another thread, the caller
+    calls ``fn`` the usual way). Calling it, ``f(*inputs)``, returns copies of the outputs."""
+
+    def __init__(self, fn: Any):
+        for i in range(fn.n_in()):
+            if not fn.sparsity_in(i).is_dense():
+                raise ValueError(f"{fn.name()}: input {fn.name_in(i)!r} is not dense")
+        for i in range(fn.n_out()):
+            if not fn.sparsity_out(i).is_dense():
+                raise ValueError(f"{fn.name()}: output {fn.name_out(i)!r} is not dense")
+        self.fn = fn
+        self._buffer, self._eval = fn.buffer()
+        self.args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self.res = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        for i, a in enumerate(self.args):
+            self._buffer.set_arg(i, memoryview(a))
+        for i, r in enumerate(self.res):
+            self._buffer.set_res(i, memoryview(r))
+        self.lock = threading.Lock()
+
+    def evaluate(self) -> int:
+        """Evaluate on ``args`` into ``res``; CasADi's return flag (0: success)."""
+        self._eval()
+        return int(self._buffer.ret())
+
+    def stats(self) -> dict[str, Any]:
+        """The statistics of the last evaluation (e.g. a solver's)."""
+        return self._buffer.stats()
+
+    def __call__(self, *inputs: Any) -> list[np.ndarray]:
+        if not self.lock.acquire(blocking=False):
+            return [_numpy(out) for out in self.fn.call([_column(a) for a in inputs])]
+        try:
+            for a, value in zip(self.args, inputs):
+                a[:] = np.ravel(value)
+            if self.evaluate():
+                raise RuntimeError(f"{self.fn.name()}: evaluation failed")
+            return [r.copy() for r in self.res]
+        finally:
+            self.lock.release()
 
 
 # -- helpers -----------------------------------------------------------------------------------
@@ -294,6 +436,16 @@ class _Block:
     @property
     def size(self) -> int:
         return len(self.low)
+
+
+def _column(a: Any) -> np.ndarray:
+    """A numpy array as a float column ``(n, 1)`` (CasADi's fastest numpy input)."""
+    return np.asarray(a, float).reshape(-1, 1)
+
+
+def _numpy(dm: Any) -> np.ndarray:
+    """A dense CasADi DM (or anything array-like) as a flat numpy array, column-major."""
+    return np.array(dm.nonzeros()) if isinstance(dm, ca.DM) and dm.is_dense() else np.asarray(dm, float).ravel(order="F")
 
 
 def _bound(value: Any, size: int) -> list[float]:
@@ -324,9 +476,18 @@ def _index(blocks: list[_Block]) -> dict[str, np.ndarray]:
 
 
 def _nlpsol(name: str, plugin: str, nlp: dict[str, Any], opts: dict[str, Any]) -> Any:
-    """``ca.nlpsol``, with options CasADi rejects reported as a ``ValueError`` naming them."""
+    """``ca.nlpsol``, with options CasADi rejects reported as a ``ValueError`` naming them. With
+    :func:`jit_options`, built in the cache's source folder (CasADi writes the generated C
+    source to the working folder)."""
+    jit = bool(opts.get("jit")) and "directory" not in opts.get("jit_options", {})
     try:
-        return ca.nlpsol(name, plugin, nlp, opts)
+        if not jit:
+            return ca.nlpsol(name, plugin, nlp, opts)
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="goop_jit_") as folder, contextlib.chdir(folder):
+            jit_opts = {**opts["jit_options"], "directory": folder + os.sep}
+            return ca.nlpsol(name, plugin, nlp, {**opts, "jit_options": jit_opts})  # the library stays loaded
     except RuntimeError as err:
         first = next((line for line in str(err).splitlines() if "option" in line.lower()), str(err).splitlines()[0])
         raise ValueError(f"solver {plugin!r} rejected the options {sorted(opts)}: {first.strip()}") from None

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import replace
 
 import casadi as ca
@@ -15,7 +16,7 @@ from goop_env.scenarios import get_scenario
 from agents.baseline.kkt import flatten_player
 from agents.lexibr.best_response import LevelOutcome, LevelStatus
 from agents.lexibr.problem import LevelProblem, SafetyProblem, player_pieces
-from agents.nlp import StageNLP, call_solver, merge_options
+from agents.nlp import StageNLP, call_solver, default_solver_options, merge_options
 
 
 def _integrator(N: int = 3) -> tuple[StageNLP, list, list, object]:
@@ -60,6 +61,22 @@ def test_other_solvers_get_no_fatrop_structure(solver):
     assert call.sol is not None and call.stats["success"], call.status
 
 
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
+def test_jit_compiles_through_the_cache_once_and_solves_the_same(tmp_path, monkeypatch):
+    """``{"jit": True}``: the NLP functions compiled by gcc through agents.jit_cc; the second
+    build of the same NLP takes the object from the cache; the solution is the uncompiled one's."""
+    monkeypatch.setenv("GOOP_JIT_CACHE", str(tmp_path))
+    solutions = []
+    for options in (None, {"jit": True}, {"jit": True}):
+        nlp, x, u, x0 = _integrator(3)
+        problem = nlp.build("integrator", "fatrop", ca.sumsqr(ca.vertcat(*x) - 5.0), x0, options)
+        solutions.append(np.asarray(problem.call(np.zeros(problem.nw), np.array([0.0])).sol["x"]))
+        if options:
+            assert problem.options["compiler"] == "shell" and len(list(tmp_path.glob("*.o"))) == 1
+    np.testing.assert_allclose(solutions[1], solutions[0], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(solutions[2], solutions[1])
+
+
 def test_gap_rows_must_match_the_next_stage_states():
     x = [ca.SX.sym(f"x{t}", 2) for t in range(2)]
     nlp = StageNLP(1)
@@ -80,7 +97,7 @@ def test_options_deep_merged_and_rejected_options_named():
     assert merged == {"fatrop": {"max_iter": 1, "tol": 1e-4}, "print_time": True}
     nlp, x, u, x0 = _integrator(2)
     problem = nlp.build("integrator", "fatrop", ca.sumsqr(ca.vertcat(*u)), x0, {"fatrop": {"max_iter": 7}})
-    assert problem.options["fatrop"] == {"print_level": 0, "max_iter": 7, "tol": 1e-4}
+    assert problem.options["fatrop"] == {**default_solver_options("fatrop")["fatrop"], "max_iter": 7}
     with pytest.raises(ValueError, match="ipopt.max_iter"):
         nlp.build("integrator", "fatrop", ca.sumsqr(ca.vertcat(*u)), x0, {"ipopt.max_iter": 3})
 
