@@ -75,7 +75,8 @@ from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario
 from goop_env.wrappers import LEARNER_PERTURB
 
-__all__ = ["GoopVectorEnv", "GoopLearnerVecEnv", "per_env", "sb3_vec_env", "BatchedOthers"]
+__all__ = ["GoopVectorEnv", "GoopLearnerVecEnv", "GoopSharedVecEnv", "per_env", "sb3_vec_env", "sb3_shared_vec_env",
+           "BatchedOthers"]
 
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
           "disabled": AutoresetMode.DISABLED}
@@ -487,12 +488,16 @@ def sb3_vec_env(scenario: str | Scenario, agent: str, others: Any, num_envs: int
     and wall time ``t`` since construction, as SB3's ``Monitor`` records them; the reward as
     given to the learner, shaping included). ``kwargs`` go to :class:`GoopLearnerVecEnv` (which
     perturbs by default: ``perturb=False`` for the exact start)."""
+    return _sb3_wrap(GoopLearnerVecEnv(scenario, agent, others, num_envs, autoreset_mode="same_step", **kwargs))
+
+
+def _sb3_wrap(learner: Any) -> Any:
+    """SB3's ``VecEnv`` over a learner view in same-step autoreset (:class:`GoopLearnerVecEnv` or
+    :class:`GoopSharedVecEnv`: ``step`` gives ``info["final_obs"]`` for the entries that ended)."""
     from stable_baselines3.common.vec_env import VecEnv
 
-    learner = GoopLearnerVecEnv(scenario, agent, others, num_envs, autoreset_mode="same_step", **kwargs)
-
     class GoopSB3VecEnv(VecEnv):
-        """SB3's ``VecEnv`` over :class:`GoopLearnerVecEnv` (see :func:`sb3_vec_env`)."""
+        """SB3's ``VecEnv`` over a goop learner view (see :func:`sb3_vec_env`)."""
 
         def __init__(self) -> None:
             self.learner = learner
@@ -552,3 +557,114 @@ def sb3_vec_env(scenario: str | Scenario, agent: str, others: Any, num_envs: int
             return [indices] if isinstance(indices, int) else list(indices)
 
     return GoopSB3VecEnv()
+
+
+class GoopSharedVecEnv(VectorEnv):
+    """Several agents of B batched games learn with one shared policy (parameter sharing); the
+    others follow ``others``, as in :class:`GoopLearnerVecEnv`.
+
+    A Gymnasium ``VectorEnv`` of ``E = B * L`` entries for the ``L`` learners ``agents``: entry
+    ``g * L + j`` is learner ``agents[j]`` of game ``g``. ``step(actions)`` takes ``(E, m)``
+    actions (``(E,)`` meta-actions) and returns each entry's own observation (its own point of
+    view: with ``kinematics`` or ``occupancy`` the ego frame of its lane, so cars driving either
+    way look alike), its own environment reward (the game's, no shaping), the game's terminations
+    and truncations repeated for its learners, and infos as dicts of ``(E, ...)`` arrays (in
+    same-step autoreset ``final_obs`` and ``final_info`` for the entries whose game ended). The
+    learners need identical observation and action spaces (every goop type gives them).
+
+    Args:
+        scenario, num_envs, perturb, max_cycles, observation, action, autoreset_mode: as
+            :class:`GoopLearnerVecEnv` (``num_envs`` counts games, B).
+        agents: the learning agents (at least one, all different).
+        others: the other agents' actions, as :class:`GoopLearnerVecEnv`'s ``others`` (e.g.
+            :class:`per_env` for a planner per game); None when ``agents`` are all the agents.
+    """
+
+    def __init__(
+        self,
+        scenario: str | Scenario,
+        agents: Sequence[str],
+        others: BatchedOthers | Callable[[GoopVectorEnv], BatchedOthers] | None,
+        num_envs: int = 1,
+        *,
+        perturb: bool = LEARNER_PERTURB,
+        max_cycles: int | None = None,
+        observation: str | ObservationType | None = None,
+        action: str | ActionType = "unit",
+        autoreset_mode: str | AutoresetMode = "next_step",
+    ):
+        self.game = GoopVectorEnv(scenario, num_envs, perturb=perturb, max_cycles=max_cycles, observation=observation,
+                                  action=action, autoreset_mode=autoreset_mode)
+        agents = list(agents) if not isinstance(agents, str) else [agents]
+        unknown = [a for a in agents if a not in self.game.possible_agents]
+        if not agents or unknown or len(set(agents)) != len(agents):
+            raise ValueError(f"learner agents must be distinct agents of {self.game.possible_agents}, got {agents!r}")
+        self.agents = agents
+        self.other_agents = [a for a in self.game.possible_agents if a not in agents]
+        if others is None and self.other_agents:
+            raise ValueError(f"no policy for the other agent(s) {self.other_agents}")
+        self.others = others(self.game) if getattr(others, "batched_builder", False) else others
+        self.games, self.learners = self.game.num_envs, len(agents)
+        self.num_envs = self.games * self.learners
+        self.metadata = {"autoreset_mode": self.game.autoreset_mode, "render_fps": self.game.metadata["render_fps"]}
+        self.single_observation_space = self.game.observation_space(agents[0])
+        self.single_action_space = self.game.action_space(agents[0])
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.low, self.high = self.game.model.control_low, self.game.model.control_high
+
+    def entries(self, per_game: np.ndarray) -> np.ndarray:
+        """A per-game array ``(B, ...)`` repeated for each game's learners ``(E, ...)``."""
+        return np.repeat(per_game, self.learners, axis=0)
+
+    def reset(self, *, seed: int | Sequence[int] | None = None, options: Mapping[str, Any] | None = None):
+        """As :meth:`GoopVectorEnv.reset` (``seed``: game ``i`` gets ``seed + i``; a
+        ``reset_mask`` is per game, ``(B,)``)."""
+        if seed is not None:
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(int(np.ravel(seed)[0]))
+        observations, infos = self.game.reset(seed=seed, options=options)
+        self._reset_others(self.game.last_reset)
+        return self._stack(observations), self._stack(infos)
+
+    def step(self, actions: Any):
+        actions = np.asarray(actions)
+        if actions.shape[:1] != (self.num_envs,):
+            raise ValueError(f"actions must have a leading axis of {self.num_envs} entries "
+                             f"({self.games} games x {self.learners} learners), got shape {actions.shape}")
+        joint = dict(self.others(self.game)) if self.others is not None else {}
+        unknown = sorted(set(joint) - set(self.other_agents))
+        if unknown:
+            raise ValueError(f"others gave actions for {unknown}, which are not other agents of learners {self.agents}")
+        per_game = actions.reshape((self.games, self.learners) + actions.shape[1:])
+        for j, agent in enumerate(self.agents):
+            joint[agent] = per_game[:, j]
+        observations, rewards, terminations, truncations, infos = self.game.step(joint)
+        self._reset_others(self.game.last_reset)
+        return (self._stack(observations), self._stack(rewards), self.entries(terminations[self.agents[0]]),
+                self.entries(truncations[self.agents[0]]), self._stack(infos))
+
+    def close(self, **kwargs: Any) -> None:
+        self.game.close()
+
+    def _stack(self, per_agent: Mapping[str, Any]) -> Any:
+        """``{agent: (B, ...)}`` of the learners as ``(E, ...)`` entries (game-major); a dict of
+        such dicts (the infos) key by key."""
+        first = per_agent[self.agents[0]]
+        if isinstance(first, Mapping):
+            return {k: self._stack({a: per_agent[a][k] for a in self.agents}) for k in first}
+        stacked = np.stack([np.asarray(per_agent[a]) for a in self.agents], axis=1)  # (B, L, ...)
+        return stacked.reshape((self.num_envs,) + stacked.shape[2:])
+
+    def _reset_others(self, mask: np.ndarray) -> None:
+        reset = getattr(self.others, "reset", None)
+        if reset is not None and mask.any():
+            reset(mask)
+
+
+def sb3_shared_vec_env(scenario: str | Scenario, agents: Sequence[str], others: Any, num_envs: int = 1,
+                       **kwargs: Any):
+    """The shared learner view :class:`GoopSharedVecEnv` as a Stable-Baselines3 ``VecEnv`` of
+    ``num_envs * len(agents)`` entries (one policy acts for every learner of every game), as
+    :func:`sb3_vec_env` (same-step autoreset, ``episode`` records per entry: each learner's own
+    return)."""
+    return _sb3_wrap(GoopSharedVecEnv(scenario, agents, others, num_envs, autoreset_mode="same_step", **kwargs))
