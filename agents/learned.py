@@ -9,6 +9,11 @@ policy applies ``clip((obs - mean) / sqrt(var + eps), -clip, clip)``) and the co
 the unit actions were rescaled to. Without the JSON file the algorithm is read from the zip and
 observations are used unnormalised.
 
+Observations: a model trained on another observation type than the environment's (the config's
+``observation``, e.g. ``kinematics`` while the game observes ``full`` for its planners) computes
+its own from the environment's current state (the game is one of complete information: every
+type is a view of the same joint state), with the same type and options as in training.
+
 Actions: a model whose action space is the unit box ``[-1, 1]^m`` (the
 :class:`~goop_env.wrappers.SingleAgentEnv` route) is rescaled to the scenario's control bounds
 with :func:`~goop_env.actions.from_unit_action`; a model whose action space is the scenario's
@@ -32,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from goop_env.actions import control_as_action, from_unit_action
+from goop_env.observations import make_observation
 
 __all__ = ["ALGOS", "SB3Policy", "load_model", "model_file", "make_sb3", "config_path"]
 
@@ -95,7 +101,13 @@ class SB3Policy:
         self.low = np.asarray(env.model.control_low, dtype=float)
         self.high = np.asarray(env.model.control_high, dtype=float)
         self.env = env
-        self.actions = _check_spaces(env, agent, self.path, model, config)  # "unit", "control" or "discrete"
+        # its own observation type when it learned on another one than the environment's
+        trained = config.get("observation")
+        self._observation = None
+        if trained is not None and trained != getattr(getattr(env, "observation_type", None), "name", trained):
+            self._observation = make_observation(trained)
+            self._observation.space(env)
+        self.actions = _check_spaces(env, agent, self.path, model, config, self._observation)  # "unit", "control" or "discrete"
         self.unit_actions = self.actions == "unit"
         _warn_if_another_game(env, self.path, config)
         norm = config.get("obs_normalization")
@@ -111,6 +123,8 @@ class SB3Policy:
 
     def act(self, observation: np.ndarray) -> Any:
         """The model's deterministic action, as an action of the environment's action type."""
+        if self._observation is not None:
+            observation = self._observation.observe(self.env, self.agent)
         obs = np.asarray(observation, dtype=float)
         if self._mean is not None:
             obs = np.clip((obs - self._mean) * self._scale, -self._clip, self._clip)
@@ -173,11 +187,11 @@ def _algo_from_zip(path: Path) -> str | None:
     return None
 
 
-def _check_spaces(env: Any, agent: str, path: str, model: Any, config: dict[str, Any]) -> str:
-    """Refuse a model that does not fit ``env``; return what its actions are: ``"unit"`` (the
-    unit box), ``"control"`` (the control box) or ``"discrete"`` (the environment's discrete
-    meta-actions)."""
-    obs_shape = tuple(env.observation_space(agent).shape)
+def _check_spaces(env: Any, agent: str, path: str, model: Any, config: dict[str, Any], observation: Any = None) -> str:
+    """Refuse a model that does not fit ``env`` (observed through its own ``observation`` type
+    when given); return what its actions are: ``"unit"`` (the unit box), ``"control"`` (the
+    control box) or ``"discrete"`` (the environment's discrete meta-actions)."""
+    obs_shape = tuple(env.observation_space(agent).shape if observation is None else observation.space(env).shape)
     m_obs, m_act = model.observation_space, model.action_space
     env_act = env.action_space(agent)
     if hasattr(m_act, "n"):
