@@ -49,26 +49,19 @@ policies built, before anything is written. Written:
 from __future__ import annotations
 
 import math
-import shlex
 import sys
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
+from goop.configs import flag as _flag, replay_command
 from goop.scenarios import resolve_scenario
 
 __all__ = ["DistillConfig", "FLAGS", "distill", "command_line", "parse_hidden"]
-
-
-def _flag(default: Any, text: str, parse: Callable[[str], Any] = str, replay: bool = True) -> Any:
-    """A :class:`DistillConfig` field that is also a ``goop distill`` flag ``--field-name``
-    (help ``text``, value read by ``parse``; a bool field is a switch); ``replay``: part of
-    :func:`command_line`."""
-    return field(default=default, metadata={"help": text, "parse": parse, "replay": replay})
 
 
 @dataclass
@@ -110,15 +103,7 @@ FLAGS = [f for f in fields(DistillConfig) if f.metadata]
 
 def command_line(config: DistillConfig) -> str:
     """The ``goop distill`` command that reproduces ``config``."""
-    parts = ["goop", "distill"]
-    for f in FLAGS:
-        value = getattr(config, f.name)
-        if not f.metadata["replay"] or value is None or value is False:
-            continue
-        parts.append("--" + f.name.replace("_", "-"))
-        if value is not True:
-            parts.append(repr(value) if isinstance(value, float) else str(value))
-    return shlex.join(parts)
+    return replay_command("goop distill", config, FLAGS)
 
 
 def parse_hidden(text: str) -> tuple[int, ...]:

@@ -78,6 +78,17 @@ PLANNER_FLAGS: dict[str, tuple[str, dict[str, Any]]] = {
 }
 
 
+def add_config_flags(parser: Any, flags: Sequence[Any]) -> None:
+    """The fields ``flags`` of a run configuration (:mod:`goop.configs`) as flags ``--field-name``
+    of ``parser`` (a bool field a switch; the help shows the default)."""
+    for f in flags:
+        name, text = "--" + f.name.replace("_", "-"), f.metadata["help"]
+        if isinstance(f.default, bool):
+            parser.add_argument(name, action="store_true", help=text)
+        else:
+            parser.add_argument(name, type=f.metadata["parse"], default=f.default, help=f"{text} (default: {f.default})")
+
+
 def add_planner_flags(parser: Any, names: Sequence[str] = ("T", "T_l", "L", "epsilon", "padding", "solver", "order"),
                       **overrides: dict[str, Any]) -> None:
     """Add the planner flags ``names`` (keys of :data:`PLANNER_FLAGS`) to ``parser`` (a parser or
