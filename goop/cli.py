@@ -28,6 +28,7 @@ COMMANDS: dict[str, str] = {
     "replay": "goop.commands.replay",
     "benchmark": "goop.commands.benchmark",
     "train": "goop.commands.train",
+    "train-shared": "goop.commands.train_shared",
     "distill": "goop.commands.distill",
     "evaluate": "goop.commands.evaluate",
 }

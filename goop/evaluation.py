@@ -129,7 +129,8 @@ def standard_teams(scenario: Any, ambulance_model: str = AMBULANCE_MODEL, cars_m
              ("learned", learned, scripted), ("learned+planner", learned, planned),
              ("scripted", "scripted:lane", scripted)]
     if cars_model is not None:
-        teams.append(("planner+learned", "lexibr", {car: f"sb3:{cars_model}" for car in cars}))
+        kind = "distilled" if str(cars_model).endswith(".pt") else "sb3"  # a goop distill network, or an SB3 zip
+        teams.append(("planner+learned", "lexibr", {car: f"{kind}:{cars_model}" for car in cars}))
     return [Team(name, {ambulance: amb, **others}) for name, amb, others in teams]
 
 

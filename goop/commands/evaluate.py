@@ -31,7 +31,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--ambulance-model", metavar="PATH", default=None,
                    help=f"--teams standard: the learned ambulance (default: {evaluation.AMBULANCE_MODEL})")
     p.add_argument("--cars-model", metavar="PATH", default=None,
-                   help="--teams standard: learned cars (one shared model), adds the team planner+learned")
+                   help="--teams standard: learned cars (one shared model: an SB3 .zip, sb3:PATH, or a distilled "
+                   ".pt, distilled:PATH), adds the team planner+learned")
     p.add_argument("--episodes", type=positive_int, default=None,
                    help=f"episodes per team (default: {evaluation.HELD_OUT_EPISODES} with --perturb, else 20)")
     p.add_argument("--seed", type=int, default=evaluation.HELD_OUT_SEED,

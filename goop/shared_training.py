@@ -1,0 +1,239 @@
+"""Training several agents with one shared policy (parameter sharing) with Stable-Baselines3's PPO
+while the other agents follow fixed policies, e.g. a planner per game (``goop train-shared``).
+
+    goop train-shared --scenario highway --agents car_0,car_1 --others ambulance=lexibr \\
+        --pretrain-others ambulance=distilled:models/ambulance_distilled.pt --pretrain-timesteps 1000000 \\
+        --timesteps 2000000 --output models/cars_ppo.zip --seed 0
+
+The learners are entries of one vector env (:class:`goop_env.vector.GoopSharedVecEnv`: ``--n-envs``
+games, each learner of each game one entry, one policy acting for all of them), each observing from
+its own point of view (``--observation``, default ``kinematics``: the ego frame of its lane, so the
+car driving -x sees the road as the one driving +x does), acting in unit actions and rewarded with
+its own environment reward (no shaping: the preference's lexicographic reward and the crash
+penalty). The other agents run per game (:class:`goop_env.vector.per_env`: any policy name,
+``lexibr`` included). Randomised starts are on (a Monte Carlo variation at every reset). A
+curriculum is optional: ``--pretrain-timesteps`` steps against ``--pretrain-others`` (e.g. the
+cheap distilled planner ambulance, 0.07 ms per decision), then ``--timesteps`` against
+``--others``, the same model and observation/reward statistics going on. Training seeds stay
+below :data:`goop.evaluation.HELD_OUT_SEED`. Observations and rewards are normalised with
+``VecNormalize``; PPO's hyperparameters are SB3's defaults except ``n_steps`` (per entry),
+``batch_size`` and ``n_epochs`` (flags).
+
+Written (refusing to overwrite without ``--overwrite``; nothing is written on bad options):
+
+- ``--output`` (``.zip``): the final model (SB3 format), policy ``sb3:PATH`` for every learner
+  (``goop evaluate --teams standard --cars-model PATH``);
+- its ``.json`` beside: scenario (``scenario_spec``), agents, others, curriculum, timesteps, seed,
+  observation type, hyperparameters, spaces, control bounds, the observation normalisation
+  statistics (:mod:`agents.learned` applies them), the per-rollout history of the training
+  episodes (mean return per learner, crash rate = episodes ended before the game length), wall
+  times, goop version and command line.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+from goop.configs import flag, replay_command
+from goop.scenarios import resolve_scenario
+from goop.training import _version
+from goop_env.files import atomic_output, atomic_write_text, check_suffix
+
+__all__ = ["SharedTrainConfig", "FLAGS", "train_shared", "command_line"]
+
+
+@dataclass
+class SharedTrainConfig:
+    """What ``goop train-shared`` trains: every field with metadata is a flag ``--field-name``."""
+
+    scenario: str = flag("highway", "built-in scenario name or TOML file")
+    agents: str = flag("car_0,car_1", "the learning agents, comma-separated: one policy shared by all of them")
+    others: str = flag("ambulance=lexibr", "policies of the other agents: one policy for all or AGENT=POLICY,...")
+    timesteps: int = flag(1_000_000, "entry steps (summed over games and learners) against --others", int)
+    pretrain_others: str | None = flag(None, "curriculum: the other agents' policies of a first phase "
+                                        "(e.g. ambulance=distilled:models/ambulance_distilled.pt)")
+    pretrain_timesteps: int = flag(0, "entry steps of the first phase against --pretrain-others (0: none)", int)
+    output: str = flag("models/cars_ppo.zip", "the model file (.zip); its config goes beside it (.json)")
+    checkpoint_folder: str | None = flag(None, "also write the model after the first phase of a curriculum there "
+                                          "(pretrain.zip and .json)")
+    seed: int = flag(0, "seed of the model and the games (below goop.evaluation.HELD_OUT_SEED)", int)
+    n_envs: int = flag(16, "games in the vector env (each gives one entry per learner)", int)
+    observation: str = flag("kinematics", "observation type (goop_env.observations), each learner its own view")
+    n_steps: int = flag(256, "PPO rollout length per entry", int)
+    batch_size: int = flag(256, "PPO minibatch size", int)
+    n_epochs: int = flag(10, "PPO epochs per rollout", int)
+    threads: int = flag(1, "torch threads (the machine is shared)", int, replay=False)
+    overwrite: bool = flag(False, "replace an existing model (and its .json)", replay=False)
+    quiet: bool = flag(False, "no progress lines", replay=False)
+    hyperparameters: dict[str, Any] = field(default_factory=dict)
+
+
+FLAGS = [f for f in fields(SharedTrainConfig) if f.metadata]
+
+
+def command_line(config: SharedTrainConfig) -> str:
+    """The ``goop train-shared`` command that reproduces ``config``."""
+    return replay_command("goop train-shared", config, FLAGS)
+
+
+def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
+    """Train as ``config`` says; return the saved model's path and its config dict."""
+    from agents.base import make_policies, parse_assignments
+    from agents.learned import config_path
+    from goop.evaluation import HELD_OUT_SEED
+    from goop_env.observations import OBSERVATION_TYPES
+    from goop_env.vector import GoopSharedVecEnv, per_env, sb3_shared_vec_env
+
+    for name in ("timesteps", "n_envs", "n_steps", "batch_size", "n_epochs", "threads"):
+        value = getattr(config, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be a positive integer, got {value!r}")
+    if isinstance(config.pretrain_timesteps, bool) or not isinstance(config.pretrain_timesteps, int) \
+            or config.pretrain_timesteps < 0:
+        raise ValueError(f"--pretrain-timesteps must be an integer >= 0, got {config.pretrain_timesteps!r}")
+    if (config.pretrain_timesteps > 0) != bool(config.pretrain_others):
+        raise ValueError("--pretrain-timesteps and --pretrain-others go together, got "
+                         f"{config.pretrain_timesteps!r} and {config.pretrain_others!r}")
+    if not (0 <= config.seed < HELD_OUT_SEED):
+        raise ValueError(f"--seed must be in [0, {HELD_OUT_SEED}) (the held-out seeds start there), got {config.seed!r}")
+    if config.observation not in OBSERVATION_TYPES:
+        raise ValueError(f"--observation must be one of {sorted(OBSERVATION_TYPES)}, got {config.observation!r}")
+    check_suffix(config.output, "--output", (".zip",))
+    scenario = resolve_scenario(config.scenario)
+    learners = [a.strip() for a in str(config.agents).split(",") if a.strip()]
+
+    def others(text: str) -> per_env:
+        rest = [a for a in scenario.agents if a not in learners]
+        spec = text if "=" in text else f"all={text}"
+        return per_env(lambda game: make_policies(game, parse_assignments(spec, rest)))
+
+    # bad agents, policies or observation types fail here, before anything is written
+    phases = [(config.pretrain_others, config.pretrain_timesteps)] if config.pretrain_timesteps else []
+    phases.append((config.others, config.timesteps))
+    for text, _ in phases:
+        probe = GoopSharedVecEnv(scenario, learners, others(text), 1, observation=config.observation)
+        probe.reset(seed=config.seed)
+        probe.step(probe.action_space.sample() * 0.0)
+    model_path = Path(config.output)
+    existing = [p for p in (model_path, config_path(model_path)) if p.exists()]
+    if existing and not config.overwrite:
+        raise ValueError(f"{str(existing[0])!r} exists (a trained model); pass --overwrite to replace it, "
+                         "or choose another --output")
+    model_path.parent.mkdir(parents=True, exist_ok=True)
+
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    torch.set_num_threads(config.threads)
+    hyper = {"n_steps": config.n_steps, "batch_size": config.batch_size, "n_epochs": config.n_epochs,
+             "gamma": 0.99, "gae_lambda": 0.95, "learning_rate": 3e-4, "ent_coef": 0.0, "clip_range": 0.2,
+             **config.hyperparameters}
+    T_g = scenario.T_g
+    history: list[dict[str, Any]] = []
+
+    class Record(BaseCallback):
+        """Per rollout: the training episodes that ended (mean return, crash rate)."""
+
+        def _on_training_start(self) -> None:
+            self.returns: list[float] = []
+            self.lengths: list[int] = []
+
+        def _on_step(self) -> bool:
+            for info in self.locals["infos"]:
+                if "episode" in info:
+                    self.returns.append(info["episode"]["r"])
+                    self.lengths.append(info["episode"]["l"])
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if not self.lengths:
+                return
+            entry = {"timesteps": int(self.num_timesteps), "phase": phase, "episodes": len(self.lengths),
+                     "mean_return": sum(self.returns) / len(self.returns),
+                     "crash_rate": sum(length < T_g for length in self.lengths) / len(self.lengths),
+                     "wall_time": time.perf_counter() - start}
+            history.append(entry)
+            if not config.quiet:
+                print(f"[{phase}] {entry['timesteps']} steps, {entry['wall_time']:.0f} s: mean return "
+                      f"{entry['mean_return']:.2f}, crash rate {entry['crash_rate']:.3f} ({entry['episodes']} episodes)",
+                      flush=True)
+            self.returns, self.lengths = [], []
+
+    def record(walls: list[float]) -> dict[str, Any]:
+        return {
+            "scenario": config.scenario,
+            "scenario_name": scenario.name,
+            "scenario_spec": scenario.to_dict(),  # the game it learned (agents.learned warns when it differs)
+            "agents": learners,
+            "algo": "ppo",
+            "parameter_sharing": True,
+            "others": config.others,
+            "pretrain_others": config.pretrain_others,
+            "pretrain_timesteps": config.pretrain_timesteps,
+            "timesteps": config.timesteps,
+            "seed": config.seed,
+            "perturb": True,
+            "n_envs": config.n_envs,
+            "observation": config.observation,
+            "action": "unit",
+            "reward": "environment (no shaping)",
+            "hyperparameters": hyper,
+            "history": list(history),
+            "phase_wall_times": list(walls),
+            "train_wall_time": sum(walls),
+            "goop_version": _version(),
+            "command": command_line(config),
+            "argv": list(sys.argv),
+        }
+
+    model = venv = raw = None
+    walls: list[float] = []
+    start = time.perf_counter()
+    for i, (text, steps) in enumerate(phases):
+        phase = "pretrain" if len(phases) == 2 and i == 0 else "train"
+        raw = sb3_shared_vec_env(scenario, learners, others(text), config.n_envs, observation=config.observation)
+        raw.seed(config.seed + 1000 * i)
+        normalized = VecNormalize(raw, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=hyper["gamma"])
+        if venv is not None:  # the curriculum goes on: the statistics the policy learned with
+            normalized.obs_rms, normalized.ret_rms = venv.obs_rms, venv.ret_rms
+            venv.close()
+        venv = normalized
+        if model is None:
+            model = PPO("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, **hyper)
+        else:
+            model.set_env(venv)
+        phase_start = time.perf_counter()
+        model.learn(total_timesteps=steps, callback=Record(), reset_num_timesteps=False)
+        walls.append(time.perf_counter() - phase_start)
+        if i < len(phases) - 1 and config.checkpoint_folder:
+            _save(Path(config.checkpoint_folder) / "pretrain.zip", model, venv, raw, record(walls))
+    data = _save(model_path, model, venv, raw, record(walls))
+    venv.close()
+    return model_path, data
+
+
+def _save(path: Path, model: Any, venv: Any, raw: Any, data: dict[str, Any]) -> dict[str, Any]:
+    """``model`` at ``path`` and its config beside it: ``data`` with ``venv``'s spaces and
+    observation statistics and ``raw``'s control bounds, each file atomically; returns the config."""
+    from agents.learned import config_path
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_output(path) as tmp:
+        model.save(str(tmp))
+    obs_rms = venv.obs_rms
+    data = {**data, "trained_timesteps": int(model.num_timesteps),
+            "observation_space": {"shape": list(venv.observation_space.shape), "dtype": str(venv.observation_space.dtype)},
+            "action_space": {"shape": list(venv.action_space.shape), "low": -1.0, "high": 1.0,
+                             "dtype": str(venv.action_space.dtype)},
+            "control_low": raw.learner.low.tolist(), "control_high": raw.learner.high.tolist(),
+            "obs_normalization": {"mean": obs_rms.mean.tolist(), "var": obs_rms.var.tolist(),
+                                  "clip": float(venv.clip_obs), "epsilon": float(venv.epsilon)}}
+    atomic_write_text(config_path(path), json.dumps(data, indent=2) + "\n")
+    return data
