@@ -146,3 +146,16 @@ def test_shipped_cars_model_learned_the_current_game():
     assert config["scenario_spec"] == get_scenario(config["scenario"]).to_dict()
     assert config["agents"] == ["car_0", "car_1"] and config["parameter_sharing"] is True
     assert config["seed"] < 10_000
+    import warnings
+
+    from agents.base import make_policies
+    from goop_env.env import GoopEnv
+
+    env = GoopEnv(config["scenario"], perturb=True)  # observes full; the model computes its kinematics
+    spec = f"sb3:{MODELS / 'cars_ppo.zip'}"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        policies = make_policies(env, {"car_0": spec, "car_1": spec})
+    observations, _ = env.reset(seed=0)
+    for agent, policy in policies.items():
+        assert env.action_space(agent).contains(np.asarray(policy.act(observations[agent]), dtype=np.float32))
