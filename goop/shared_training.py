@@ -26,8 +26,8 @@ Written (refusing to overwrite without ``--overwrite``; nothing is written on ba
 - its ``.json`` beside: scenario (``scenario_spec``), agents, others, curriculum, timesteps, seed,
   observation type, hyperparameters, spaces, control bounds, the observation normalisation
   statistics (:mod:`agents.learned` applies them), the per-rollout history of the training
-  episodes (mean return per learner, crash rate = episodes ended before the game length), wall
-  times, goop version and command line.
+  episodes that ended in it (their number, the mean return over learners and episodes, the crash
+  rate = episodes ended before the game length), wall times, goop version and command line.
 """
 
 from __future__ import annotations
