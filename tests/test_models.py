@@ -26,6 +26,9 @@ def test_shipped_model_records_the_current_scenario(path):
     differing = sorted(k for k in set(recorded) | set(current) if recorded.get(k) != current.get(k))
     assert not differing, f"{path.name} was trained on another game (fields {differing}): retrain it with goop train"
     assert config["perturb"] is True
+    if "agents" in config:  # goop train-shared (one policy, several agents): evaluated by goop evaluate only
+        assert config["parameter_sharing"] and len(config["agents"]) > 1
+        return
     final = config["evaluations"][-1]
     assert final["final"] is True and final["seeds"].startswith(f"{HELD_OUT_SEED}-")  # the held-out variations
 
@@ -39,11 +42,13 @@ def test_shipped_model_loads_without_a_warning_and_warns_in_another_game(path):
     config = json.loads(path.with_suffix(".json").read_text())
     scenario = resolve_scenario(config["scenario"])
     team = {a: "scripted:lane" for a in scenario.agents}
-    team[config["agent"]] = f"sb3:{path}"
+    learners = config.get("agents") or [config["agent"]]
+    for agent in learners:
+        team[agent] = f"sb3:{path}"
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         policies = make_policies(GoopEnv(scenario), team)
-    assert config["agent"] in policies
+    assert set(learners) <= set(policies)
     changed = replace(scenario, collision_radius=scenario.collision_radius + 0.5)
     with pytest.warns(UserWarning, match=r"another game.*collision_radius"):
         make_policies(GoopEnv(changed), team)
