@@ -4,14 +4,15 @@ back to skip the work already done.
 ``ResultsCSV(path, fields, key)`` is one such file (``key(row)`` identifies a row's piece of
 work): :meth:`~ResultsCSV.resume` reads the rows already there, drops the failed ones (rewriting
 the file atomically, so they are done again) and returns the others by key; :meth:`~ResultsCSV.appender`
-appends rows, each flushed and synced to disk as it is written, so an interrupted run keeps every
-finished row. The Table I study (``results.csv``) and ``goop evaluate`` (``episodes.csv``) use it.
+appends rows, each written in one system call and synced to disk, so an interrupted run keeps every
+finished row whole (and a torn last line, from a crash mid-write, is dropped when the file is read back). The Table I study (``results.csv``) and ``goop evaluate`` (``episodes.csv``) use it.
 """
 
 from __future__ import annotations
 
 import contextlib
 import csv
+import io
 import os
 from pathlib import Path
 from typing import Any, Callable, Hashable, Iterable, Iterator, Mapping, Sequence
@@ -30,21 +31,29 @@ class ResultsCSV:
     def rows(self) -> list[dict[str, str]]:
         """The rows in the file (none if it does not exist). A file with other columns raises
         ``ValueError`` (appending to it would mix two layouts)."""
+        return self._read()[0]
+
+    def _read(self) -> tuple[list[dict[str, str]], bool]:
+        """The complete rows, and whether a torn last line (no line end: a crash mid-write) was dropped."""
         if not self.path.exists():
-            return []
+            return [], False
         with self.path.open(newline="") as f:
-            reader = csv.DictReader(f)
-            if reader.fieldnames is not None and reader.fieldnames != self.fields:
-                raise ValueError(f"{str(self.path)!r} has other columns than this run writes; "
-                                 "use another output folder (or start afresh)")
-            return list(reader)
+            text = f.read()
+        torn = bool(text) and not text.endswith("\n")
+        if torn:
+            text = text[: text.rfind("\n") + 1]
+        reader = csv.DictReader(io.StringIO(text, newline=""))
+        if reader.fieldnames is not None and reader.fieldnames != self.fields:
+            raise ValueError(f"{str(self.path)!r} has other columns than this run writes; "
+                             "use another output folder (or start afresh)")
+        return list(reader), torn
 
     def resume(self, keep: Callable[[Mapping[str, str]], bool] = lambda row: True) -> dict[Hashable, dict[str, str]]:
         """The rows already done, by key; rows for which ``keep(row)`` is false (failed work) are
         removed from the file, so that they are done again."""
-        rows = self.rows()
+        rows, torn = self._read()
         kept = [r for r in rows if keep(r)]
-        if len(kept) != len(rows):
+        if torn or len(kept) != len(rows):
             self.rewrite(kept)
         return {self.key(r): r for r in kept}
 
@@ -54,17 +63,23 @@ class ResultsCSV:
         disk; the header is written first when the file is new."""
         self.path.parent.mkdir(parents=True, exist_ok=True)
         new_file = not self.path.exists() or self.path.stat().st_size == 0
-        with self.path.open("a", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=self.fields)
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+        try:
+            def write(line: Callable[[csv.DictWriter], Any]) -> None:
+                buffer = io.StringIO(newline="")
+                line(csv.DictWriter(buffer, fieldnames=self.fields))
+                os.write(fd, buffer.getvalue().encode())  # one call: a signal cannot tear a row
+                os.fsync(fd)
+
             if new_file:
-                writer.writeheader()
-                _sync(f)
+                write(lambda w: w.writeheader())
 
             def append(row: Mapping[str, Any]) -> None:
-                writer.writerow({c: row.get(c, "") for c in self.fields})
-                _sync(f)
+                write(lambda w: w.writerow({c: row.get(c, "") for c in self.fields}))
 
             yield append
+        finally:
+            os.close(fd)
 
     def rewrite(self, rows: Iterable[Mapping[str, Any]]) -> None:
         """Replace the file's rows by ``rows``, atomically."""
@@ -73,7 +88,3 @@ class ResultsCSV:
             writer.writeheader()
             writer.writerows({c: r.get(c, "") for c in self.fields} for r in rows)
 
-
-def _sync(f: Any) -> None:
-    f.flush()
-    os.fsync(f.fileno())

@@ -63,6 +63,22 @@ def test_results_csv_appends_resumes_and_drops_failed_rows(tmp_path):
         ResultsCSV(tmp_path / "r.csv", ["name", "other"], key=lambda row: row["name"]).rows()
 
 
+def test_results_csv_drops_a_torn_last_line(tmp_path):
+    """A crash in the middle of a write leaves a line without its end: it is not a row, and resuming
+    removes it so that the next row starts on a line of its own."""
+    path = tmp_path / "r.csv"
+    results = ResultsCSV(path, ["name", "value"], key=lambda row: row["name"])
+    with results.appender() as append:
+        append({"name": "a", "value": "x,\ny"})  # quoted, with a line end inside
+    with path.open("a", newline="") as f:
+        f.write("b,12")  # torn: no line end
+    assert [r["name"] for r in results.rows()] == ["a"]
+    assert list(results.resume()) == ["a"]
+    with results.appender() as append:
+        append({"name": "b", "value": 3})
+    assert [(r["name"], r["value"]) for r in results.rows()] == [("a", "x,\ny"), ("b", "3")]
+
+
 def _actions(command: str) -> dict[str, argparse.Action]:
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
