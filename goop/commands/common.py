@@ -89,6 +89,26 @@ def add_config_flags(parser: Any, flags: Sequence[Any]) -> None:
             parser.add_argument(name, type=f.metadata["parse"], default=f.default, help=f"{text} (default: {f.default})")
 
 
+def add_config_command(subparsers: Any, name: str, help: str, module: Any, config_class: type,
+                       action: Any) -> argparse.ArgumentParser:
+    """The subcommand ``name`` whose flags are the fields ``module.FLAGS`` of ``config_class``: it
+    builds the config from the parsed flags, calls ``action(config) -> (model_path, data)`` and
+    prints what it saved (the model and its ``.json``)."""
+
+    def run(args: argparse.Namespace) -> int:
+        config = config_class(**{f.name: getattr(args, f.name) for f in module.FLAGS})
+        model_path, _ = action(config)
+        if not config.quiet:
+            print(f"saved {model_path} and {model_path.with_suffix('.json')}")
+        return 0
+
+    p = subparsers.add_parser(name, help=help, description=module.__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_config_flags(p, module.FLAGS)
+    p.set_defaults(run=run)
+    return p
+
+
 def add_planner_flags(parser: Any, names: Sequence[str] = ("T", "T_l", "L", "epsilon", "padding", "solver", "order"),
                       **overrides: dict[str, Any]) -> None:
     """Add the planner flags ``names`` (keys of :data:`PLANNER_FLAGS`) to ``parser`` (a parser or
