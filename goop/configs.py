@@ -20,13 +20,17 @@ def flag(default: Any, text: str, parse: Callable[[str], Any] = str, replay: boo
 
 def replay_command(command: str, config: Any, flags: Sequence[Field]) -> str:
     """The command line ``command --flag value ...`` that reproduces ``config`` (the fields
-    ``flags`` marked for replay; None and False left out, True as a bare switch)."""
+    ``flags`` marked for replay; None left out; a switch as ``--flag`` when on, left out when off,
+    except a switch that is on by default: ``--no-flag`` when off)."""
     parts = shlex.split(command)
     for f in flags:
         value = getattr(config, f.name)
-        if not f.metadata["replay"] or value is None or value is False:
+        if not f.metadata["replay"] or value is None:
             continue
-        parts.append("--" + f.name.replace("_", "-"))
-        if value is not True:
-            parts.append(repr(value) if isinstance(value, float) else str(value))
+        name = f.name.replace("_", "-")
+        if isinstance(value, bool):
+            if value or f.default is True:
+                parts.append(f"--{name}" if value else f"--no-{name}")
+            continue
+        parts += ["--" + name, repr(value) if isinstance(value, float) else str(value)]
     return shlex.join(parts)

@@ -52,7 +52,6 @@ import copy
 import importlib.util
 import inspect
 import json
-import shlex
 import sys
 import tempfile
 import time
@@ -61,6 +60,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable
 
+from goop.configs import flag, replay_command
 from goop.evaluation import HELD_OUT_SEED
 from goop.results import ResultsCSV
 from goop.scenarios import resolve_scenario
@@ -79,56 +79,49 @@ CURVE_FIELDS = ["timesteps", "wall_time", "mean_return", "goal_rate", "collision
                 "mean_length", "closest_to_goal", "seeds", "final"]
 
 
-def _flag(default: Any, text: str, parse: Callable[[str], Any] = str, replay: bool = True) -> Any:
-    """A :class:`TrainConfig` field that is also a ``goop train`` flag ``--field-name`` with help
-    ``text``, its value read by ``parse`` (a bool field is a switch); ``replay``: part of
-    :func:`command_line`."""
-    return field(default=default, metadata={"help": text, "parse": parse, "replay": replay})
-
-
 @dataclass
 class TrainConfig:
     """What ``goop train`` trains: every field with metadata is a flag ``--field-name``."""
 
-    scenario: str = _flag("highway", "built-in scenario name or TOML file")
-    agent: str = _flag("ambulance", "the learning agent")
-    algo: str = _flag("ppo", "ppo, sac or dqn")
-    others: str = _flag("scripted:yield", "policies of the other agents: one policy for all (scripted:yield) "
+    scenario: str = flag("highway", "built-in scenario name or TOML file")
+    agent: str = flag("ambulance", "the learning agent")
+    algo: str = flag("ppo", "ppo, sac or dqn")
+    others: str = flag("scripted:yield", "policies of the other agents: one policy for all (scripted:yield) "
                         "or AGENT=POLICY,...")
-    timesteps: int = _flag(100_000, "learner steps in total", int)
-    output_folder: str = _flag("models", "where <agent>_<algo>.zip, .json and _curve.csv/.png go")
-    seed: int = _flag(0, "seed of the model and the training environments (game i: seed + i, below the "
+    timesteps: int = flag(100_000, "learner steps in total", int)
+    output_folder: str = flag("models", "where <agent>_<algo>.zip, .json and _curve.csv/.png go")
+    seed: int = flag(0, "seed of the model and the training environments (game i: seed + i, below the "
                       f"held-out seeds {HELD_OUT_SEED}..)", int)
-    perturb: bool = _flag(True, "train on Monte Carlo variations of the initial states (--no-perturb: the "
+    perturb: bool = flag(True, "train on Monte Carlo variations of the initial states (--no-perturb: the "
                           "scenario's exact start)")
-    observation: str = _flag("kinematics", "observation type of the game (goop_env.observations: full, "
+    observation: str = flag("kinematics", "observation type of the game (goop_env.observations: full, "
                              "kinematics, occupancy)")
-    action: str | None = _flag(None, "the learner's action type: unit ([-1, 1] to the control box) or discrete "
+    action: str | None = flag(None, "the learner's action type: unit ([-1, 1] to the control box) or discrete "
                                "(meta-actions; its own controller, the others drive in control units); "
                                "None: discrete for dqn, unit otherwise")
-    n_envs: int | None = _flag(None, "parallel environments (None: 128 for ppo, measured with "
+    n_envs: int | None = flag(None, "parallel environments (None: 128 for ppo, measured with "
                                "scripts/bench_learn.py --sweep; 8 for dqn; 1 for sac)", int)
-    vec: str = _flag("batched", "how the n_envs copies run: batched (goop_env.vector, one process, array "
+    vec: str = flag("batched", "how the n_envs copies run: batched (goop_env.vector, one process, array "
                      "operations; the fastest measured, scripts/bench_learn.py), dummy (SB3 DummyVecEnv) or "
                      "subproc (SB3 SubprocVecEnv) of single envs")
-    eval_freq: int = _flag(250_000, "evaluate every N learner steps (summed over the environments)", int)
-    eval_episodes: int = _flag(50, f"episodes per periodic evaluation (validation seeds {VALIDATION_SEED}..)", int)
-    final_episodes: int = _flag(50, f"held-out episodes of the final evaluation (seeds {HELD_OUT_SEED}..)", int)
-    progress_shaping: float = _flag(0.0, "potential-based progress shaping per metre towards the goal, "
+    eval_freq: int = flag(250_000, "evaluate every N learner steps (summed over the environments)", int)
+    eval_episodes: int = flag(50, f"episodes per periodic evaluation (validation seeds {VALIDATION_SEED}..)", int)
+    final_episodes: int = flag(50, f"held-out episodes of the final evaluation (seeds {HELD_OUT_SEED}..)", int)
+    progress_shaping: float = flag(0.0, "potential-based progress shaping per metre towards the goal, "
                                     "training only (0: off, the environment's reward only)", float)
-    shaping_gamma: float = _flag(1.0, "discount of the shaping potential (1: the pure progress term; the "
+    shaping_gamma: float = flag(1.0, "discount of the shaping potential (1: the pure progress term; the "
                                  "learner's gamma: policy-invariant; see goop_env.wrappers)", float)
-    goal_bonus: float = _flag(0.0, "reward added once per episode when the learner first reaches its goal, "
+    goal_bonus: float = flag(0.0, "reward added once per episode when the learner first reaches its goal, "
                               "training only (0: off; see goop_env.wrappers)", float)
-    keep: str = _flag("last", "which model to save: last (the end of training) or best (the periodic evaluation "
+    keep: str = flag("last", "which model to save: last (the end of training) or best (the periodic evaluation "
                       "with the highest goal rate minus collision rate, ties to the higher return; on the validation "
                       "seeds, never the held-out ones)")
-    tensorboard: str | None = _flag(None, "also log to this TensorBoard folder (needs the tensorboard package)",
+    tensorboard: str | None = flag(None, "also log to this TensorBoard folder (needs the tensorboard package)",
                                     replay=False)
-    threads: int = _flag(1, "torch threads (the machine is shared)", int, replay=False)
-    overwrite: bool = _flag(False, "replace an existing <agent>_<algo>.zip (and .json, _curve.*) in the output "
+    threads: int = flag(1, "torch threads (the machine is shared)", int, replay=False)
+    overwrite: bool = flag(False, "replace an existing <agent>_<algo>.zip (and .json, _curve.*) in the output "
                             "folder", replay=False)
-    quiet: bool = _flag(False, "no progress bar or evaluation lines", replay=False)
+    quiet: bool = flag(False, "no progress bar or evaluation lines", replay=False)
     hyperparameters: dict[str, Any] = field(default_factory=dict)
 
 
@@ -137,18 +130,7 @@ FLAGS = [f for f in fields(TrainConfig) if f.metadata]  # the fields that are go
 
 def command_line(config: TrainConfig) -> str:
     """The ``goop train`` command that reproduces ``config``."""
-    parts = ["goop", "train"]
-    for f in FLAGS:
-        value = getattr(config, f.name)
-        if not f.metadata["replay"] or value is None:
-            continue
-        flag = f.name.replace("_", "-")
-        if isinstance(value, bool):  # a switch; one that is on by default is turned off by --no-...
-            if value or f.default is True:
-                parts.append(f"--{flag}" if value else f"--no-{flag}")
-            continue
-        parts += ["--" + flag, repr(value) if isinstance(value, float) else str(value)]
-    return shlex.join(parts)
+    return replay_command("goop train", config, FLAGS)
 
 
 def curve_paths(model_path: str | Path) -> tuple[Path, Path]:

@@ -80,10 +80,13 @@ PLANNER_FLAGS: dict[str, tuple[str, dict[str, Any]]] = {
 
 def add_config_flags(parser: Any, flags: Sequence[Any]) -> None:
     """The fields ``flags`` of a run configuration (:mod:`goop.configs`) as flags ``--field-name``
-    of ``parser`` (a bool field a switch; the help shows the default)."""
+    of ``parser`` (a bool field a switch, ``--flag`` / ``--no-flag`` if it is on by default; the
+    help shows the default)."""
     for f in flags:
         name, text = "--" + f.name.replace("_", "-"), f.metadata["help"]
-        if isinstance(f.default, bool):
+        if f.default is True:
+            parser.add_argument(name, action=argparse.BooleanOptionalAction, default=True, help=text)
+        elif isinstance(f.default, bool):
             parser.add_argument(name, action="store_true", help=text)
         else:
             parser.add_argument(name, type=f.metadata["parse"], default=f.default, help=f"{text} (default: {f.default})")

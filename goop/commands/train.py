@@ -6,6 +6,7 @@ import argparse
 from typing import Any
 
 import goop.training as training
+from goop.commands.common import add_config_flags
 
 __all__ = ["add_parser", "run"]
 
@@ -17,14 +18,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
         description=training.__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    for f in training.FLAGS:
-        flag, text = "--" + f.name.replace("_", "-"), f"{f.metadata['help']} (default: {f.default})"
-        if f.default is True:  # on by default: --flag / --no-flag
-            p.add_argument(flag, action=argparse.BooleanOptionalAction, default=True, help=f.metadata["help"])
-        elif isinstance(f.default, bool):
-            p.add_argument(flag, action="store_true", help=f.metadata["help"])
-        else:
-            p.add_argument(flag, type=f.metadata["parse"], default=f.default, help=text)
+    add_config_flags(p, training.FLAGS)
     p.set_defaults(run=run)
     return p
 
