@@ -13,14 +13,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from agents.base import make_policies  # noqa: E402
-from goop.evaluation import HELD_OUT_SEED  # noqa: E402
-from goop_env.env import GoopEnv  # noqa: E402
-from goop_env.rollout import rollout  # noqa: E402
+from goop.evaluation import HELD_OUT_SEED, Team, evaluate, summarize  # noqa: E402
+from goop.scenarios import resolve_scenario  # noqa: E402
 
 
 def main() -> None:
@@ -31,16 +30,14 @@ def main() -> None:
     parser.add_argument("--bound-push", type=float)
     args = parser.parse_args()
     start = {k: v for k, v in (("mu_init", args.mu_init), ("bound_push", args.bound_push)) if v is not None}
-    env = GoopEnv(args.scenario)
-    goals = collisions = 0
-    for seed in range(HELD_OUT_SEED, HELD_OUT_SEED + args.episodes):
-        policies = make_policies(env, {a: "lexibr" for a in env.possible_agents},
-                                 solver_options={"fatrop": start} if start else None)
-        record = rollout(env, policies, seed=seed, perturb=True)
-        goals += record.goal_step["ambulance"] is not None
-        collisions += any(record.collision.values())
-    print(f"{args.scenario}, barrier start {start or 'default'}: ambulance goal rate {goals / args.episodes:.2f}, "
-          f"collision rate {collisions / args.episodes:.2f} ({args.episodes} held-out variations)")
+    scenario = resolve_scenario(args.scenario)
+    teams = [Team("planner", {a: "lexibr" for a in scenario.agents})]
+    with tempfile.TemporaryDirectory(prefix="goop-goal-rate-") as folder:  # the rows are not kept
+        rows = evaluate(scenario, teams, episodes=args.episodes, seed=HELD_OUT_SEED, perturb=True, folder=Path(folder),
+                        progress=False, policy_options={"solver_options": {"fatrop": start}} if start else None)
+    (entry,) = summarize(rows, teams, scenario)[1]
+    print(f"{args.scenario}, barrier start {start or 'default'}: ambulance goal rate {entry['ambulance_goal_rate']:.2f}, "
+          f"collision rate {entry['collision_rate']:.2f} ({args.episodes} held-out variations)")
 
 
 if __name__ == "__main__":
