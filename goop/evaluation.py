@@ -106,31 +106,45 @@ def parse_teams(text: str, agents: Sequence[str]) -> list[Team]:
     return teams
 
 
+def check_model_file(spec: str) -> None:
+    """A policy ``spec`` backed by a model file (``sb3:PATH``, ``distilled:PATH``) names one that
+    exists (``ValueError`` naming it otherwise); other specs pass. Cheap: nothing is compiled."""
+    kind, _, path = spec.partition(":")
+    if kind == "sb3" and path:
+        from agents.learned import model_file
+
+        model_file(path)
+    elif kind == "distilled" and path:
+        from agents.distilled import load_model
+
+        load_model(path)  # a few numpy arrays and the config: the model's own checks
+
+
 def standard_teams(scenario: Any, ambulance_model: str = AMBULANCE_MODEL, cars_model: str | None = None) -> list[Team]:
     """The benchmark's teams on ``scenario`` (module docstring), in the table's order; a model
     file that does not exist raises ``ValueError`` naming it."""
-    from agents.learned import model_file
-
     ambulance = _ambulance(scenario)
     cars = [p.name for p in scenario.players if p.name != ambulance]
     if ambulance is None or not cars:
         raise ValueError(f"--teams standard needs an ambulance and cars; scenario {scenario.name!r} has "
                          f"{[(p.name, p.role) for p in scenario.players]}")
-    for flag, path in (("--ambulance-model", ambulance_model), ("--cars-model", cars_model)):
-        if path is not None:
+    learned = f"sb3:{ambulance_model}"
+    # a goop distill network (.pt), or an SB3 zip
+    learned_cars = None if cars_model is None else (
+        f"{'distilled' if str(cars_model).endswith('.pt') else 'sb3'}:{cars_model}")
+    for flag, spec in (("--ambulance-model", learned), ("--cars-model", learned_cars)):
+        if spec is not None:
             try:
-                model_file(path)
+                check_model_file(spec)
             except ValueError as err:
                 raise ValueError(f"{flag}: {err}") from None
     scripted = {car: "scripted:yield" if k == 0 else "scripted:lane" for k, car in enumerate(cars)}
     planned = {car: "lexibr" for car in cars}
-    learned = f"sb3:{ambulance_model}"
     teams = [("planner", "lexibr", planned), ("planner+scripted", "lexibr", scripted),
              ("learned", learned, scripted), ("learned+planner", learned, planned),
              ("scripted", "scripted:lane", scripted)]
-    if cars_model is not None:
-        kind = "distilled" if str(cars_model).endswith(".pt") else "sb3"  # a goop distill network, or an SB3 zip
-        teams.append(("planner+learned", "lexibr", {car: f"{kind}:{cars_model}" for car in cars}))
+    if learned_cars is not None:
+        teams.append(("planner+learned", "lexibr", {car: learned_cars for car in cars}))
     return [Team(name, {ambulance: amb, **others}) for name, amb, others in teams]
 
 
@@ -153,13 +167,9 @@ def evaluate(
     from goop_env.env import GoopEnv
     from goop_env.rollout import rollout
 
-    from agents.learned import model_file
-
-    for team in teams:  # every model file exists (cheap), before any planner is compiled
+    for team in teams:  # every model file exists, before any planner is compiled
         for spec in team.assignments.values():
-            kind, _, path = spec.partition(":")
-            if kind == "sb3" and path:
-                model_file(path)
+            check_model_file(spec)
     label = scenario_label or scenario.name
     results = ResultsCSV(Path(folder) / "episodes.csv", _fields(scenario), _row_key)
     done = {} if overwrite else results.resume()

@@ -311,6 +311,9 @@ def test_standard_teams_are_the_benchmark_set_and_missing_models_fail_first(tiny
     out = tmp_path / "eval"
     for argv, message in [(["--teams", "standard", "--ambulance-model", "no/such.zip"], "--ambulance-model: sb3 model file 'no/such.zip' not found"),
                           (["--teams", "standard", "--ambulance-model", str(tiny_model), "--cars-model", "gone.zip"], "--cars-model"),
+                          (["--teams", "standard", "--ambulance-model", str(tiny_model), "--cars-model", "gone.pt"],
+                           "--cars-model: distilled model file 'gone.pt' not found"),
+                          (["--policies", "a=all=scripted:lane;b=ambulance=distilled:gone.pt,all=scripted:lane"], "distilled model file 'gone.pt' not found"),
                           (["--policies", "a=all=scripted:lane", "--cars-model", str(tiny_model)], "go with --teams standard"),
                           (["--teams", "best"], "invalid choice: 'best'"),
                           (["--teams", "standard", "--policies", "a=all=lexibr"], "not allowed with argument")]:
