@@ -213,9 +213,10 @@ def run_study(config: StudyConfig, output: str | os.PathLike, *, workers: int = 
               stop: Callable[[], bool] | None = None) -> list[dict[str, str]]:
     """Run every run of ``config`` not yet in ``output/results.csv`` (appending each row as it
     finishes; rows of failed runs are dropped and run again), then write ``table1.md`` and
-    ``table1.png``; returns all rows of the CSV. ``stop()`` true after a row ends the study with
-    ``KeyboardInterrupt`` (an interrupt raised inside a solver call is turned into a failed solve
-    by CasADi, so the caller's signal handler also sets a flag)."""
+    ``table1.png``; returns all rows of the CSV. ``stop()`` true when a row finishes ends the study
+    with ``KeyboardInterrupt`` and that row is not written (an interrupt raised inside a solver call
+    is turned by CasADi into a failed solve or an error, so the caller's signal handler also sets a
+    flag, and the run it hit is run again on resume)."""
     from tqdm import tqdm
 
     from goop.table1 import write_plot, write_table
@@ -231,11 +232,11 @@ def run_study(config: StudyConfig, output: str | os.PathLike, *, workers: int = 
     bar = tqdm(total=len(todo), desc="table1 runs", unit="run", disable=not progress)
     with results.appender() as append:
         for row in _execute(todo, config, workers, backend, ray_address):
+            if stop is not None and stop():  # the run in flight saw the interrupt: not a result, run it again
+                raise KeyboardInterrupt
             append(row)
             bar.set_postfix_str(f"{row['method']} K={row['K']} L={row['L'] or '-'} v={row['variation']}")
             bar.update(1)
-            if stop is not None and stop():
-                raise KeyboardInterrupt
     bar.close()
     rows = results.rows()
     write_table(rows, folder / "table1.md")

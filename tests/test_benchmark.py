@@ -134,8 +134,22 @@ def test_an_interrupted_study_resumes_without_redoing_or_losing_a_row(tmp_path):
         proc.kill()
     first = _rows(out)
     assert 1 <= len(first) < N  # stopped mid-study, the finished rows kept
+    assert not any(r["error"] for r in first)  # the run the signal hit is not written as a result
     assert subprocess.run(argv, timeout=120).returncode == 0
     rows = _rows(out)
     keys = [(r["method"], r["L"], r["variation"]) for r in rows]
     assert sorted(keys) == sorted(("ibr", "1", str(v)) for v in range(N))  # none lost, none twice
     assert rows[:len(first)] == first  # the finished rows were not redone
+
+
+def test_a_row_finishing_after_a_stop_is_not_written(tmp_path):
+    calls = []
+
+    def stop():  # asked for while the second run is in flight
+        calls.append(1)
+        return len(calls) >= 2
+
+    cfg = StudyConfig(K_values=(2,), variations=3, L_values=(1,), baseline=False, T=3, T_l=3, T_g=3)
+    with pytest.raises(KeyboardInterrupt):
+        run_study(cfg, tmp_path, progress=False, stop=stop)
+    assert [r["variation"] for r in _rows(tmp_path)] == ["0"]
