@@ -79,11 +79,13 @@ def run(args: argparse.Namespace) -> int:
         stopped.append(signum)
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, interrupt)  # `kill` stops the workers and keeps the CSV
+    # `kill` or Ctrl-C stops the workers and keeps the CSV, without the run it interrupted
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGTERM, signal.SIGINT)}
     try:
         return _run(args, stop=lambda: bool(stopped))
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _run(args: argparse.Namespace, stop: Any = None) -> int:
