@@ -27,7 +27,10 @@ Written (refusing to overwrite without ``--overwrite``; nothing is written on ba
   observation type, hyperparameters, spaces, control bounds, the observation normalisation
   statistics (:mod:`agents.learned` applies them), the per-rollout history of the training
   episodes that ended in it (their number, the mean return over learners and episodes, the crash
-  rate = episodes ended before the game length), wall times, goop version and command line.
+  rate = episodes ended before the game length), wall times, goop version and command line,
+  and ``final_evaluation``: the saved model on ``--final-episodes`` held-out variations (seeds
+  ``HELD_OUT_SEED ..``, the same as ``goop evaluate --perturb``'s), its collision rate, the
+  ambulance's goal rate and each learner's mean violation per level.
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ from goop.scenarios import resolve_scenario
 from goop.training import _version
 from goop_env.files import atomic_output, atomic_write_text, check_suffix
 
-__all__ = ["SharedTrainConfig", "FLAGS", "train_shared", "command_line"]
+__all__ = ["SharedTrainConfig", "FLAGS", "train_shared", "command_line", "final_evaluation"]
 
 
 @dataclass
@@ -67,6 +70,8 @@ class SharedTrainConfig:
     n_steps: int = flag(256, "PPO rollout length per entry", int)
     batch_size: int = flag(256, "PPO minibatch size", int)
     n_epochs: int = flag(10, "PPO epochs per rollout", int)
+    final_episodes: int = flag(50, "held-out variations the saved model plays at the end (seeds "
+                               "goop.evaluation.HELD_OUT_SEED..; 0: none)", int)
     threads: int = flag(1, "torch threads (the machine is shared)", int, replay=False)
     overwrite: bool = flag(False, "replace an existing model (and its .json)", replay=False)
     quiet: bool = flag(False, "no progress lines", replay=False)
@@ -93,9 +98,10 @@ def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
         value = getattr(config, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be a positive integer, got {value!r}")
-    if isinstance(config.pretrain_timesteps, bool) or not isinstance(config.pretrain_timesteps, int) \
-            or config.pretrain_timesteps < 0:
-        raise ValueError(f"--pretrain-timesteps must be an integer >= 0, got {config.pretrain_timesteps!r}")
+    for name in ("pretrain_timesteps", "final_episodes"):
+        value = getattr(config, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ValueError(f"--{name.replace('_', '-')} must be an integer >= 0, got {value!r}")
     if (config.pretrain_timesteps > 0) != bool(config.pretrain_others):
         raise ValueError("--pretrain-timesteps and --pretrain-others go together, got "
                          f"{config.pretrain_timesteps!r} and {config.pretrain_others!r}")
@@ -216,7 +222,44 @@ def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
             _save(Path(config.checkpoint_folder) / "pretrain.zip", model, venv, raw, record(walls))
     data = _save(model_path, model, venv, raw, record(walls))
     venv.close()
+    if config.final_episodes:
+        data["final_evaluation"] = final_evaluation(model_path, scenario, learners, config.others,
+                                                    config.final_episodes)
+        atomic_write_text(config_path(model_path), json.dumps(data, indent=2) + "\n")
+        if not config.quiet:
+            e = data["final_evaluation"]
+            print(f"final (held-out, {e['episodes']} episodes, seeds {e['seeds']}): collision rate "
+                  f"{e['collision_rate']:.2f}, mean violations " + "; ".join(
+                      f"{a} {' / '.join(f'{v:.3g}' for v in e['violations'][a])}" for a in learners), flush=True)
     return model_path, data
+
+
+def final_evaluation(model_path: Path, scenario: Any, learners: list[str], others: str, episodes: int
+                     ) -> dict[str, Any]:
+    """The saved model driving every learner (``sb3:PATH``) with the other agents on ``others``,
+    through :func:`goop.evaluation.evaluate` on ``episodes`` held-out variations (seeds
+    ``HELD_OUT_SEED ..``): collision rate, the ambulance's goal rate (if any) and each learner's mean
+    violation per preference level, highest first."""
+    import tempfile
+
+    from agents.base import parse_assignments
+    from goop.evaluation import HELD_OUT_SEED, Team, evaluate, summarize
+
+    rest = [a for a in scenario.agents if a not in learners]
+    assignments = {a: f"sb3:{model_path}" for a in learners}
+    assignments.update(parse_assignments(others if "=" in others else f"all={others}", rest))
+    team = Team("learned", {a: assignments[a] for a in scenario.agents})
+    with tempfile.TemporaryDirectory(prefix="goop-train-shared-") as folder:
+        rows = evaluate(scenario, [team], episodes=episodes, seed=HELD_OUT_SEED, perturb=True, folder=Path(folder),
+                        progress=False)
+    _, (entry,) = summarize(rows, [team], scenario)
+    levels = {p.name: list(p.preference.names) for p in scenario.players}
+    out = {"episodes": episodes, "seeds": f"{HELD_OUT_SEED}..{HELD_OUT_SEED + episodes - 1}", "perturb": True,
+           "policies": team.spec, "collision_rate": entry["collision_rate"],
+           "violations": {a: [entry[f"{a}_L{k}_{n}"] for k, n in enumerate(levels[a], 1)] for a in learners}}
+    if "ambulance_goal_rate" in entry:
+        out["ambulance_goal_rate"] = entry["ambulance_goal_rate"]
+    return out
 
 
 def _save(path: Path, model: Any, venv: Any, raw: Any, data: dict[str, Any]) -> dict[str, Any]:

@@ -70,7 +70,7 @@ def tiny_cars(tmp_path_factory):
     code = main(["train-shared", "--pretrain-others", "ambulance=scripted:lane", "--pretrain-timesteps", "256",
                  "--others", "ambulance=lexibr", "--timesteps", "256", "--n-envs", "2", "--n-steps", "64",
                  "--batch-size", "64", "--n-epochs", "1", "--output", str(folder / "cars.zip"),
-                 "--checkpoint-folder", str(folder / "ck"), "--quiet"])
+                 "--checkpoint-folder", str(folder / "ck"), "--final-episodes", "2", "--quiet"])
     assert code == 0
     return folder / "cars.zip"
 
@@ -85,7 +85,14 @@ def test_train_shared_writes_model_and_config(tiny_cars):
     assert len(config["obs_normalization"]["mean"]) == config["observation_space"]["shape"][0]
     assert config["command"].startswith("goop train-shared --scenario highway --agents car_0,car_1")
     pretrain = json.loads((tiny_cars.parent / "ck" / "pretrain.json").read_text())
-    assert pretrain["trained_timesteps"] == 256
+    assert pretrain["trained_timesteps"] == 256 and "final_evaluation" not in pretrain
+    final = config["final_evaluation"]  # the saved model on held-out variations, through goop evaluate
+    assert final["episodes"] == 2 and final["seeds"] == "10000..10001" and final["perturb"] is True
+    assert final["policies"] == f"ambulance=lexibr,car_0=sb3:{tiny_cars},car_1=sb3:{tiny_cars}"
+    assert 0.0 <= final["collision_rate"] <= 1.0 and 0.0 <= final["ambulance_goal_rate"] <= 1.0
+    assert {a: len(v) for a, v in final["violations"].items()} == {"car_0": 3, "car_1": 3}
+    assert all(v >= 0.0 for vs in final["violations"].values() for v in vs)
+    assert "--final-episodes 2" in config["command"]
 
 
 def test_train_shared_refuses_to_overwrite(tiny_cars, capsys):
@@ -103,6 +110,7 @@ def test_train_shared_refuses_to_overwrite(tiny_cars, capsys):
     ({"observation": "radar"}, "radar"),
     ({"seed": 10000}, "10000"),
     ({"timesteps": 0}, "got 0"),
+    ({"final_episodes": -1}, "--final-episodes"),
     ({"pretrain_timesteps": 64}, "--pretrain-others"),
     ({"output": "cars.pt"}, "cars.pt"),
 ])
