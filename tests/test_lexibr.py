@@ -145,6 +145,23 @@ def test_planner_predictions_are_shifted_plans():
         assert np.array_equal(pred["car_1"], expected_other)
 
 
+def test_first_prediction_solo_is_the_best_response_on_an_empty_road():
+    """With ``first_prediction="solo"`` a controlled player's first-stage prediction is its
+    lexicographic best response without the others (the ambulance speeds up towards its goal);
+    the default predicts the null action (constant velocity)."""
+    sc = get_scenario("highway")
+    x0 = sc.initial_states()
+    observed = np.zeros((3, 2))
+    solo = LexIBRPlanner(sc, sc.agents, PlannerConfig(T=10, first_prediction="solo"))
+    pred = solo._predictions(0, observed, x0)
+    assert np.array_equal(pred["ambulance"], solo.ibr.solo("ambulance", x0[0], np.zeros((10, 2))))
+    assert pred["ambulance"][:, 0].mean() > 1.0  # full throttle towards the goal
+    null = LexIBRPlanner(sc, sc.agents, PlannerConfig(T=10))
+    assert np.array_equal(null._predictions(0, observed, x0)["ambulance"], np.zeros((10, 2)))
+    with pytest.raises(ValueError, match="first_prediction"):
+        PlannerConfig(first_prediction="siren")
+
+
 def _two_player_scenario():
     sc = get_scenario("overtake-k2")
     return replace(sc, players=sc.players[:2])

@@ -38,6 +38,9 @@ from agents.receding import PADDINGS, shift_and_pad
 
 __all__ = ["IBRResult", "LexIBR", "shift_and_pad", "PADDINGS"]
 
+_FAR = 1.0e3  # [m] beside the road: where the others are put for a solo plan
+
+
 @dataclass
 class IBRResult:
     """One decision stage of IBR over time. Per player (every player of the scenario): ``X``
@@ -124,6 +127,17 @@ class LexIBR:
     def reset(self) -> None:
         for r in self.responders.values():
             r.reset()
+
+    def solo(self, agent: str, x0: np.ndarray, U_guess: np.ndarray) -> np.ndarray:
+        """The controls ``(T, m)`` of ``agent``'s lexicographic best response from its state ``x0``
+        on a road without the others (they are placed far beside the road), from ``U_guess``:
+        its intention. ``U_guess`` when no feasible response is found."""
+        r = self.responders[agent]
+        far = np.zeros((len(self.agents) - 1, self.T, 2))
+        far[..., 0] = float(x0[0])
+        far[..., 1] = float(x0[1]) + _FAR
+        br = r.respond(x0, far, U_guess)
+        return br.U if br.feasible else np.asarray(U_guess, float)
 
     def others_positions(self, X: Mapping[str, np.ndarray], agent: str) -> np.ndarray:
         """The positions of every player but ``agent`` at steps ``1 .. T``, ``(N - 1, T, 2)`` [m]."""

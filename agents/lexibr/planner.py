@@ -33,7 +33,12 @@ from goop_env.scenarios import Scenario
 from agents.lexibr.ibr import LexIBR
 from agents.receding import PADDINGS, SOLVERS, RecedingConfig, RecedingHorizonPlanner, StagePlan
 
-__all__ = ["PlannerConfig", "LexIBRPlanner", "make_lexibr"]
+__all__ = ["PlannerConfig", "LexIBRPlanner", "make_lexibr", "FIRST_PREDICTIONS"]
+
+# how a planned player is predicted at the first stage, before it has a plan: the padding's
+# actions from the measured state ("null": constant velocity), or its "solo" plan, its
+# lexicographic best response on a road without the others (its intention, as a siren announces it)
+FIRST_PREDICTIONS = ("null", "solo")
 
 
 @dataclass(frozen=True)
@@ -52,7 +57,9 @@ class PlannerConfig(RecedingConfig):
     ``collision_margin`` [m] kept beyond the scenario's collision radius; ``backup_solver`` a
     second solver tried at a level where ``solver`` fails (e.g. ipopt behind fatrop); ``restore``
     solve a player's least-collision problem when level 1 finds no feasible point (see
-    :class:`~agents.lexibr.best_response.LexicographicBestResponse`)."""
+    :class:`~agents.lexibr.best_response.LexicographicBestResponse`); ``first_prediction`` how a
+    controlled player is predicted at the first stage, before it has a plan (see
+    :data:`FIRST_PREDICTIONS`)."""
 
     L: int = 1
     epsilon: float = 1e-3
@@ -67,6 +74,7 @@ class PlannerConfig(RecedingConfig):
     warm_duals: bool = False
     backup_solver: str | None = None
     restore: bool = True
+    first_prediction: str = "null"
 
     def _check(self) -> None:
         self._positive_int("L")
@@ -75,6 +83,7 @@ class PlannerConfig(RecedingConfig):
         self._one_of("padding", PADDINGS)
         self._one_of("solver", SOLVERS)
         self._one_of("backup_solver", (*SOLVERS, None))
+        self._one_of("first_prediction", FIRST_PREDICTIONS)
         if self.order is not None:
             object.__setattr__(self, "order", tuple(self.order))
 
@@ -123,7 +132,7 @@ class LexIBRPlanner(RecedingHorizonPlanner):
 
     def _solve_stage(self, x0: np.ndarray, t: int, observed: np.ndarray) -> StagePlan:
         cfg = self.config
-        U_pred = self._predictions(t, observed)
+        U_pred = self._predictions(t, observed, x0)
         result = self.ibr.solve(x0, U_pred, cfg.L, cfg.epsilon, cfg.extra_iteration)
         failed, notes = [], []
         for a in self.controlled:
@@ -142,9 +151,10 @@ class LexIBRPlanner(RecedingHorizonPlanner):
                        l1_next=result.l1_next, level_times=result.level_times, status=result.status,
                        values=result.values, skipped=result.skipped))
 
-    def _predictions(self, t: int, observed: np.ndarray) -> dict[str, np.ndarray]:
+    def _predictions(self, t: int, observed: np.ndarray, x0: np.ndarray | None = None) -> dict[str, np.ndarray]:
         """Every player's predicted controls ``(T, m)`` for the stage at step ``t``: a
-        controlled agent's previous plan shifted and padded; any other agent's observed last
+        controlled agent's previous plan shifted and padded (at the first stage, with
+        ``first_prediction="solo"`` and the joint state ``x0``, its solo plan); any other agent's observed last
         action (``padding="repeat"``) or the null action over the horizon."""
         out = {}
         for i, a in enumerate(self.agents):
@@ -153,6 +163,8 @@ class LexIBRPlanner(RecedingHorizonPlanner):
                 out[a] = shifted
             else:  # not controlled (or first stage)
                 out[a] = np.tile(observed[i] if self.padding == "repeat" else self._null, (self.T, 1))
+                if self.config.first_prediction == "solo" and a in self.controlled and x0 is not None:
+                    out[a] = self.ibr.solo(a, x0[i], out[a])
         return out
 
 
