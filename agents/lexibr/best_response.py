@@ -4,7 +4,9 @@ Levels are solved in order (level 1 = the highest priority). Level ``k``'s optim
 recorded and every later level keeps it within a tolerance, ``l_k(z) <= y_k* + atol + rtol *
 y_k*`` (inequalities: a better value of an earlier level found later is kept, not rejected).
 Each level starts from the previous level's solution (and from the caller's guess at level 1,
-in IBR the previous iteration or the shifted previous stage).
+in IBR the previous iteration or the shifted previous stage), or from a second given start (in
+IBR the player's prediction for the stage) when that one keeps the earlier levels' bounds and has
+the lower value at this level (:meth:`LexicographicBestResponse.respond`).
 
 Shortcut: when the guess already satisfies every constraint and has zero violation at level
 ``k`` (``<= zero_tol``), ``k``'s optimum is 0 and the solve is skipped (reported as skipped).
@@ -237,17 +239,32 @@ class LexicographicBestResponse:
                                   self.pieces.radius, self.pieces.width)
 
     def respond(self, x0: np.ndarray, others: np.ndarray, U_guess: np.ndarray,
-                X_guess: np.ndarray | None = None) -> BestResponse:
+                X_guess: np.ndarray | None = None, start: tuple[np.ndarray, np.ndarray] | None = None
+                ) -> BestResponse:
         """Best response from the measured state ``x0`` ``(n,)`` to the others' positions
         ``others`` ``(n_others, T, 2)`` [m] at steps ``1 .. T``, starting from the controls
         ``U_guess`` ``(T, m)`` (rolled out from ``x0``). ``X_guess``: their roll-out from ``x0``
-        (``model.roll_out(x0, U_guess, clip bounds)``), if the caller has it: not recomputed."""
+        (``model.roll_out(x0, U_guess, clip bounds)``), if the caller has it: not recomputed.
+
+        ``start``: a second starting trajectory ``(X, U)`` (rolled out from ``x0``) for the levels
+        after the first, default the guess itself; in IBR the player's prediction for the stage,
+        the previous stage's plan shifted. Level ``k > 1`` starts from it instead of level
+        ``k - 1``'s result when it is feasible, keeps the earlier levels' bounds and has the lower
+        level-``k`` value (:meth:`_better_start`): the same problem from a closer point (on
+        ``overtake`` at T_l = 1, 8.9 -> 8.4 fatrop iterations per solve). It is a fixed
+        trajectory for the whole stage, so an IBR iteration at its fixed point repeats itself."""
         others = np.asarray(others, float)
         current = self._plan(x0, U_guess, others, X_guess)
+        if start is None or start[1] is U_guess:
+            first = current
+        else:
+            first = self._plan(x0, start[1], others, start[0])
         outcomes: list[LevelOutcome] = []
         restorable = self.safety is not None  # feasibility is restored once at most
         for k in range(self.K):
             optima = [o.optimum for o in outcomes]
+            if k and first is not current and self._better_start(k, first, current, optima):
+                current = first
             outcome, solved = self._solve_level(k, x0, others, current, optima)
             if outcome.status is LevelStatus.FAILED and restorable:  # from the guess, not the failed point
                 outcome, solved = self._restore_and_resolve(k, x0, others, current, optima, outcome)
@@ -260,6 +277,14 @@ class LexicographicBestResponse:
         least_violation = any(o.status is LevelStatus.NOT_RESTORED for o in outcomes)
         return BestResponse(current.X, current.U, [float(v) for v in current.values], current.feasible, outcomes,
                             least_violation)
+
+    def _better_start(self, k: int, candidate: _Plan, current: _Plan, optima: list[float]) -> bool:
+        """Whether level ``k`` starts better from ``candidate`` than from ``current`` (the
+        previous level's result): ``candidate`` is feasible, keeps every earlier level's bound
+        ``y_j* + atol + rtol y_j*`` and has a lower level-``k`` value."""
+        if not candidate.feasible or candidate.values[k] >= current.values[k]:
+            return False
+        return all(candidate.values[j] <= y + self.atol + self.rtol * y for j, y in enumerate(optima))
 
     def _solve_level(self, k: int, x0: np.ndarray, others: np.ndarray, guess: _Plan, optima: list[float]
                     ) -> tuple[LevelOutcome, _Plan]:

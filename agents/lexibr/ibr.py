@@ -145,6 +145,7 @@ class LexIBR:
         for i, a in enumerate(self.agents):
             X[a], U[a] = self.model.roll_out(x0[i], U_pred[a], self._clip_bounds[a])
         predicted = dict(X)
+        start = {a: (X[a], U[a]) for a in self.planned}  # each level's second start (see respond)
         index = {a: i for i, a in enumerate(self.agents)}
         level_times = {a: [0.0] * r.K for a, r in self.responders.items()}
         skipped = {a: [0] * r.K for a, r in self.responders.items()}
@@ -152,7 +153,7 @@ class LexIBR:
         change, converged, iterations = np.inf, False, 0
         for _ in range(max(0, int(L))):
             X_prev, U_prev = dict(X), dict(U)
-            responses = self._iterate(x0, index, X, U)
+            responses = self._iterate(x0, index, X, U, start)
             for a, br in responses.items():
                 last[a] = br
                 level_times[a] = [s + t for s, t in zip(level_times[a], br.times)]
@@ -166,7 +167,7 @@ class LexIBR:
         l1_next = None
         if extra_iteration and self.planned:
             X_next, U_next = dict(X), dict(U)
-            self._iterate(x0, index, X_next, U_next)
+            self._iterate(x0, index, X_next, U_next, start)
             l1_next = _distance(np.concatenate([X[a].ravel() for a in self.planned]),
                                 np.concatenate([U[a].ravel() for a in self.planned]),
                                 np.concatenate([X_next[a].ravel() for a in self.planned]),
@@ -177,16 +178,20 @@ class LexIBR:
             {a: br.feasible for a, br in last.items()}, skipped, {a: br.least_violation for a, br in last.items()},
             predicted)
 
-    def _iterate(self, x0: np.ndarray, index: dict[str, int], X: dict, U: dict) -> dict[str, BestResponse]:
+    def _iterate(self, x0: np.ndarray, index: dict[str, int], X: dict, U: dict,
+                 start: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None) -> dict[str, BestResponse]:
         """One IBR iteration, updating ``X``/``U`` in place for the planned players whose
         response is feasible or, failing that, the least-colliding trajectory of its safety
         problem (so that the players after it see it); otherwise a player keeps its trajectory.
         Every ``X[a]`` is the roll-out of ``U[a]`` from ``x0`` (the prediction's, or a response's,
-        which are re-rolled), passed on so that a response does not roll it out again."""
+        which are re-rolled), passed on so that a response does not roll it out again. ``start``:
+        every planned player's predicted ``(X, U)`` for the stage, the later levels' second start
+        (see :meth:`~agents.lexibr.best_response.LexicographicBestResponse.respond`)."""
+        start = start or {}
         responses: dict[str, BestResponse] = {}
         if self.parallel:
             snapshot = dict(X)
-            jobs = {a: (x0[index[a]], self.others_positions(snapshot, a), U[a], X[a]) for a in self.order}
+            jobs = {a: (x0[index[a]], self.others_positions(snapshot, a), U[a], X[a], start.get(a)) for a in self.order}
             if self._pool is not None:
                 futures = {a: self._pool.submit(self.responders[a].respond, *args) for a, args in jobs.items()}
                 responses = {a: f.result() for a, f in futures.items()}
@@ -197,7 +202,7 @@ class LexIBR:
                     X[a], U[a] = br.X, br.U
             return responses
         for a in self.order:
-            br = self.responders[a].respond(x0[index[a]], self.others_positions(X, a), U[a], X[a])
+            br = self.responders[a].respond(x0[index[a]], self.others_positions(X, a), U[a], X[a], start.get(a))
             responses[a] = br
             if br.feasible or br.least_violation:
                 X[a], U[a] = br.X, br.U
