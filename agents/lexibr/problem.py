@@ -148,14 +148,16 @@ def player_pieces(
     if others is None:
         others = ca.SX.sym(f"{name}others", 2 * n_others, T)
     # one stage written once with the scenario's model and objectives, as CasADi Functions, then
-    # applied to every stage's symbols (one call per stage instead of one per operation: fast builds)
-    xs, us, qs = ca.SX.sym("x", n), ca.SX.sym("u", m), ca.SX.sym("q", 2 * n_others)
-    xn_s = model.step(xs, us)
-    step_fn = ca.Function("step", [xs, us], [xn_s])
-    p_s = model.position(xn_s)
+    # applied to every stage's symbols (one call per stage instead of one per operation: fast builds).
+    # The collision and level residuals are functions of the next state: the stage's step
+    # f(x_t, u_t) is written once and shared by them and the defect (calling them on (x_t, u_t)
+    # would inline a copy of the step into each; 10-20 % more instructions in the solver's functions)
+    xs, us, qs, xns = ca.SX.sym("x", n), ca.SX.sym("u", m), ca.SX.sym("q", 2 * n_others), ca.SX.sym("xn", n)
+    step_fn = ca.Function("step", [xs, us], [model.step(xs, us)])
+    p_s = model.position(xns)
     col_s = [collision_residual(p_s, (qs[2 * j], qs[2 * j + 1]), radius, width) for j in range(n_others)]
-    col_fn = ca.Function("collision", [xs, us, qs], [ca.vertcat(*col_s) if col_s else ca.SX(0, 1)])
-    res_fns = [ca.Function(f"res{k}", [xs, us], [ca.vertcat(*objective.residuals(ctx, xn_s, us))])
+    col_fn = ca.Function("collision", [xns, qs], [ca.vertcat(*col_s) if col_s else ca.SX(0, 1)])
+    res_fns = [ca.Function(f"res{k}", [xns, us], [ca.vertcat(*objective.residuals(ctx, xns, us))])
                for k, objective in enumerate(preference.objectives)]
     next_states, defects, collision = [], [], []
     residuals: list[list[Any]] = [[] for _ in preference.objectives]
@@ -163,9 +165,9 @@ def player_pieces(
         xn = step_fn(x[t], u[t])
         next_states.append(xn)
         defects.append(x[t + 1] - xn)
-        collision.append(col_fn(x[t], u[t], others[:, t]) if n_others else ca.SX(0, 1))
+        collision.append(col_fn(xn, others[:, t]) if n_others else ca.SX(0, 1))
         for k, fn in enumerate(res_fns):
-            residuals[k].append(fn(x[t], u[t]))
+            residuals[k].append(fn(xn, u[t]))
     state_low, state_high = ctx.state_bounds()
     return PlayerPieces(model, ctx, preference, T, n_others, float(radius), None if width is None else float(width),
                         x, u, x0, others,
