@@ -45,6 +45,7 @@ __all__ = [
     "call_solver",
     "default_solver_options",
     "jit_options",
+    "warm_solver_options",
     "merge_options",
 ]
 
@@ -91,6 +92,21 @@ def default_solver_options(solver: str) -> dict[str, Any]:
             "convexify_strategy": "regularize",
         }
     raise ValueError(f"unknown solver {solver!r}; expected one of {SOLVERS}")
+
+
+def warm_solver_options(solver: str) -> dict[str, Any] | None:
+    """Options of a second instance of a level problem, for a start that is already close to
+    the level's optimum (None: the solver gets none). fatrop: the inequalities' slacks pushed
+    only 1e-4 into the interior (``bound_push``, 0.1 in :func:`default_solver_options`). A push
+    of 0.1 moves a nearly optimal start away from its active constraints and the barrier walks
+    back in ~6 iterations (from the converged point itself: 6.5 iterations at 0.1, 3.0 at 1e-3);
+    from an ordinary start the large push is the better one (8.4 against 9.5 iterations per
+    solve on ``overtake``). Which starts count as close is the caller's choice (see
+    :meth:`agents.lexibr.best_response.LexicographicBestResponse.respond`). This fatrop takes no
+    dual warm start, so this is its counterpart of IPOPT's ``warm_start_bound_push``."""
+    if solver == "fatrop":
+        return {"fatrop": {"bound_push": 1e-4}}
+    return None
 
 
 def jit_options(opts: Mapping[str, Any]) -> dict[str, Any]:

@@ -193,7 +193,7 @@ class LexicographicBestResponse:
         if warm_duals and solver == "ipopt":  # IPOPT reads the given multipliers only with these
             options = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
                        "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6, **(options or {})}
-        self.levels = [LevelProblem(self.pieces, k, solver, options) for k in range(preference.K)]
+        self.levels = [LevelProblem(self.pieces, k, solver, options, warm=True) for k in range(preference.K)]
         self.backup = [LevelProblem(self.pieces, k, backup_solver) for k in range(preference.K)] \
             if backup_solver is not None and backup_solver != solver else []
         self.safety = SafetyProblem(self.pieces, backup_solver or solver) if restore and n_others else None
@@ -263,9 +263,10 @@ class LexicographicBestResponse:
         restorable = self.safety is not None  # feasibility is restored once at most
         for k in range(self.K):
             optima = [o.optimum for o in outcomes]
-            if k and first is not current and self._better_start(k, first, current, optima):
+            close = bool(k) and first is not current and self._better_start(k, first, current, optima)
+            if close:
                 current = first
-            outcome, solved = self._solve_level(k, x0, others, current, optima)
+            outcome, solved = self._solve_level(k, x0, others, current, optima, close)
             if outcome.status is LevelStatus.FAILED and restorable:  # from the guess, not the failed point
                 outcome, solved = self._restore_and_resolve(k, x0, others, current, optima, outcome)
                 restorable = False
@@ -286,13 +287,15 @@ class LexicographicBestResponse:
             return False
         return all(candidate.values[j] <= y + self.atol + self.rtol * y for j, y in enumerate(optima))
 
-    def _solve_level(self, k: int, x0: np.ndarray, others: np.ndarray, guess: _Plan, optima: list[float]
-                    ) -> tuple[LevelOutcome, _Plan]:
+    def _solve_level(self, k: int, x0: np.ndarray, others: np.ndarray, guess: _Plan, optima: list[float],
+                     close: bool = False) -> tuple[LevelOutcome, _Plan]:
         """Level ``k`` from the trajectory ``guess`` under the earlier levels' optima ``optima``
         ``(k,)``: its outcome and the trajectory after it (the solution, or the guess kept, or
         the solver's last point when no feasible one exists). The first solver is tried, then
         the backup (if any) unless the first converged to a feasible point; the feasible point
-        with the lowest level value is taken."""
+        with the lowest level value is taken. ``close``: the guess is the second start, taken
+        because it beat the previous level's result (see :meth:`respond`): the first solver
+        starts it with the warm options (:func:`agents.nlp.warm_solver_options`)."""
         bounds = [y + self.atol + self.rtol * y for y in optima]
         guess_value = float(guess.values[k])
         if self.skip_satisfied and guess.feasible and guess_value <= self.zero_tol:
@@ -303,7 +306,7 @@ class LexicographicBestResponse:
         best: tuple[LevelResult, LevelProblem, _Plan] | None = None
         for problem in [self.levels[k]] + self.backup[k:k + 1]:
             result = problem.solve(x0, others, bounds, guess.X, guess.U, scales, *duals, residuals=guess.residuals,
-                                   check=False)
+                                   check=False, close=close)
             duals = (None, None)  # the backup starts without the first solver's multipliers
             elapsed, iterations = elapsed + result.time, iterations + result.iterations
             trial = self._plan(x0, result.U, others) if np.all(np.isfinite(result.U)) else None

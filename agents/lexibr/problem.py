@@ -56,7 +56,7 @@ import numpy as np
 from goop_env.dynamics import Model
 from goop_env.preferences import Context, Preference, collision_residual
 
-from agents.nlp import StageNLP
+from agents.nlp import StageNLP, merge_options, warm_solver_options
 from agents.receding import SOLVERS
 
 __all__ = [
@@ -210,7 +210,8 @@ class LevelProblem:
     levels' bounds ``bounds`` ``(k,)`` (``y_j* + tol_j``, unscaled), an initial guess of states
     ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``, and the level scales ``scales`` ``(k + 1,)``."""
 
-    def __init__(self, pieces: PlayerPieces, k: int, solver: str = "ipopt", options: Mapping[str, Any] | None = None):
+    def __init__(self, pieces: PlayerPieces, k: int, solver: str = "ipopt", options: Mapping[str, Any] | None = None,
+                 warm: bool = False):
         if not 0 <= k < pieces.K:
             raise ValueError(f"level k must be in [0, {pieces.K - 1}], got {k!r}")
         if solver not in SOLVERS:
@@ -245,6 +246,11 @@ class LevelProblem:
         nlp.constraint(c[T], -np.inf, np.inf, stage=T, name="bounds")  # upper bounds given at solve time
         self._p = ca.vertcat(pieces.x0, ca.vec(pieces.others), scale)
         self.nlp = nlp.build(f"level{k}", solver, scale[k] * f, self._p, options)
+        # the same NLP for starts close to the optimum (agents.nlp.warm_solver_options), for the
+        # later levels (a level's start can be close only after the first); the caller's options win
+        warm_options = warm_solver_options(solver) if k and warm else None
+        self.warm_nlp = nlp.build(f"level{k}_warm", solver, scale[k] * f, self._p,
+                                  merge_options(warm_options, options)) if warm_options else None
         self.solver, self.nw, self.ng = self.nlp.solver, self.nlp.nw, self.nlp.ng
         self.ix, self.ic = self.nlp.index["x"], self.nlp.index["c"]  # (T+1, n), (T+1, nc)
         self.iu, self.is_ = self.nlp.index["u"], self.nlp.index["s"]  # (T, m), (T, ns)
@@ -307,12 +313,15 @@ class LevelProblem:
         lam_x: np.ndarray | None = None,
         residuals: np.ndarray | None = None,
         check: bool = True,
+        close: bool = False,
     ) -> LevelResult:
         """Solve from the guess ``(X, U)`` (and dual guesses, if given). Never raises on a
         solver failure: the result then has ``success=False`` and a status saying why.
         ``residuals``: the guess's stage residuals (see :meth:`pack`), if known; ``check=False``
         skips the numeric evaluation of the solution (``value`` and ``infeasibility`` are then
-        NaN and ``success`` is the solver's word; the caller checks the solution itself)."""
+        NaN and ``success`` is the solver's word; the caller checks the solution itself).
+        ``close``: the guess is believed close to the optimum: solved by the instance built with
+        :func:`agents.nlp.warm_solver_options` (``warm=True``), if there is one."""
         scales = np.ones(self.k + 1) if scales is None else np.asarray(scales, float)
         p = self.params(x0, others, scales)
         w0 = self.pack(X, U, p, residuals)
@@ -321,7 +330,8 @@ class LevelProblem:
             raise ValueError(f"level {self.k} needs {self.nc} earlier-level bounds, got {bounds!r}")
         ubg = self.nlp.ubg.copy()
         ubg[self.ub_rows] = scales[: self.nc] * bounds
-        call = self.nlp.call(w0, p, ubg=ubg, lam_g=lam_g, lam_x=lam_x)
+        nlp = self.warm_nlp if close and self.warm_nlp is not None else self.nlp
+        call = nlp.call(w0, p, ubg=ubg, lam_g=lam_g, lam_x=lam_x)
         if call.sol is None:
             return LevelResult(X, U, np.inf, False, call.status, 0, call.time)
         sol, stats = call.sol, call.stats
