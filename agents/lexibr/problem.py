@@ -255,6 +255,10 @@ class LevelProblem:
         self.ix, self.ic = self.nlp.index["x"], self.nlp.index["c"]  # (T+1, n), (T+1, nc)
         self.iu, self.is_ = self.nlp.index["u"], self.nlp.index["s"]  # (T, m), (T, ns)
         self.ub_rows = self.nlp.rows["bounds"][0]  # rows of c_T <= bounds
+        self._block = n + nc + m + ns  # the stage-major layout (see the module docstring), checked:
+        rows = np.arange(T)[:, None] * self._block
+        assert all(np.array_equal(index[:T], rows + offset + np.arange(index.shape[1])) for index, offset in
+                   ((self.ix, 0), (self.ic, n), (self.iu, n + nc), (self.is_, n + nc + m)))
         residuals = ca.horzcat(*[ca.vertcat(*[pieces.residuals[j][t] for j in range(k + 1)]) for t in range(T)])
         self._residual_fn = self.nlp.function("res", residuals)
         self.build_time = time.perf_counter() - t0
@@ -276,20 +280,34 @@ class LevelProblem:
         """A full primal guess from states ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``:
         slacks at their optimum ``max(0, r)`` and running sums accordingly. ``residuals``
         ``(T, >= ns)``: the stage residuals of levels ``0 .. k`` (first columns), if known."""
+        n, nc, m, T = self.n, self.nc, self.m, self.T
         w = np.zeros(self.nw)
-        w[self.ix] = X
-        w[self.iu] = U
-        r = np.asarray(self._residual_fn(w, p)).T if residuals is None else residuals[:, : self.ns]  # (T, ns)
-        s = np.maximum(r, 0.0)
-        w[self.is_] = s
-        if self.nc:
+        stages, last = w[: T * self._block].reshape(T, self._block), w[T * self._block:]  # views of w
+        stages[:, :n], last[:n] = X[:T], X[T]
+        stages[:, n + nc: n + nc + m] = U
+        if residuals is None:
+            r = np.asarray(self._residual_fn(w, p)).T  # (T, ns)
+        else:
+            r = residuals[:, : self.ns]
+        s = stages[:, n + nc + m:]
+        np.maximum(r, 0.0, out=s)
+        if nc:
             scales = p[-(self.k + 1):]
-            per = np.stack([scales[j] * np.sum(s[:, self._slice(j)] ** 2, axis=1) for j in range(self.nc)], axis=1)
-            w[self.ic] = np.vstack([np.zeros((1, self.nc)), np.cumsum(per, axis=0)])
+            sq = s * s
+            c = stages[:, n: n + nc]  # c_0 = 0, c_{t+1} = c_t + w_j |s_{j,t}|^2
+            for j in range(nc):
+                np.cumsum(scales[j] * sq[:, self._slice(j)].sum(axis=1), out=c[:, j])
+            last[n:] = c[-1]
+            c[1:] = c[:-1].copy()
+            c[0] = 0.0
         return w
 
     def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return w[self.ix], w[self.iu]
+        n, nc, m, T = self.n, self.nc, self.m, self.T
+        stages = w[: T * self._block].reshape(T, self._block)
+        X = np.empty((T + 1, n))
+        X[:T], X[T] = stages[:, :n], w[T * self._block: T * self._block + n]
+        return X, stages[:, n + nc: n + nc + m].copy()
 
     def level_value(self, w: np.ndarray, p: np.ndarray, level: int | None = None) -> float:
         """The unscaled violation (squared hinge) of ``level`` (default ``k``) at ``w``."""
