@@ -70,6 +70,10 @@ class _Semantics:
     ``speed_bounds`` and ``speed_index`` (the index of a speed state, or None)."""
 
     speed_index: int | None = None
+    # whether step() evaluated by CasADi (on symbols, then numbers) gives exactly the floats of
+    # step() on numbers: true when it is made of + - * / only (no library functions such as
+    # sin, whose CasADi and numpy versions may differ in the last bit)
+    exact_symbolic_step: bool = False
 
     def _numeric_step(self, x: list[float], u: list[float]) -> list[float]:
         """:meth:`step` on lists of floats (a model may supply a faster one with the same arithmetic)."""
@@ -222,6 +226,7 @@ class DoubleIntegrator(_Semantics):
         ]
 
     _numeric_step = _step_items
+    exact_symbolic_step = True  # + and * only
 
     def position(self, x: Any) -> tuple[Any, Any]:
         return x[0], x[1]

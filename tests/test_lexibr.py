@@ -113,6 +113,29 @@ def test_satisfied_level_is_skipped_and_failure_never_raises():
     assert np.all(np.isfinite(result.U))
 
 
+def test_rolled_plan_is_the_models_roll_out_bit_for_bit():
+    """The double integrator's roll-out and residuals in one CasADi call (the re-roll of every
+    response) give exactly the floats of ``model.roll_out`` and ``evaluate``: controls beyond their
+    bounds, states clipped to the player's bounds (no reversing: vx >= 0 for a car)."""
+    sc = get_scenario("overtake")
+    contexts = sc.contexts(MODEL)
+    rng = np.random.default_rng(0)
+    for agent in ("ambulance", "car_0"):
+        T, ctx = 12, contexts[agent]
+        br = LexicographicBestResponse(MODEL, ctx, sc.player(agent).preference, T, 2, 2.5, solver="fatrop")
+        assert br._rolled is not None
+        others = rng.uniform(0.0, 60.0, (2, T, 2))
+        for _ in range(200):
+            x0 = np.array([rng.uniform(0, 60), rng.uniform(-3, 7), rng.uniform(-4, 15), rng.uniform(-3, 3)])
+            U = rng.normal(0.0, 5.0, (T, 2))
+            X, Uc = MODEL.roll_out(x0, U, ctx.clip_bounds())
+            plan = br._plan(x0, U, others)
+            values, collision, R = br.evaluate(X, Uc, others)
+            assert np.array_equal(plan.X, X) and np.array_equal(plan.U, Uc)
+            assert np.array_equal(plan.residuals, R) and np.array_equal(plan.values, values)
+            assert plan.collision == collision
+
+
 # -- IBR over time -----------------------------------------------------------------------------
 
 

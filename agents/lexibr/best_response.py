@@ -202,6 +202,7 @@ class LexicographicBestResponse:
         self._residual_fn = ca.Function("residuals", [ca.vertcat(*pieces.x[:T]), ca.vertcat(*pieces.u)],
                                         [ca.densify(ca.horzcat(*stages))])
         self._residuals = NumericFunction(self._residual_fn)  # no conversions: ~1 instead of ~40 µs
+        self._rolled = self._rolled_residuals()
         offsets = np.cumsum([0] + [pieces.n_residuals(j) for j in range(preference.K)])
         self._slices = [slice(int(a), int(b)) for a, b in zip(offsets[:-1], offsets[1:])]
         self._duals: list[tuple[np.ndarray, np.ndarray] | None] = [None] * preference.K
@@ -215,13 +216,44 @@ class LexicographicBestResponse:
         """Forget the dual warm starts (a new episode)."""
         self._duals = [None] * self.K
 
+    def _rolled_residuals(self) -> NumericFunction | None:
+        """``(x0, U) -> (X, U clipped, stage residuals)``, the roll-out of ``model.roll_out`` (the
+        controls clipped, each step's bounded components clipped to the player's bounds) and the
+        residuals of :meth:`evaluate` in one CasADi call (~3 instead of ~22 µs), for a model whose
+        step CasADi evaluates to the same floats (``model.exact_symbolic_step``); None otherwise."""
+        model, T = self.model, self.T
+        low, high = (np.asarray(b, float) for b in self._clip_bounds)
+        if not getattr(model, "exact_symbolic_step", False) or np.any(low > high):
+            return None
+        x0, U = ca.SX.sym("x0", model.state_dim), ca.SX.sym("U", model.control_dim, T)
+        u_low, u_high = model.control_low, model.control_high
+        x, xs, us = x0, [x0], []
+        for t in range(T):
+            u = ca.vertcat(*[ca.fmin(ca.fmax(U[j, t], u_low[j]), u_high[j]) for j in range(model.control_dim)])
+            nxt = model.step(x, u)
+            items = []
+            for i in range(model.state_dim):  # clip_state: only the bounded components
+                item = nxt[i]
+                item = ca.fmax(item, low[i]) if low[i] > -np.inf else item
+                items.append(ca.fmin(item, high[i]) if high[i] < np.inf else item)
+            x = ca.vertcat(*items)
+            xs.append(x)
+            us.append(u)
+        R = self._residual_fn(ca.vertcat(*xs[:T]), ca.vertcat(*us))
+        fn = ca.Function("rolled", [x0, U], [ca.horzcat(*xs), ca.horzcat(*us), R])
+        return NumericFunction(fn)
+
     def evaluate(self, X: np.ndarray, U: np.ndarray, others: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
         """Numeric evaluation of a trajectory ``X`` ``(T + 1, n)``, ``U`` ``(T, m)`` against the
         others' positions ``(n_others, T, 2)``: the K level values (squared hinges, exactly the
         environment's), the largest hard-constraint violation (``<= 0`` is feasible: the
         collision residual ``radius^2 - d^2`` [m^2], the state bounds' excess, e.g. beyond the
         drivable area [m], and the terminal condition's) and the stage residuals ``(T, sum_k R_k)``."""
-        R = self._residuals(X[:-1], U)[0].reshape(self.T, -1)  # (T, sum_k R_k): CasADi's column-major (sum R, T)
+        return self._assess(X, others, self._residuals(X[:-1], U)[0].reshape(self.T, -1))
+
+    def _assess(self, X: np.ndarray, others: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+        """:meth:`evaluate` from the stage residuals ``R`` ``(T, sum_k R_k)`` (CasADi's
+        column-major ``(sum R, T)``) of the trajectory."""
         hinge = np.maximum(R, 0.0) ** 2
         values = np.array([hinge[:, sl].sum() for sl in self._slices])
         collision = float(self._collision(X, others).max()) if others.shape[0] else -np.inf
@@ -354,6 +386,11 @@ class LexicographicBestResponse:
     def _plan(self, x0: np.ndarray, U: np.ndarray, others: np.ndarray, X: np.ndarray | None = None) -> _Plan:
         """The trajectory of the controls ``U`` re-rolled from ``x0`` (``X``: that roll-out, if
         known), evaluated (see :meth:`evaluate`)."""
+        if X is None and self._rolled is not None:
+            X, U, R = self._rolled(x0, U)
+            T, n, m = self.T, self.model.state_dim, self.model.control_dim
+            values, collision, residuals = self._assess(X.reshape(T + 1, n), others, R.reshape(T, -1))
+            return _Plan(X.reshape(T + 1, n), U.reshape(T, m), values, collision, residuals)
         if X is None:
             X, U = self.model.roll_out(x0, U, self._clip_bounds)
         else:
