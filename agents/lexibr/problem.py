@@ -247,9 +247,10 @@ class LevelProblem:
         self._p = ca.vertcat(pieces.x0, ca.vec(pieces.others), scale)
         self.nlp = nlp.build(f"level{k}", solver, scale[k] * f, self._p, options)
         # the same NLP for starts close to the optimum (agents.nlp.warm_solver_options), for the
-        # later levels (a level's start can be close only after the first); the caller's options win
+        # later levels (a level's start can be close only after the first); the caller's options win; the same
+        # name, so that with the JIT both instances share one compiled object (agents.jit_cc)
         warm_options = warm_solver_options(solver) if k and warm else None
-        self.warm_nlp = nlp.build(f"level{k}_warm", solver, scale[k] * f, self._p,
+        self.warm_nlp = nlp.build(f"level{k}", solver, scale[k] * f, self._p,
                                   merge_options(warm_options, options)) if warm_options else None
         self.solver, self.nw, self.ng = self.nlp.solver, self.nlp.nw, self.nlp.ng
         self.ix, self.ic = self.nlp.index["x"], self.nlp.index["c"]  # (T+1, n), (T+1, nc)
