@@ -208,7 +208,12 @@ class LevelProblem:
     ``solve(x0, others, bounds, X, U, scales)`` solves it for the measured state ``x0`` ``(n,)``,
     the others' positions ``others`` ``(n_others, T, 2)`` [m] at steps ``1 .. T``, the earlier
     levels' bounds ``bounds`` ``(k,)`` (``y_j* + tol_j``, unscaled), an initial guess of states
-    ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``, and the level scales ``scales`` ``(k + 1,)``."""
+    ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``, and the level scales ``scales`` ``(k + 1,)``.
+
+    ``warm=True`` (a level after the first) builds a second instance of the same NLP with
+    :func:`agents.nlp.warm_solver_options` (fatrop: a small ``bound_push``), ``warm_nlp``, which
+    ``solve(..., close=True)`` uses for a guess close to the optimum; None for solvers without such
+    options."""
 
     def __init__(self, pieces: PlayerPieces, k: int, solver: str = "ipopt", options: Mapping[str, Any] | None = None,
                  warm: bool = False):
