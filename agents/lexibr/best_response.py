@@ -4,7 +4,9 @@ Levels are solved in order (level 1 = the highest priority). Level ``k``'s optim
 recorded and every later level keeps it within a tolerance, ``l_k(z) <= y_k* + atol + rtol *
 y_k*`` (inequalities: a better value of an earlier level found later is kept, not rejected).
 Each level starts from the previous level's solution (and from the caller's guess at level 1,
-in IBR the previous iteration or the shifted previous stage).
+in IBR the previous iteration or the shifted previous stage), or from a second given start (in
+IBR the player's prediction for the stage) when that one keeps the earlier levels' bounds and has
+the lower value at this level (:meth:`LexicographicBestResponse.respond`).
 
 Shortcut: when the guess already satisfies every constraint and has zero violation at level
 ``k`` (``<= zero_tol``), ``k``'s optimum is 0 and the solve is skipped (reported as skipped).
@@ -191,7 +193,7 @@ class LexicographicBestResponse:
         if warm_duals and solver == "ipopt":  # IPOPT reads the given multipliers only with these
             options = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
                        "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6, **(options or {})}
-        self.levels = [LevelProblem(self.pieces, k, solver, options) for k in range(preference.K)]
+        self.levels = [LevelProblem(self.pieces, k, solver, options, warm=True) for k in range(preference.K)]
         self.backup = [LevelProblem(self.pieces, k, backup_solver) for k in range(preference.K)] \
             if backup_solver is not None and backup_solver != solver else []
         self.safety = SafetyProblem(self.pieces, backup_solver or solver) if restore and n_others else None
@@ -200,6 +202,7 @@ class LexicographicBestResponse:
         self._residual_fn = ca.Function("residuals", [ca.vertcat(*pieces.x[:T]), ca.vertcat(*pieces.u)],
                                         [ca.densify(ca.horzcat(*stages))])
         self._residuals = NumericFunction(self._residual_fn)  # no conversions: ~1 instead of ~40 µs
+        self._rolled = self._rolled_residuals()
         offsets = np.cumsum([0] + [pieces.n_residuals(j) for j in range(preference.K)])
         self._slices = [slice(int(a), int(b)) for a, b in zip(offsets[:-1], offsets[1:])]
         self._duals: list[tuple[np.ndarray, np.ndarray] | None] = [None] * preference.K
@@ -213,13 +216,44 @@ class LexicographicBestResponse:
         """Forget the dual warm starts (a new episode)."""
         self._duals = [None] * self.K
 
+    def _rolled_residuals(self) -> NumericFunction | None:
+        """``(x0, U) -> (X, U clipped, stage residuals)``, the roll-out of ``model.roll_out`` (the
+        controls clipped, each step's bounded components clipped to the player's bounds) and the
+        residuals of :meth:`evaluate` in one CasADi call (~3 instead of ~22 µs), for a model whose
+        step CasADi evaluates to the same floats (``model.exact_symbolic_step``); None otherwise."""
+        model, T = self.model, self.T
+        low, high = (np.asarray(b, float) for b in self._clip_bounds)
+        if not getattr(model, "exact_symbolic_step", False) or np.any(low > high):
+            return None
+        x0, U = ca.SX.sym("x0", model.state_dim), ca.SX.sym("U", model.control_dim, T)
+        u_low, u_high = model.control_low, model.control_high
+        x, xs, us = x0, [x0], []
+        for t in range(T):
+            u = ca.vertcat(*[ca.fmin(ca.fmax(U[j, t], u_low[j]), u_high[j]) for j in range(model.control_dim)])
+            nxt = model.step(x, u)
+            items = []
+            for i in range(model.state_dim):  # clip_state: only the bounded components
+                item = nxt[i]
+                item = ca.fmax(item, low[i]) if low[i] > -np.inf else item
+                items.append(ca.fmin(item, high[i]) if high[i] < np.inf else item)
+            x = ca.vertcat(*items)
+            xs.append(x)
+            us.append(u)
+        R = self._residual_fn(ca.vertcat(*xs[:T]), ca.vertcat(*us))
+        fn = ca.Function("rolled", [x0, U], [ca.horzcat(*xs), ca.horzcat(*us), R])
+        return NumericFunction(fn)
+
     def evaluate(self, X: np.ndarray, U: np.ndarray, others: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
         """Numeric evaluation of a trajectory ``X`` ``(T + 1, n)``, ``U`` ``(T, m)`` against the
         others' positions ``(n_others, T, 2)``: the K level values (squared hinges, exactly the
         environment's), the largest hard-constraint violation (``<= 0`` is feasible: the
         collision residual ``radius^2 - d^2`` [m^2], the state bounds' excess, e.g. beyond the
         drivable area [m], and the terminal condition's) and the stage residuals ``(T, sum_k R_k)``."""
-        R = self._residuals(X[:-1], U)[0].reshape(self.T, -1)  # (T, sum_k R_k): CasADi's column-major (sum R, T)
+        return self._assess(X, others, self._residuals(X[:-1], U)[0].reshape(self.T, -1))
+
+    def _assess(self, X: np.ndarray, others: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
+        """:meth:`evaluate` from the stage residuals ``R`` ``(T, sum_k R_k)`` (CasADi's
+        column-major ``(sum R, T)``) of the trajectory."""
         hinge = np.maximum(R, 0.0) ** 2
         values = np.array([hinge[:, sl].sum() for sl in self._slices])
         collision = float(self._collision(X, others).max()) if others.shape[0] else -np.inf
@@ -237,18 +271,34 @@ class LexicographicBestResponse:
                                   self.pieces.radius, self.pieces.width)
 
     def respond(self, x0: np.ndarray, others: np.ndarray, U_guess: np.ndarray,
-                X_guess: np.ndarray | None = None) -> BestResponse:
+                X_guess: np.ndarray | None = None, start: tuple[np.ndarray, np.ndarray] | None = None
+                ) -> BestResponse:
         """Best response from the measured state ``x0`` ``(n,)`` to the others' positions
         ``others`` ``(n_others, T, 2)`` [m] at steps ``1 .. T``, starting from the controls
         ``U_guess`` ``(T, m)`` (rolled out from ``x0``). ``X_guess``: their roll-out from ``x0``
-        (``model.roll_out(x0, U_guess, clip bounds)``), if the caller has it: not recomputed."""
+        (``model.roll_out(x0, U_guess, clip bounds)``), if the caller has it: not recomputed.
+
+        ``start``: a second starting trajectory ``(X, U)`` (rolled out from ``x0``) for the levels
+        after the first, default the guess itself; in IBR the player's prediction for the stage,
+        the previous stage's plan shifted. Level ``k > 1`` starts from it instead of level
+        ``k - 1``'s result when it is feasible, keeps the earlier levels' bounds and has the lower
+        level-``k`` value (:meth:`_better_start`): the same problem from a closer point (on
+        ``overtake`` at T_l = 1, 8.9 -> 8.4 fatrop iterations per solve). It is a fixed
+        trajectory for the whole stage, so an IBR iteration at its fixed point repeats itself."""
         others = np.asarray(others, float)
         current = self._plan(x0, U_guess, others, X_guess)
+        if start is None or start[1] is U_guess:
+            first = current
+        else:
+            first = self._plan(x0, start[1], others, start[0])
         outcomes: list[LevelOutcome] = []
         restorable = self.safety is not None  # feasibility is restored once at most
         for k in range(self.K):
             optima = [o.optimum for o in outcomes]
-            outcome, solved = self._solve_level(k, x0, others, current, optima)
+            close = bool(k) and first is not current and self._better_start(k, first, current, optima)
+            if close:
+                current = first
+            outcome, solved = self._solve_level(k, x0, others, current, optima, close)
             if outcome.status is LevelStatus.FAILED and restorable:  # from the guess, not the failed point
                 outcome, solved = self._restore_and_resolve(k, x0, others, current, optima, outcome)
                 restorable = False
@@ -261,13 +311,23 @@ class LexicographicBestResponse:
         return BestResponse(current.X, current.U, [float(v) for v in current.values], current.feasible, outcomes,
                             least_violation)
 
-    def _solve_level(self, k: int, x0: np.ndarray, others: np.ndarray, guess: _Plan, optima: list[float]
-                    ) -> tuple[LevelOutcome, _Plan]:
+    def _better_start(self, k: int, candidate: _Plan, current: _Plan, optima: list[float]) -> bool:
+        """Whether level ``k`` starts better from ``candidate`` than from ``current`` (the
+        previous level's result): ``candidate`` is feasible, keeps every earlier level's bound
+        ``y_j* + atol + rtol y_j*`` and has a lower level-``k`` value."""
+        if not candidate.feasible or candidate.values[k] >= current.values[k]:
+            return False
+        return all(candidate.values[j] <= y + self.atol + self.rtol * y for j, y in enumerate(optima))
+
+    def _solve_level(self, k: int, x0: np.ndarray, others: np.ndarray, guess: _Plan, optima: list[float],
+                     close: bool = False) -> tuple[LevelOutcome, _Plan]:
         """Level ``k`` from the trajectory ``guess`` under the earlier levels' optima ``optima``
         ``(k,)``: its outcome and the trajectory after it (the solution, or the guess kept, or
         the solver's last point when no feasible one exists). The first solver is tried, then
         the backup (if any) unless the first converged to a feasible point; the feasible point
-        with the lowest level value is taken."""
+        with the lowest level value is taken. ``close``: the guess is the second start, taken
+        because it beat the previous level's result (see :meth:`respond`): the first solver
+        starts it with the warm options (:func:`agents.nlp.warm_solver_options`)."""
         bounds = [y + self.atol + self.rtol * y for y in optima]
         guess_value = float(guess.values[k])
         if self.skip_satisfied and guess.feasible and guess_value <= self.zero_tol:
@@ -278,7 +338,7 @@ class LexicographicBestResponse:
         best: tuple[LevelResult, LevelProblem, _Plan] | None = None
         for problem in [self.levels[k]] + self.backup[k:k + 1]:
             result = problem.solve(x0, others, bounds, guess.X, guess.U, scales, *duals, residuals=guess.residuals,
-                                   check=False)
+                                   check=False, close=close)
             duals = (None, None)  # the backup starts without the first solver's multipliers
             elapsed, iterations = elapsed + result.time, iterations + result.iterations
             trial = self._plan(x0, result.U, others) if np.all(np.isfinite(result.U)) else None
@@ -326,6 +386,11 @@ class LexicographicBestResponse:
     def _plan(self, x0: np.ndarray, U: np.ndarray, others: np.ndarray, X: np.ndarray | None = None) -> _Plan:
         """The trajectory of the controls ``U`` re-rolled from ``x0`` (``X``: that roll-out, if
         known), evaluated (see :meth:`evaluate`)."""
+        if X is None and self._rolled is not None:
+            X, U, R = self._rolled(x0, U)
+            T, n, m = self.T, self.model.state_dim, self.model.control_dim
+            values, collision, residuals = self._assess(X.reshape(T + 1, n), others, R.reshape(T, -1))
+            return _Plan(X.reshape(T + 1, n), U.reshape(T, m), values, collision, residuals)
         if X is None:
             X, U = self.model.roll_out(x0, U, self._clip_bounds)
         else:

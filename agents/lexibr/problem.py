@@ -56,7 +56,7 @@ import numpy as np
 from goop_env.dynamics import Model
 from goop_env.preferences import Context, Preference, collision_residual
 
-from agents.nlp import StageNLP
+from agents.nlp import StageNLP, merge_options, warm_solver_options
 from agents.receding import SOLVERS
 
 __all__ = [
@@ -148,14 +148,16 @@ def player_pieces(
     if others is None:
         others = ca.SX.sym(f"{name}others", 2 * n_others, T)
     # one stage written once with the scenario's model and objectives, as CasADi Functions, then
-    # applied to every stage's symbols (one call per stage instead of one per operation: fast builds)
-    xs, us, qs = ca.SX.sym("x", n), ca.SX.sym("u", m), ca.SX.sym("q", 2 * n_others)
-    xn_s = model.step(xs, us)
-    step_fn = ca.Function("step", [xs, us], [xn_s])
-    p_s = model.position(xn_s)
+    # applied to every stage's symbols (one call per stage instead of one per operation: fast builds).
+    # The collision and level residuals are functions of the next state: the stage's step
+    # f(x_t, u_t) is written once and shared by them and the defect (calling them on (x_t, u_t)
+    # would inline a copy of the step into each; 10-20 % more instructions in the solver's functions)
+    xs, us, qs, xns = ca.SX.sym("x", n), ca.SX.sym("u", m), ca.SX.sym("q", 2 * n_others), ca.SX.sym("xn", n)
+    step_fn = ca.Function("step", [xs, us], [model.step(xs, us)])
+    p_s = model.position(xns)
     col_s = [collision_residual(p_s, (qs[2 * j], qs[2 * j + 1]), radius, width) for j in range(n_others)]
-    col_fn = ca.Function("collision", [xs, us, qs], [ca.vertcat(*col_s) if col_s else ca.SX(0, 1)])
-    res_fns = [ca.Function(f"res{k}", [xs, us], [ca.vertcat(*objective.residuals(ctx, xn_s, us))])
+    col_fn = ca.Function("collision", [xns, qs], [ca.vertcat(*col_s) if col_s else ca.SX(0, 1)])
+    res_fns = [ca.Function(f"res{k}", [xns, us], [ca.vertcat(*objective.residuals(ctx, xns, us))])
                for k, objective in enumerate(preference.objectives)]
     next_states, defects, collision = [], [], []
     residuals: list[list[Any]] = [[] for _ in preference.objectives]
@@ -163,9 +165,9 @@ def player_pieces(
         xn = step_fn(x[t], u[t])
         next_states.append(xn)
         defects.append(x[t + 1] - xn)
-        collision.append(col_fn(x[t], u[t], others[:, t]) if n_others else ca.SX(0, 1))
+        collision.append(col_fn(xn, others[:, t]) if n_others else ca.SX(0, 1))
         for k, fn in enumerate(res_fns):
-            residuals[k].append(fn(x[t], u[t]))
+            residuals[k].append(fn(xn, u[t]))
     state_low, state_high = ctx.state_bounds()
     return PlayerPieces(model, ctx, preference, T, n_others, float(radius), None if width is None else float(width),
                         x, u, x0, others,
@@ -206,9 +208,15 @@ class LevelProblem:
     ``solve(x0, others, bounds, X, U, scales)`` solves it for the measured state ``x0`` ``(n,)``,
     the others' positions ``others`` ``(n_others, T, 2)`` [m] at steps ``1 .. T``, the earlier
     levels' bounds ``bounds`` ``(k,)`` (``y_j* + tol_j``, unscaled), an initial guess of states
-    ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``, and the level scales ``scales`` ``(k + 1,)``."""
+    ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``, and the level scales ``scales`` ``(k + 1,)``.
 
-    def __init__(self, pieces: PlayerPieces, k: int, solver: str = "ipopt", options: Mapping[str, Any] | None = None):
+    ``warm=True`` (a level after the first) builds a second instance of the same NLP with
+    :func:`agents.nlp.warm_solver_options` (fatrop: a small ``bound_push``), ``warm_nlp``, which
+    ``solve(..., close=True)`` uses for a guess close to the optimum; None for solvers without such
+    options."""
+
+    def __init__(self, pieces: PlayerPieces, k: int, solver: str = "ipopt", options: Mapping[str, Any] | None = None,
+                 warm: bool = False):
         if not 0 <= k < pieces.K:
             raise ValueError(f"level k must be in [0, {pieces.K - 1}], got {k!r}")
         if solver not in SOLVERS:
@@ -243,10 +251,20 @@ class LevelProblem:
         nlp.constraint(c[T], -np.inf, np.inf, stage=T, name="bounds")  # upper bounds given at solve time
         self._p = ca.vertcat(pieces.x0, ca.vec(pieces.others), scale)
         self.nlp = nlp.build(f"level{k}", solver, scale[k] * f, self._p, options)
+        # the same NLP for starts close to the optimum (agents.nlp.warm_solver_options), for the
+        # later levels (a level's start can be close only after the first); the caller's options win; the same
+        # name, so that with the JIT both instances share one compiled object (agents.jit_cc)
+        warm_options = warm_solver_options(solver) if k and warm else None
+        self.warm_nlp = nlp.build(f"level{k}", solver, scale[k] * f, self._p,
+                                  merge_options(warm_options, options)) if warm_options else None
         self.solver, self.nw, self.ng = self.nlp.solver, self.nlp.nw, self.nlp.ng
         self.ix, self.ic = self.nlp.index["x"], self.nlp.index["c"]  # (T+1, n), (T+1, nc)
         self.iu, self.is_ = self.nlp.index["u"], self.nlp.index["s"]  # (T, m), (T, ns)
         self.ub_rows = self.nlp.rows["bounds"][0]  # rows of c_T <= bounds
+        self._block = n + nc + m + ns  # the stage-major layout (see the module docstring), checked:
+        rows = np.arange(T)[:, None] * self._block
+        assert all(np.array_equal(index[:T], rows + offset + np.arange(index.shape[1])) for index, offset in
+                   ((self.ix, 0), (self.ic, n), (self.iu, n + nc), (self.is_, n + nc + m)))
         residuals = ca.horzcat(*[ca.vertcat(*[pieces.residuals[j][t] for j in range(k + 1)]) for t in range(T)])
         self._residual_fn = self.nlp.function("res", residuals)
         self.build_time = time.perf_counter() - t0
@@ -268,20 +286,34 @@ class LevelProblem:
         """A full primal guess from states ``X`` ``(T + 1, n)`` and controls ``U`` ``(T, m)``:
         slacks at their optimum ``max(0, r)`` and running sums accordingly. ``residuals``
         ``(T, >= ns)``: the stage residuals of levels ``0 .. k`` (first columns), if known."""
+        n, nc, m, T = self.n, self.nc, self.m, self.T
         w = np.zeros(self.nw)
-        w[self.ix] = X
-        w[self.iu] = U
-        r = np.asarray(self._residual_fn(w, p)).T if residuals is None else residuals[:, : self.ns]  # (T, ns)
-        s = np.maximum(r, 0.0)
-        w[self.is_] = s
-        if self.nc:
+        stages, last = w[: T * self._block].reshape(T, self._block), w[T * self._block:]  # views of w
+        stages[:, :n], last[:n] = X[:T], X[T]
+        stages[:, n + nc: n + nc + m] = U
+        if residuals is None:
+            r = np.asarray(self._residual_fn(w, p)).T  # (T, ns)
+        else:
+            r = residuals[:, : self.ns]
+        s = stages[:, n + nc + m:]
+        np.maximum(r, 0.0, out=s)
+        if nc:
             scales = p[-(self.k + 1):]
-            per = np.stack([scales[j] * np.sum(s[:, self._slice(j)] ** 2, axis=1) for j in range(self.nc)], axis=1)
-            w[self.ic] = np.vstack([np.zeros((1, self.nc)), np.cumsum(per, axis=0)])
+            sq = s * s
+            c = stages[:, n: n + nc]  # c_0 = 0, c_{t+1} = c_t + w_j |s_{j,t}|^2
+            for j in range(nc):
+                np.cumsum(scales[j] * sq[:, self._slice(j)].sum(axis=1), out=c[:, j])
+            last[n:] = c[-1]
+            c[1:] = c[:-1].copy()
+            c[0] = 0.0
         return w
 
     def unpack(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return w[self.ix], w[self.iu]
+        n, nc, m, T = self.n, self.nc, self.m, self.T
+        stages = w[: T * self._block].reshape(T, self._block)
+        X = np.empty((T + 1, n))
+        X[:T], X[T] = stages[:, :n], w[T * self._block: T * self._block + n]
+        return X, stages[:, n + nc: n + nc + m].copy()
 
     def level_value(self, w: np.ndarray, p: np.ndarray, level: int | None = None) -> float:
         """The unscaled violation (squared hinge) of ``level`` (default ``k``) at ``w``."""
@@ -305,12 +337,15 @@ class LevelProblem:
         lam_x: np.ndarray | None = None,
         residuals: np.ndarray | None = None,
         check: bool = True,
+        close: bool = False,
     ) -> LevelResult:
         """Solve from the guess ``(X, U)`` (and dual guesses, if given). Never raises on a
         solver failure: the result then has ``success=False`` and a status saying why.
         ``residuals``: the guess's stage residuals (see :meth:`pack`), if known; ``check=False``
         skips the numeric evaluation of the solution (``value`` and ``infeasibility`` are then
-        NaN and ``success`` is the solver's word; the caller checks the solution itself)."""
+        NaN and ``success`` is the solver's word; the caller checks the solution itself).
+        ``close``: the guess is believed close to the optimum: solved by the instance built with
+        :func:`agents.nlp.warm_solver_options` (``warm=True``), if there is one."""
         scales = np.ones(self.k + 1) if scales is None else np.asarray(scales, float)
         p = self.params(x0, others, scales)
         w0 = self.pack(X, U, p, residuals)
@@ -319,7 +354,8 @@ class LevelProblem:
             raise ValueError(f"level {self.k} needs {self.nc} earlier-level bounds, got {bounds!r}")
         ubg = self.nlp.ubg.copy()
         ubg[self.ub_rows] = scales[: self.nc] * bounds
-        call = self.nlp.call(w0, p, ubg=ubg, lam_g=lam_g, lam_x=lam_x)
+        nlp = self.warm_nlp if close and self.warm_nlp is not None else self.nlp
+        call = nlp.call(w0, p, ubg=ubg, lam_g=lam_g, lam_x=lam_x)
         if call.sol is None:
             return LevelResult(X, U, np.inf, False, call.status, 0, call.time)
         sol, stats = call.sol, call.stats
