@@ -56,7 +56,7 @@ import numpy as np
 from goop_env.dynamics import Model
 from goop_env.preferences import Context, Preference, collision_residual
 
-from agents.nlp import StageNLP, merge_options, warm_solver_options
+from agents.nlp import StageNLP, first_level_solver_options, merge_options, warm_solver_options
 from agents.receding import SOLVERS
 
 __all__ = [
@@ -250,7 +250,10 @@ class LevelProblem:
         _terminal_stage(nlp, pieces)
         nlp.constraint(c[T], -np.inf, np.inf, stage=T, name="bounds")  # upper bounds given at solve time
         self._p = ca.vertcat(pieces.x0, ca.vec(pieces.others), scale)
-        self.nlp = nlp.build(f"level{k}", solver, scale[k] * f, self._p, options)
+        # the first level from the solver's own barrier start (agents.nlp.first_level_solver_options);
+        # the caller's options win
+        own = merge_options(first_level_solver_options(solver) if k == 0 else None, options)
+        self.nlp = nlp.build(f"level{k}", solver, scale[k] * f, self._p, own)
         # the same NLP for starts close to the optimum (agents.nlp.warm_solver_options), for the
         # later levels (a level's start can be close only after the first); the caller's options win; the same
         # name, so that with the JIT both instances share one compiled object (agents.jit_cc)
