@@ -191,3 +191,22 @@ def test_state_bounds_are_the_players_hard_bounds():
 ])
 def test_level_status_words(outcome, text):
     assert outcome.text == text
+
+
+def test_fatrop_barrier_starts_per_level_and_instance():
+    """A player's first level starts fatrop's barrier as fatrop does (mu_init 0.1, bound_push
+    0.01: agents.nlp.first_level_solver_options), the later levels small (default_solver_options),
+    their warm instances with the small push (warm_solver_options); the caller's options win."""
+    sc = get_scenario("overtake")
+    model = DoubleIntegrator(dt=0.1, accel_max=4.0)
+    pieces = player_pieces(model, sc.contexts(model)["ambulance"], sc.player("ambulance").preference, 4, 2, 2.7)
+
+    def start(nlp):
+        return {key: nlp.options["fatrop"][key] for key in ("mu_init", "bound_push")}
+
+    levels = [LevelProblem(pieces, k, "fatrop", warm=True) for k in range(pieces.K)]
+    assert start(levels[0].nlp) == {"mu_init": 0.1, "bound_push": 0.01} and levels[0].warm_nlp is None
+    assert start(levels[1].nlp) == {"mu_init": 1e-5, "bound_push": 0.1}
+    assert start(levels[2].warm_nlp) == {"mu_init": 1e-5, "bound_push": 1e-4}
+    mine = LevelProblem(pieces, 0, "fatrop", {"fatrop": {"mu_init": 1e-3}})
+    assert start(mine.nlp) == {"mu_init": 1e-3, "bound_push": 0.01}
