@@ -63,7 +63,8 @@ def default_solver_options(solver: str) -> dict[str, Any]:
     from a good guess (the shifted plan, the previous level's solution), so a barrier restarted
     at 0.1 only walks back to it; on ``overtake`` (T = 20) 14.5 -> 8.9 iterations per solve,
     -27 % CPU per solve (this fatrop takes no dual warm start: ``warm_start_init_point`` is
-    rejected)."""
+    rejected). A lexicographic player's first level overrides this start with fatrop's own
+    (:func:`first_level_solver_options`)."""
     if solver == "ipopt":
         return {
             "ipopt.print_level": 0,
