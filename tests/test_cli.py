@@ -184,7 +184,8 @@ def test_lexibr_rollout_records_and_draws_plans_and_predictions(in_tmp, capsys):
     if "lexibr" not in POLICY_KINDS:
         pytest.skip("the lexibr planner is not registered")
     argv = ["rollout", "--scenario", "highway", "--policy", "ambulance=lexibr,car_0=scripted:yield,car_1=scripted:lane",
-            "-n", "6", "--T", "8", "--turn-length", "3", "--L", "2", "--epsilon", "0.01", "--padding", "repeat", "--quiet", "--video", "l.mp4", "--record", "l.json"]
+            "-n", "6", "--T", "8", "--turn-length", "3", "--L", "2", "--epsilon", "0.01", "--padding", "repeat", "--first-prediction", "solo", "--quiet", "--video", "l.mp4",
+            "--record", "l.json"]
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "planner time per decision stage" in out and "lexibr (ambulance)" in out
@@ -193,6 +194,7 @@ def test_lexibr_rollout_records_and_draws_plans_and_predictions(in_tmp, capsys):
     assert [s["step"] for s in stages] == [0, 3]
     config = record["policy_stats"]["ambulance"]["config"]
     assert (config["T"], config["T_l"], config["L"], config["epsilon"], config["padding"]) == (8, 3, 2, 0.01, "repeat")
+    assert config["first_prediction"] == "solo"
     assert all(o["plans"].get("ambulance") for o in record["overlays"])
     assert _mp4(Path("l.mp4"))[0] == 7
 

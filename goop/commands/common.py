@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Iterable, Sequence
 
 from agents.receding import PADDINGS, SOLVERS
+from agents.lexibr.planner import FIRST_PREDICTIONS
 from goop.cli import UsageError
 from goop_env.files import check_suffix
 
@@ -21,6 +22,7 @@ __all__ = [
     "positive_int",
     "nonnegative_float",
     "PLANNER_FLAGS",
+    "POLICY_PLANNER_FLAGS",
     "add_planner_flags",
     "planner_argv",
     "add_render_flags",
@@ -75,7 +77,13 @@ PLANNER_FLAGS: dict[str, tuple[str, dict[str, Any]]] = {
     "order": ("--order", dict(type=lambda text: tuple(a.strip() for a in text.split(",") if a.strip()),
                               metavar="AGENT,...", help="IBR update order of the planned agents, e.g. "
                               "car_0,car_1,ambulance (default: the scenario's planner.order)")),
+    "first_prediction": ("--first-prediction", dict(choices=FIRST_PREDICTIONS, help="how a planned agent is "
+                                                    "predicted at the first stage: the null action (constant "
+                                                    "velocity) or its solo plan on an empty road (its intention)")),
 }
+
+# the planner flags of the commands that play policies (rollout, evaluate)
+POLICY_PLANNER_FLAGS = ("T", "T_l", "L", "epsilon", "padding", "solver", "order", "first_prediction")
 
 
 def add_config_flags(parser: Any, flags: Sequence[Any]) -> None:
@@ -112,7 +120,7 @@ def add_config_command(subparsers: Any, name: str, help: str, module: Any, confi
     return p
 
 
-def add_planner_flags(parser: Any, names: Sequence[str] = ("T", "T_l", "L", "epsilon", "padding", "solver", "order"),
+def add_planner_flags(parser: Any, names: Sequence[str] = POLICY_PLANNER_FLAGS,
                       **overrides: dict[str, Any]) -> None:
     """Add the planner flags ``names`` (keys of :data:`PLANNER_FLAGS`) to ``parser`` (a parser or
     an argument group), each stored under its key. ``overrides[name]`` changes keywords of one

@@ -8,11 +8,11 @@ from pathlib import Path
 from typing import Any
 
 import goop.evaluation as evaluation
-from goop.commands.common import add_planner_flags, planner_argv, positive_int
+from goop.commands.common import POLICY_PLANNER_FLAGS, add_planner_flags, planner_argv, positive_int
 
 __all__ = ["add_parser", "run"]
 
-PLANNER = ("T", "T_l", "L", "epsilon", "padding", "solver", "order")  # the planner flags evaluate takes
+PLANNER = POLICY_PLANNER_FLAGS  # the planner flags evaluate takes
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:

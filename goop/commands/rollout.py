@@ -16,6 +16,7 @@ from goop.cli import UsageError
 from goop_env.actions import ACTION_TYPES
 from goop_env.observations import OBSERVATION_TYPES
 from goop.commands.common import (
+    POLICY_PLANNER_FLAGS,
     RECORD_SUFFIXES,
     add_planner_flags,
     add_render_flags,
@@ -205,6 +206,5 @@ def _policies(env: Any, args: argparse.Namespace) -> tuple[dict[str, Any], dict[
         if kind not in POLICY_KINDS:
             raise UsageError(f"unknown policy {spec!r} for agent {agent!r}; expected one of {sorted(POLICY_KINDS)}"
                              " (with an option as KIND:OPTION, e.g. scripted:yield)")
-    policies = make_policies(env, assignments, T=args.T, T_l=args.T_l, L=args.L, epsilon=args.epsilon,
-                             padding=args.padding, solver=args.solver, order=args.order)
+    policies = make_policies(env, assignments, **{name: getattr(args, name) for name in POLICY_PLANNER_FLAGS})
     return policies, dict(assignments)
