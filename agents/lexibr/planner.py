@@ -31,14 +31,10 @@ import numpy as np
 from goop_env.scenarios import Scenario
 
 from agents.lexibr.ibr import LexIBR
-from agents.receding import PADDINGS, SOLVERS, RecedingConfig, RecedingHorizonPlanner, StagePlan
+from agents.receding import FIRST_PREDICTIONS, PADDINGS, SOLVERS, RecedingConfig, RecedingHorizonPlanner, StagePlan
 
 __all__ = ["PlannerConfig", "LexIBRPlanner", "make_lexibr", "FIRST_PREDICTIONS"]
 
-# how a planned player is predicted at the first stage, before it has a plan: the padding's
-# actions from the measured state ("null": constant velocity), or its "solo" plan, its
-# lexicographic best response on a road without the others (its intention, as a siren announces it)
-FIRST_PREDICTIONS = ("null", "solo")
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,7 @@ import tempfile
 from pathlib import Path
 from typing import Any, Iterable, Sequence
 
-from agents.receding import PADDINGS, SOLVERS
-from agents.lexibr.planner import FIRST_PREDICTIONS
+from agents.receding import FIRST_PREDICTIONS, PADDINGS, SOLVERS
 from goop.cli import UsageError
 from goop_env.files import check_suffix
 
