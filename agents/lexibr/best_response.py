@@ -317,7 +317,11 @@ class LexicographicBestResponse:
         ``y_j* + atol + rtol y_j*`` and has a lower level-``k`` value."""
         if not candidate.feasible or candidate.values[k] >= current.values[k]:
             return False
-        return all(candidate.values[j] <= y + self.atol + self.rtol * y for j, y in enumerate(optima))
+        return all(candidate.values[j] <= bound for j, bound in enumerate(self._bounds(optima)))
+
+    def _bounds(self, optima: list[float]) -> list[float]:
+        """The bounds ``y_j* + atol + rtol y_j*`` the earlier levels' optima ``optima`` put on a later level."""
+        return [y + self.atol + self.rtol * y for y in optima]
 
     def _solve_level(self, k: int, x0: np.ndarray, others: np.ndarray, guess: _Plan, optima: list[float],
                      close: bool = False) -> tuple[LevelOutcome, _Plan]:
@@ -328,7 +332,7 @@ class LexicographicBestResponse:
         with the lowest level value is taken. ``close``: the guess is the second start, taken
         because it beat the previous level's result (see :meth:`respond`): the first solver
         starts it with the warm options (:func:`agents.nlp.warm_solver_options`)."""
-        bounds = [y + self.atol + self.rtol * y for y in optima]
+        bounds = self._bounds(optima)
         guess_value = float(guess.values[k])
         if self.skip_satisfied and guess.feasible and guess_value <= self.zero_tol:
             return LevelOutcome(LevelStatus.SKIPPED, optimum=guess_value), guess
