@@ -1,7 +1,9 @@
 """Training one agent with Stable-Baselines3 while the others follow fixed policies (``goop train``).
 
     goop train --scenario highway --agent ambulance --algo ppo --others car_0=scripted:yield,car_1=scripted:lane \\
-        --timesteps 10000000 --progress-shaping 0.05 --output-folder models/
+        --timesteps 6000000 --n-envs 64 --progress-shaping 0.2 --goal-bonus 20 --keep best --output-folder out/
+
+(the recipe that learned the task in 6 of 6 seeds, ``models/README.md``, "Seed robustness").
 
 The learner plays :class:`~goop_env.wrappers.SingleAgentEnv`'s game in ``--n-envs`` copies,
 batched in one process by default (``--vec batched``: :mod:`goop_env.vector`, the other agents'
