@@ -2,8 +2,9 @@
 
 Every vehicle of ``--scenario`` planned by ``lexibr`` on ``--episodes`` Monte Carlo variations from
 ``goop.evaluation.HELD_OUT_SEED``; prints the ambulance's goal rate and the collision rate. The
-defaults of ``agents.nlp.default_solver_options`` unless ``--mu-init`` / ``--bound-push`` are given
-(fatrop's own defaults: 0.1 and 0.01, the start before the issue-13 speed work):
+planner's own starts (``agents.nlp``: fatrop's own at each player's first level, a small barrier at
+the later ones) unless ``--mu-init`` / ``--bound-push`` are given, which then set that start for
+every level and instance (fatrop's own defaults: 0.1 and 0.01):
 
     python scripts/planner_goal_rate.py                                  # the current default start
     python scripts/planner_goal_rate.py --mu-init 0.1 --bound-push 0.01  # fatrop's default start
