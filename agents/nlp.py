@@ -17,8 +17,9 @@ coupled baseline) is a single stage ``N = 0``.
 Options have one rule: :func:`default_solver_options` of the solver, then the structure, then
 the caller's options, merged in that order, nested dicts merged key by key (:func:`merge_options`).
 
-:func:`call_solver` is the one place a solver is called: warm starts, wall time, and a solver
-failure (CasADi's ``RuntimeError`` inside the call) reported in the result, never raised.
+:func:`call_solver` (arguments converted by CasADi) and :func:`call_buffer` (on preallocated
+arrays, :class:`NumericFunction`) are the two places a solver is called: warm starts, wall time,
+and a solver failure (CasADi's ``RuntimeError`` inside the call) reported in the result, never raised.
 """
 
 from __future__ import annotations
@@ -43,6 +44,7 @@ __all__ = [
     "SolverCall",
     "NumericFunction",
     "call_solver",
+    "call_buffer",
     "default_solver_options",
     "jit_options",
     "warm_solver_options",
@@ -317,8 +319,7 @@ class CompiledNLP:
                 args[5][:] = self.ubg if ubg is None else ubg
                 args[6][:] = 0.0 if lam_x is None else lam_x
                 args[7][:] = 0.0 if lam_g is None else lam_g
-                return call_solver(self.solver, w0, p, self.lbx, self.ubx, self.lbg, args[5], lam_g, lam_x,
-                                   buffer=buffer)
+                return call_buffer(buffer)
             finally:
                 buffer.lock.release()
         lbx, ubx, lbg, ubg_dm = self._bounds  # called concurrently: the converting call
@@ -354,29 +355,33 @@ class SolverCall:
     status: str
 
 
+def call_buffer(buffer: NumericFunction) -> SolverCall:
+    """Evaluate a solver's :class:`NumericFunction` whose inputs (x0, p, lbx, ubx, lbg, ubg,
+    lam_x0, lam_g0) are already written (the caller holds its lock), without any conversion: the
+    same solution and statistics as :func:`call_solver`, about 0.2 ms less per call here; a
+    failure is reported in the result, never raised."""
+    t0 = time.perf_counter()
+    try:
+        failed = buffer.evaluate()
+        stats = buffer.stats()
+    except RuntimeError as err:
+        return SolverCall(None, {}, time.perf_counter() - t0, f"error: {err}")
+    elapsed = time.perf_counter() - t0
+    if failed:
+        return SolverCall(None, {}, elapsed, "error: evaluation failed")
+    res = buffer.res
+    sol = {"f": float(res[1][0]), "x": res[0].copy(), "lam_g": res[4].copy(), "lam_x": res[3].copy()}
+    return SolverCall(sol, stats, elapsed, _status(stats))
+
+
 def call_solver(solver: Any, w0: np.ndarray, p: np.ndarray, lbx: np.ndarray, ubx: np.ndarray,
                 lbg: np.ndarray, ubg: np.ndarray, lam_g: np.ndarray | None = None,
-                lam_x: np.ndarray | None = None, *, buffer: NumericFunction | None = None) -> SolverCall:
+                lam_x: np.ndarray | None = None) -> SolverCall:
     """Call ``solver`` from the primal guess ``w0`` (and dual guesses, if given) with parameters
     ``p`` and bounds (numpy arrays or CasADi DMs); a solver failure (CasADi's ``RuntimeError``)
     is reported in the result, never raised. ``sol`` holds ``x``, ``lam_g``, ``lam_x`` as numpy
     arrays and ``f`` as a float. numpy arrays go in as columns: CasADi converts a 1-D array
-    about twice as slowly. ``buffer``: the solver's :class:`NumericFunction` with every input
-    already written (the caller holds its lock): evaluated without any conversion (the same
-    solution and statistics, about 0.2 ms less per call here)."""
-    if buffer is not None:
-        t0 = time.perf_counter()
-        try:
-            failed = buffer.evaluate()
-            stats = buffer.stats()
-        except RuntimeError as err:
-            return SolverCall(None, {}, time.perf_counter() - t0, f"error: {err}")
-        elapsed = time.perf_counter() - t0
-        if failed:
-            return SolverCall(None, {}, elapsed, "error: evaluation failed")
-        res = buffer.res
-        sol = {"f": float(res[1][0]), "x": res[0].copy(), "lam_g": res[4].copy(), "lam_x": res[3].copy()}
-        return SolverCall(sol, stats, elapsed, _status(stats))
+    about twice as slowly (:func:`call_buffer` avoids the conversions)."""
     args = dict(x0=w0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
     if lam_g is not None:
         args["lam_g0"] = lam_g

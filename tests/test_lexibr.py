@@ -161,7 +161,7 @@ def test_planner_predictions_are_shifted_plans():
         planner.plan(x0, 0)
         U_first = planner._plan_U["ambulance"].copy()
         observed = np.array([[0.0, 0.0], [0.0, 0.0], [0.5, -0.25]])
-        pred = planner._predictions(3, observed)
+        pred = planner._predictions(3, observed, x0)
         assert np.array_equal(pred["ambulance"], shift_and_pad(U_first, 3, padding))
         assert np.array_equal(pred["ambulance"][:5], U_first[3:])
         expected_other = np.tile([0.5, -0.25] if padding == "repeat" else [0.0, 0.0], (8, 1))

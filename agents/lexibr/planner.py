@@ -36,7 +36,6 @@ from agents.receding import FIRST_PREDICTIONS, PADDINGS, SOLVERS, RecedingConfig
 __all__ = ["PlannerConfig", "LexIBRPlanner", "make_lexibr", "FIRST_PREDICTIONS"]
 
 
-
 @dataclass(frozen=True)
 class PlannerConfig(RecedingConfig):
     """Planner settings. ``T`` horizon and ``T_l`` turn length [steps] (None: the scenario's
@@ -147,7 +146,7 @@ class LexIBRPlanner(RecedingHorizonPlanner):
                        l1_next=result.l1_next, level_times=result.level_times, status=result.status,
                        values=result.values, skipped=result.skipped))
 
-    def _predictions(self, t: int, observed: np.ndarray, x0: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    def _predictions(self, t: int, observed: np.ndarray, x0: np.ndarray) -> dict[str, np.ndarray]:
         """Every player's predicted controls ``(T, m)`` for the stage at step ``t``: a
         controlled agent's previous plan shifted and padded (at the first stage, with
         ``first_prediction="solo"`` and the joint state ``x0``, its solo plan); any other agent's observed last
@@ -159,7 +158,7 @@ class LexIBRPlanner(RecedingHorizonPlanner):
                 out[a] = shifted
             else:  # not controlled (or first stage)
                 out[a] = np.tile(observed[i] if self.padding == "repeat" else self._null, (self.T, 1))
-                if self.config.first_prediction == "solo" and a in self.controlled and x0 is not None:
+                if self.config.first_prediction == "solo" and a in self.controlled:
                     out[a] = self.ibr.solo(a, x0[i], out[a])
         return out
 
