@@ -18,7 +18,7 @@ from typing import Any, Callable, Mapping
 
 from goop_env.policy import Policy
 
-__all__ = ["Policy", "POLICY_KINDS", "register_kind", "make_policies", "parse_assignments", "others_from",
+__all__ = ["Policy", "POLICY_KINDS", "register_kind", "make_policies", "parse_assignments", "as_assignments", "others_from",
            "batched_others_from",
            "kind_options"]
 
@@ -50,6 +50,12 @@ def _factory(kind: str) -> PolicyKind:
         factory = getattr(importlib.import_module(module), function)
         POLICY_KINDS[kind] = factory
     return factory
+
+
+def as_assignments(text: str) -> str:
+    """``text`` as assignments for :func:`parse_assignments`: one policy name for every agent
+    (``"scripted:yield"`` -> ``"all=scripted:yield"``) or assignments as given."""
+    return text if "=" in text else f"all={text}"
 
 
 def parse_assignments(text: str, agents: list[str]) -> dict[str, str]:
@@ -159,7 +165,7 @@ def _split_others(spec: str | Mapping[str, Any], learner: str) -> tuple[str, dic
     """``spec`` of :func:`others_from` as assignments text (``all=`` for one policy) and the
     built policies it names."""
     if isinstance(spec, str):
-        return (spec if "=" in spec else f"all={spec}"), {}
+        return as_assignments(spec), {}
     if not isinstance(spec, Mapping):
         raise ValueError(f"others must be a policy name, AGENT=POLICY,... or a mapping agent -> policy, got {spec!r}")
     if learner in spec:

@@ -88,7 +88,7 @@ def command_line(config: SharedTrainConfig) -> str:
 
 def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
     """Train as ``config`` says; return the saved model's path and its config dict."""
-    from agents.base import make_policies, parse_assignments
+    from agents.base import as_assignments, make_policies, parse_assignments
     from agents.learned import config_path
     from goop.evaluation import HELD_OUT_SEED
     from goop_env.observations import OBSERVATION_TYPES
@@ -115,8 +115,7 @@ def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
 
     def others(text: str) -> per_env:
         rest = [a for a in scenario.agents if a not in learners]
-        spec = text if "=" in text else f"all={text}"
-        return per_env(lambda game: make_policies(game, parse_assignments(spec, rest)))
+        return per_env(lambda game: make_policies(game, parse_assignments(as_assignments(text), rest)))
 
     # bad agents, policies or observation types fail here, before anything is written
     phases = [(config.pretrain_others, config.pretrain_timesteps)] if config.pretrain_timesteps else []
@@ -242,12 +241,12 @@ def final_evaluation(model_path: Path, scenario: Any, learners: list[str], other
     violation per preference level, highest first."""
     import tempfile
 
-    from agents.base import parse_assignments
+    from agents.base import as_assignments, parse_assignments
     from goop.evaluation import HELD_OUT_SEED, Team, evaluate, summarize
 
     rest = [a for a in scenario.agents if a not in learners]
     assignments = {a: f"sb3:{model_path}" for a in learners}
-    assignments.update(parse_assignments(others if "=" in others else f"all={others}", rest))
+    assignments.update(parse_assignments(as_assignments(others), rest))
     team = Team("learned", {a: assignments[a] for a in scenario.agents})
     with tempfile.TemporaryDirectory(prefix="goop-train-shared-") as folder:
         rows = evaluate(scenario, [team], episodes=episodes, seed=HELD_OUT_SEED, perturb=True, folder=Path(folder),

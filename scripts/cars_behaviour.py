@@ -21,7 +21,7 @@ import numpy as np
 
 
 def main(argv: list[str] | None = None) -> int:
-    from agents.base import make_policies, parse_assignments
+    from agents.base import as_assignments, make_policies, parse_assignments
     from goop.evaluation import HELD_OUT_SEED
     from goop_env.env import GoopEnv
     from goop_env.rollout import rollout
@@ -34,8 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     env = GoopEnv("highway", perturb=True)
     cars = [a for a in env.possible_agents if a != "ambulance"]
-    spec = args.cars if "=" in args.cars else f"all={args.cars}"
-    policies = make_policies(env, {"ambulance": args.ambulance, **parse_assignments(spec, cars)})
+    policies = make_policies(env, {"ambulance": args.ambulance, **parse_assignments(as_assignments(args.cars), cars)})
     rows: dict[str, list[list[float]]] = {a: [] for a in cars}
     for seed in range(args.seed, args.seed + args.episodes):
         record = rollout(env, policies, seed=seed)
