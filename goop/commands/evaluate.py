@@ -12,8 +12,6 @@ from goop.commands.common import POLICY_PLANNER_FLAGS, add_planner_flags, planne
 
 __all__ = ["add_parser", "run"]
 
-PLANNER = POLICY_PLANNER_FLAGS  # the planner flags evaluate takes
-
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
@@ -43,7 +41,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="start afresh instead of resuming episodes.csv")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     planner = p.add_argument_group("planner options (default: the scenario's / planner's)")
-    add_planner_flags(planner, PLANNER)
+    add_planner_flags(planner, POLICY_PLANNER_FLAGS)
     p.set_defaults(run=run)
     return p
 
@@ -64,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         teams = evaluation.parse_teams(args.policies, scenario.agents)
     if args.episodes is None:
         args.episodes = evaluation.HELD_OUT_EPISODES if args.perturb else 20
-    options = {name: getattr(args, name) for name in PLANNER}
+    options = {name: getattr(args, name) for name in POLICY_PLANNER_FLAGS}
     if any(spec.startswith("sb3") for t in teams for spec in t.assignments.values()):
         import torch
 
@@ -90,4 +88,4 @@ def _argv(args: argparse.Namespace) -> list[str]:
     out += ["--episodes", str(args.episodes), "--seed", str(args.seed), "--output-folder", args.output_folder]
     if args.perturb:
         out.append("--perturb")
-    return out + planner_argv(args, PLANNER)
+    return out + planner_argv(args, POLICY_PLANNER_FLAGS)
