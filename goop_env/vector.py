@@ -436,7 +436,7 @@ class GoopLearnerVecEnv(VectorEnv):
             raise ValueError(f"unknown learner agent {agent!r}; expected one of {self.game.possible_agents}")
         self.agent, self._learner = agent, self.game.agent_index[agent]
         self.other_agents = [a for a in self.game.possible_agents if a != agent]
-        self.others = others(self.game) if getattr(others, "batched_builder", False) else others
+        self.others = _built_others(others, self.game)
         self.progress_shaping, self.shaping_gamma = float(progress_shaping), float(shaping_gamma)
         self.num_envs = self.game.num_envs
         self.metadata = {"autoreset_mode": self.game.autoreset_mode, "render_fps": self.game.metadata["render_fps"]}
@@ -453,7 +453,7 @@ class GoopLearnerVecEnv(VectorEnv):
         if seed is not None:
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(int(np.ravel(seed)[0]))
         observations, infos = self.game.reset(seed=seed, options=options)
-        self._reset_others(self.game.last_reset)  # every game, or the reset_mask's
+        _reset_others(self.others, self.game.last_reset)  # every game, or the reset_mask's
         if self.own_actions is not None:
             self.own_actions.reset(self.game, self.game.X, self.game.last_reset)
         info = infos[self.agent]
@@ -463,41 +463,33 @@ class GoopLearnerVecEnv(VectorEnv):
         return observations[self.agent], info
 
     def step(self, actions: Any):
-        joint = dict(self.others(self.game))
-        unknown = sorted(set(joint) - set(self.other_agents))
-        if unknown:
-            raise ValueError(f"others gave actions for {unknown}, which are not other agents of learner {self.agent!r}")
+        joint = _others_actions(self.others, self.game, self.other_agents, f"learner {self.agent!r}")
         joint[self.agent] = actions if self.own_actions is None else \
             self.own_actions.to_game(self.game, self.agent, actions, self.game.X)
         observations, rewards, terminations, truncations, infos = self.game.step(joint)
         info = infos[self.agent]
         reward = rewards[self.agent]
+        # the games that restarted at this step in next-step autoreset (their step is the reset: no training terms)
+        restarted = self.game.last_reset if self.game.autoreset_mode == AutoresetMode.NEXT_STEP else None
         if self.progress_shaping > 0.0:
             stepped = info.get("final_info", info)["goal_distance"]  # the step's distance (before a same-step reset)
             shaped = reward + self.progress_shaping * (self._distance - self.shaping_gamma * stepped)
-            restarted = self.game.last_reset if self.game.autoreset_mode == AutoresetMode.NEXT_STEP else None
             reward = shaped if restarted is None else np.where(restarted, 0.0, shaped)
             info = {**info, "env_reward": rewards[self.agent]}
             self._distance = info["goal_distance"].copy()
         if self.goal_bonus > 0.0:
             stepped = info.get("final_info", info)["goal_reached"]  # the step's (before a same-step reset)
-            restarted = self.game.last_reset if self.game.autoreset_mode == AutoresetMode.NEXT_STEP else None
             pay = stepped & ~self._bonus_paid if restarted is None else stepped & ~self._bonus_paid & ~restarted
             reward = reward + self.goal_bonus * pay
             self._bonus_paid = (self._bonus_paid | pay) & ~self.game.last_reset
             info = {**info, "env_reward": rewards[self.agent]}
-        self._reset_others(self.game.last_reset)
+        _reset_others(self.others, self.game.last_reset)
         if self.own_actions is not None and self.game.last_reset.any():
             self.own_actions.reset(self.game, self.game.X, self.game.last_reset)
         return observations[self.agent], reward, terminations[self.agent], truncations[self.agent], info
 
     def close(self, **kwargs: Any) -> None:
         self.game.close()
-
-    def _reset_others(self, mask: np.ndarray) -> None:
-        reset = getattr(self.others, "reset", None)
-        if reset is not None and mask.any():
-            reset(mask)
 
 
 def sb3_vec_env(scenario: str | Scenario, agent: str, others: Any, num_envs: int = 1, **kwargs: Any):
@@ -622,7 +614,7 @@ class GoopSharedVecEnv(VectorEnv):
         self.other_agents = [a for a in self.game.possible_agents if a not in agents]
         if others is None and self.other_agents:
             raise ValueError(f"no policy for the other agent(s) {self.other_agents}")
-        self.others = others(self.game) if getattr(others, "batched_builder", False) else others
+        self.others = _built_others(others, self.game)
         self.games, self.learners = self.game.num_envs, len(agents)
         self.num_envs = self.games * self.learners
         self.metadata = {"autoreset_mode": self.game.autoreset_mode, "render_fps": self.game.metadata["render_fps"]}
@@ -642,7 +634,7 @@ class GoopSharedVecEnv(VectorEnv):
         if seed is not None:
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(int(np.ravel(seed)[0]))
         observations, infos = self.game.reset(seed=seed, options=options)
-        self._reset_others(self.game.last_reset)
+        _reset_others(self.others, self.game.last_reset)
         return self._stack(observations), self._stack(infos)
 
     def step(self, actions: Any):
@@ -650,15 +642,12 @@ class GoopSharedVecEnv(VectorEnv):
         if actions.shape[:1] != (self.num_envs,):
             raise ValueError(f"actions must have a leading axis of {self.num_envs} entries "
                              f"({self.games} games x {self.learners} learners), got shape {actions.shape}")
-        joint = dict(self.others(self.game)) if self.others is not None else {}
-        unknown = sorted(set(joint) - set(self.other_agents))
-        if unknown:
-            raise ValueError(f"others gave actions for {unknown}, which are not other agents of learners {self.agents}")
+        joint = _others_actions(self.others, self.game, self.other_agents, f"learners {self.agents}")
         per_game = actions.reshape((self.games, self.learners) + actions.shape[1:])
         for j, agent in enumerate(self.agents):
             joint[agent] = per_game[:, j]
         observations, rewards, terminations, truncations, infos = self.game.step(joint)
-        self._reset_others(self.game.last_reset)
+        _reset_others(self.others, self.game.last_reset)
         return (self._stack(observations), self._stack(rewards), self.entries(terminations[self.agents[0]]),
                 self.entries(truncations[self.agents[0]]), self._stack(infos))
 
@@ -674,11 +663,6 @@ class GoopSharedVecEnv(VectorEnv):
         stacked = np.stack([np.asarray(per_agent[a]) for a in self.agents], axis=1)  # (B, L, ...)
         return stacked.reshape((self.num_envs,) + stacked.shape[2:])
 
-    def _reset_others(self, mask: np.ndarray) -> None:
-        reset = getattr(self.others, "reset", None)
-        if reset is not None and mask.any():
-            reset(mask)
-
 
 def sb3_shared_vec_env(scenario: str | Scenario, agents: Sequence[str], others: Any, num_envs: int = 1,
                        **kwargs: Any):
@@ -687,3 +671,27 @@ def sb3_shared_vec_env(scenario: str | Scenario, agents: Sequence[str], others: 
     :func:`sb3_vec_env` (same-step autoreset, ``episode`` records per entry: each learner's own
     return)."""
     return _sb3_wrap(GoopSharedVecEnv(scenario, agents, others, num_envs, autoreset_mode="same_step", **kwargs))
+
+
+def _built_others(others: Any, game: GoopVectorEnv) -> Any:
+    """A learner view's ``others``: as given, or built from the batched ``game`` when it is a
+    builder (a callable with a true ``batched_builder`` attribute)."""
+    return others(game) if getattr(others, "batched_builder", False) else others
+
+
+def _others_actions(others: Any, game: GoopVectorEnv, other_agents: Sequence[str], learners: str) -> dict[str, Any]:
+    """The other agents' actions ``{agent: (B, ...)}`` for this step (none when ``others`` is
+    None); ``ValueError`` naming ``learners`` when ``others`` acts for an agent that is not one of
+    ``other_agents``."""
+    joint = dict(others(game)) if others is not None else {}
+    unknown = sorted(set(joint) - set(other_agents))
+    if unknown:
+        raise ValueError(f"others gave actions for {unknown}, which are not other agents of {learners}")
+    return joint
+
+
+def _reset_others(others: Any, mask: np.ndarray) -> None:
+    """Reset ``others`` (if it has ``reset(mask)``) for the games ``mask`` ``(B,)`` that restarted."""
+    reset = getattr(others, "reset", None)
+    if reset is not None and mask.any():
+        reset(mask)
