@@ -24,16 +24,13 @@ import numpy as np
 
 from goop_env.actions import control_as_action
 from goop_env.env import measured_state
+from goop_env.scenarios import FIRST_PREDICTIONS  # how a planned player is predicted at the first stage
 
 __all__ = ["SOLVERS", "PADDINGS", "FIRST_PREDICTIONS", "shift_and_pad", "braking_controls", "PlannerPolicy", "RecedingConfig",
            "RecedingHorizonPlanner", "StagePlan"]
 
 SOLVERS = ("fatrop", "ipopt", "sqp")  # CasADi nlpsol plugins (sqp = sqpmethod)
 PADDINGS = ("null", "repeat")  # pad a shifted plan with the null action or its last action
-# how a planned player is predicted at the first stage, before it has a plan: the padding's
-# actions from the measured state ("null": constant velocity), or its "solo" plan, its
-# lexicographic best response on a road without the others (its intention, as a siren announces it)
-FIRST_PREDICTIONS = ("null", "solo")
 
 
 def shift_and_pad(U: np.ndarray, shift: int, padding: str, null_action: np.ndarray | None = None) -> np.ndarray:

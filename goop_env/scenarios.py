@@ -41,6 +41,7 @@ from goop_env.preferences import Context, Preference, colliding
 from goop_env.road import Road, RoadSpec
 
 __all__ = [
+    "FIRST_PREDICTIONS",
     "Perturbation",
     "PlannerDefaults",
     "PlayerSpec",
@@ -118,16 +119,24 @@ class PlayerSpec:
             object.__setattr__(self, "max_speed", _finite(f"{where}.max_speed", self.max_speed, positive=True))
 
 
+# how a planned player is predicted at the first stage, before it has a plan: the padding's
+# actions from the measured state ("null": constant velocity), or its "solo" plan, its
+# lexicographic best response on a road without the others (its intention, as a siren announces it)
+FIRST_PREDICTIONS = ("null", "solo")
+
+
 @dataclass(frozen=True)
 class PlannerDefaults:
     """The planner settings a scenario's users start from: horizon ``T`` and turn length ``T_l``
-    (both in steps, ``1 <= T_l <= T``) and the IBR update ``order`` (the players, each once, in
-    the order they best-respond; None: the players' order). The order decides which equilibrium
-    IBR over time finds when several exist."""
+    (both in steps, ``1 <= T_l <= T``), the IBR update ``order`` (the players, each once, in
+    the order they best-respond; None: the players' order) and ``first_prediction`` (one of
+    :data:`FIRST_PREDICTIONS`). The order and the first prediction decide which equilibrium IBR
+    over time finds when several exist."""
 
     T: int = 15
     T_l: int = 5
     order: tuple[str, ...] | None = None
+    first_prediction: str = "null"
 
     def __post_init__(self) -> None:
         _int("planner.T", self.T, 1)
@@ -138,6 +147,9 @@ class PlannerDefaults:
             if isinstance(self.order, str) or not all(isinstance(a, str) for a in self.order):
                 raise ValueError(f"scenario field 'planner.order' must be a list of player names, got {self.order!r}")
             object.__setattr__(self, "order", tuple(self.order))
+        if self.first_prediction not in FIRST_PREDICTIONS:
+            raise ValueError(f"scenario field 'planner.first_prediction' must be one of {FIRST_PREDICTIONS}, "
+                             f"got {self.first_prediction!r}")
 
 
 @dataclass(frozen=True)
@@ -468,7 +480,9 @@ class Scenario:
                 "verge": self.road.verge,
             },
             "planner": {"T": self.planner.T, "T_l": self.planner.T_l,
-                        **({} if self.planner.order is None else {"order": list(self.planner.order)})},
+                        **({} if self.planner.order is None else {"order": list(self.planner.order)}),
+                        **({} if self.planner.first_prediction == "null"
+                           else {"first_prediction": self.planner.first_prediction})},
             "perturbation": {"position": list(self.perturbation.position), "speed": self.perturbation.speed},
             # the interface defaults, written only when not the environment's defaults
             **({} if self.observation == "full" else {"observation": self.observation}),
@@ -538,7 +552,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     if "dynamics_params" in data:
         kwargs["dynamics_params"] = _table("dynamics_params", data["dynamics_params"], set(data["dynamics_params"]))
     if "planner" in data:
-        kwargs["planner"] = PlannerDefaults(**_table("planner", data["planner"], {"T", "T_l", "order"}))
+        kwargs["planner"] = PlannerDefaults(**_table("planner", data["planner"], {"T", "T_l", "order", "first_prediction"}))
     if "perturbation" in data:
         pert = _table("perturbation", data["perturbation"], {"position", "speed"})
         if "position" in pert:

@@ -7,7 +7,8 @@ the SAME parameters (only the preference orders differ), scored by ``goop.result
 
 A variant is a dict of changes to the built-in ``highway`` scenario (``road``, ``collision_*``,
 ``players`` by name, ``planner``, objective parameters by objective name) plus planner options
-(``options``); the city scenario gets the same changes and keeps its orders.
+(``options``) and new lowest levels (``append``, by role or name, e.g. ``{"car": [{"name":
+"comfort"}]}``); the city scenario gets the same changes and keeps its orders.
 """
 
 from __future__ import annotations
@@ -61,6 +62,10 @@ def build(name: str, changes: dict[str, Any]):
                         for o in p["preference"]:
                             if o["name"] == obj:
                                 o.update(params)
+        elif key == "append":  # {player role or name: [objective dicts]}: new lowest levels
+            for p in d["players"]:
+                extra = value.get(p["name"], value.get(p["role"], []))
+                p["preference"] = p["preference"] + [dict(o) for o in extra]
         else:
             d[key] = value
     # keep the lane geometry of positions/goals consistent with the lane width

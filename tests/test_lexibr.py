@@ -12,7 +12,7 @@ from goop_env.env import GoopEnv
 from goop_env.preferences import Context, Preference, trajectory_violation
 from goop_env.road import Road, RoadSpec
 from goop_env.rollout import rollout
-from goop_env.scenarios import get_scenario
+from goop_env.scenarios import get_scenario, scenario_from_dict
 
 from agents.base import make_policies
 from goop.result1 import criteria
@@ -183,6 +183,26 @@ def test_first_prediction_solo_is_the_best_response_on_an_empty_road():
     assert np.array_equal(null._predictions(0, observed, x0)["ambulance"], np.zeros((10, 2)))
     with pytest.raises(ValueError, match="first_prediction"):
         PlannerConfig(first_prediction="siren")
+
+
+def test_first_prediction_comes_from_the_scenario_unless_the_config_sets_it():
+    """A scenario file's ``planner.first_prediction`` is the planner's default; the planner
+    option overrides it; a value outside FIRST_PREDICTIONS is a ValueError naming the field."""
+    base = get_scenario("highway").to_dict()
+    base["planner"]["first_prediction"] = "solo"
+    sc = scenario_from_dict(base)
+    assert scenario_from_dict(sc.to_dict()).planner.first_prediction == "solo"
+    x0, observed = sc.initial_states(), np.zeros((3, 2))
+    from_file = LexIBRPlanner(sc, sc.agents, PlannerConfig(T=10))
+    assert from_file.stats()["first_prediction"] == "solo"
+    assert np.array_equal(from_file._predictions(0, observed, x0)["ambulance"],
+                          from_file.ibr.solo("ambulance", x0[0], np.zeros((10, 2))))
+    overridden = LexIBRPlanner(sc, sc.agents, PlannerConfig(T=10, first_prediction="null"))
+    assert np.array_equal(overridden._predictions(0, observed, x0)["ambulance"], np.zeros((10, 2)))
+    assert "first_prediction" not in get_scenario("highway").to_dict()["planner"]
+    base["planner"]["first_prediction"] = "siren"
+    with pytest.raises(ValueError, match=r"planner\.first_prediction.*'siren'"):
+        scenario_from_dict(base)
 
 
 def _two_player_scenario():

@@ -54,7 +54,7 @@ class PlannerConfig(RecedingConfig):
     solve a player's least-collision problem when level 1 finds no feasible point (see
     :class:`~agents.lexibr.best_response.LexicographicBestResponse`); ``first_prediction`` how a
     controlled player is predicted at the first stage, before it has a plan (see
-    :data:`FIRST_PREDICTIONS`)."""
+    :data:`FIRST_PREDICTIONS`; None: the scenario's ``planner.first_prediction``)."""
 
     L: int = 1
     epsilon: float = 1e-3
@@ -69,7 +69,7 @@ class PlannerConfig(RecedingConfig):
     warm_duals: bool = False
     backup_solver: str | None = None
     restore: bool = True
-    first_prediction: str = "null"
+    first_prediction: str | None = None
 
     def _check(self) -> None:
         self._positive_int("L")
@@ -78,7 +78,7 @@ class PlannerConfig(RecedingConfig):
         self._one_of("padding", PADDINGS)
         self._one_of("solver", SOLVERS)
         self._one_of("backup_solver", (*SOLVERS, None))
-        self._one_of("first_prediction", FIRST_PREDICTIONS)
+        self._one_of("first_prediction", (*FIRST_PREDICTIONS, None))
         if self.order is not None:
             object.__setattr__(self, "order", tuple(self.order))
 
@@ -104,6 +104,7 @@ class LexIBRPlanner(RecedingHorizonPlanner):
         if order is None and self.scenario.planner.order is not None:  # the scenario's, for the agents planned here
             order = [a for a in self.scenario.planner.order if a in self.controlled]
         self.order = list(order) if order is not None else list(self.controlled)
+        self.first_prediction = config.first_prediction or self.scenario.planner.first_prediction
         self.ibr = LexIBR(
             self.scenario, self.controlled, self.T, order=self.order, parallel=config.parallel,
             solver=config.solver, options=config.solver_options, rtol=config.rtol, atol=config.atol,
@@ -120,7 +121,7 @@ class LexIBRPlanner(RecedingHorizonPlanner):
         self.ibr.close()
 
     def _extra_stats(self) -> dict[str, Any]:
-        return {"order": list(self.order)}
+        return {"order": list(self.order), "first_prediction": self.first_prediction}
 
     def _reset_state(self) -> None:
         self.ibr.reset()
@@ -158,7 +159,7 @@ class LexIBRPlanner(RecedingHorizonPlanner):
                 out[a] = shifted
             else:  # not controlled (or first stage)
                 out[a] = np.tile(observed[i] if self.padding == "repeat" else self._null, (self.T, 1))
-                if self.config.first_prediction == "solo" and a in self.controlled:
+                if self.first_prediction == "solo" and a in self.controlled:
                     out[a] = self.ibr.solo(a, x0[i], out[a])
         return out
 

@@ -78,7 +78,8 @@ PLANNER_FLAGS: dict[str, tuple[str, dict[str, Any]]] = {
                               "car_0,car_1,ambulance (default: the scenario's planner.order)")),
     "first_prediction": ("--first-prediction", dict(choices=FIRST_PREDICTIONS, help="how a planned agent is "
                                                     "predicted at the first stage: the null action (constant "
-                                                    "velocity) or its solo plan on an empty road (its intention)")),
+                                                    "velocity) or its solo plan on an empty road (its intention); default: the "
+                                                    "scenario's planner.first_prediction")),
 }
 
 # the planner flags of the commands that play policies (rollout, evaluate)
