@@ -74,20 +74,24 @@ def criteria(record: Any) -> dict[str, bool]:
 
 def study(seeds: Sequence[int], *, scenarios: Sequence[str] = SCENARIOS, policy: str = "all=lexibr",
           progress: bool = False, **options: Any) -> dict[str, dict[str, Any]]:
-    """Per scenario: ``nominal`` (the criteria on seed 0 unperturbed), ``variations`` (the
-    criteria on each of ``seeds`` with ``perturb=True``) and ``rates`` (per criterion, the
-    fraction of variations where it holds). ``options`` go to the planner (``L``, ``T``, ...)."""
+    """Per entry of ``scenarios`` (a built-in name or a scenario TOML file whose scenario is
+    named ``highway...`` or ``city...``): ``nominal`` (the criteria on seed 0 unperturbed),
+    ``variations`` (the criteria on each of ``seeds`` with ``perturb=True``) and ``rates`` (per
+    criterion, the fraction of variations where it holds; NaN without seeds). ``options`` go to the planner
+    (``L``, ``T``, ...)."""
     from agents.base import make_policies, parse_assignments
+    from goop.scenarios import resolve_scenario
     from goop_env.env import GoopEnv
     from goop_env.rollout import rollout
 
+    resolved = {name: resolve_scenario(name) for name in scenarios}  # a bad entry fails before any episode
     out: dict[str, dict[str, Any]] = {}
-    for name in scenarios:
-        env = GoopEnv(name)
+    for name, scenario in resolved.items():
+        env = GoopEnv(scenario)
         policies = make_policies(env, parse_assignments(policy, env.possible_agents), **options)
         nominal = criteria(rollout(env, policies, seed=0, perturb=False))
         variations = [criteria(rollout(env, policies, seed=s, perturb=True)) for s in seeds]
-        rates = {k: float(np.mean([v[k] for v in variations])) for k in nominal}
+        rates = {k: float(np.mean([v[k] for v in variations])) if variations else float("nan") for k in nominal}
         out[name] = {"nominal": nominal, "variations": variations, "rates": rates}
         if progress:
             print(name, "nominal", nominal, "rates", rates, flush=True)

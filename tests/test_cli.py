@@ -248,6 +248,20 @@ def test_rollout_compare_writes_one_stacked_figure(in_tmp, capsys):
     assert "highway (seed 0)" in out and "city (seed 0)" in out
 
 
+def test_rollout_compare_takes_scenario_files(in_tmp, capsys):
+    from goop_env.scenarios import get_scenario
+
+    Path("narrow-city.toml").write_text(get_scenario("city").to_toml().replace("lane_width = 4.0", "lane_width = 3.0"))
+    assert "lane_width = 3.0" in Path("narrow-city.toml").read_text()
+    assert main(["rollout", "--compare", "highway,narrow-city.toml", "--policy", "all=scripted:lane", "-n", "3",
+                 "--plot", "cmp.png", "--quiet"]) == 0
+    assert imageio.imread("cmp.png").ndim == 3
+    assert "city (seed 0)" in capsys.readouterr().out
+    assert main(["rollout", "--compare", "highway,missing.toml", "--plot", "c.png"]) == 2
+    err = capsys.readouterr().err
+    assert "missing.toml" in err and len(err.strip().splitlines()) == 1 and not Path("c.png").exists()
+
+
 @pytest.mark.parametrize("extra, message", [
     ([], "give --plot"),
     (["--plot", "c.png", "--video", "c.mp4"], "drop --video"),

@@ -368,6 +368,17 @@ def _alongside(record, a, b, dx=5.0):
     return np.abs(S[:, record.agents.index(a), 0] - S[:, record.agents.index(b), 0]) < dx
 
 
+def test_result1_study_reads_scenario_files_and_rejects_a_bad_entry_before_playing(tmp_path):
+    from goop.result1 import study
+
+    path = tmp_path / "city.toml"
+    path.write_text(get_scenario("city").to_toml())
+    out = study([], scenarios=[str(path)], T=8)
+    assert set(out) == {str(path)} and "car_1 moves towards the centre" in out[str(path)]["nominal"]
+    with pytest.raises(ValueError, match="nowhere"):
+        study([0], scenarios=["highway", "nowhere"])
+
+
 def test_result1_no_collisions_and_the_ambulance_passes(result1):
     for name, (record, env) in result1.items():
         assert record.steps == env.T_g and not any(record.collision.values()), name

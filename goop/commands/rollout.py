@@ -60,8 +60,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                        help="built-in scenario (see 'goop scenarios'; default: highway)")
     which.add_argument("--scenario-file", metavar="TOML", help="scenario file (as written by 'goop scenarios --show')")
     which.add_argument("--compare", metavar="NAME,NAME,...",
-                       help="play several built-in scenarios with the same policies and seed and draw their road "
-                            "panels stacked into one figure (--plot), e.g. highway,city (the paper's Result 1)")
+                       help="play several scenarios (built-in names or .toml files) with the same policies and seed "
+                            "and draw their road panels stacked into one figure (--plot), e.g. highway,city (the "
+                            "paper's Result 1)")
     game.add_argument("--policy", default="all=lexibr", metavar="ASSIGNMENTS",
                       help="per-agent policies, AGENT=POLICY,... and/or all=POLICY (default: all=lexibr)")
     game.add_argument("--seed", type=int, default=0, help="seed of the episode and the policies (default: 0)")
@@ -143,7 +144,7 @@ def _compare(args: argparse.Namespace) -> int:
     from goop.figures import FIGURE_SUFFIXES, comparison_figure, save_figure
     from goop_env.env import GoopEnv
     from goop_env.rollout import rollout
-    from goop_env.scenarios import get_scenario
+    from goop.scenarios import resolve_scenario
 
     names = [n.strip() for n in args.compare.split(",") if n.strip()]
     if not names:
@@ -153,7 +154,7 @@ def _compare(args: argparse.Namespace) -> int:
     for flag in ("video", "record", "output_folder"):
         if getattr(args, flag):
             raise UsageError(f"--compare writes only the figure; drop --{flag.replace('_', '-')}")
-    scenarios = [get_scenario(n) for n in names]  # an unknown name fails here, before any episode
+    scenarios = [resolve_scenario(n) for n in names]  # an unknown name or a bad file fails here, before any episode
     plot = check_output_path(args.plot, "figure", FIGURE_SUFFIXES)
     records = []
     for scenario in scenarios:
