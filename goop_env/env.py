@@ -20,8 +20,17 @@ from goop_env.observations import ObservationType, make_observation
 from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario, get_scenario
 
-__all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state", "measured_state", "crash_penalty"]
+__all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state", "measured_state", "crash_penalty",
+           "seeded_rng"]
 
+
+
+def seeded_rng(seed: Any) -> np.random.Generator:
+    """The episode generator of a reset ``seed`` (a non-negative integer); any other value is a
+    ``ValueError`` naming it (numpy's own message does not)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"a reset seed must be a non-negative integer, got {seed!r}")
+    return np.random.default_rng(int(seed))
 
 class GoopEnv(ParallelEnv):
     """A game of ordered preference as a PettingZoo ``ParallelEnv``.
@@ -170,7 +179,7 @@ class GoopEnv(ParallelEnv):
 
     def reset(self, seed: int | None = None, options: Mapping[str, Any] | None = None):
         if seed is not None:
-            self._rng = np.random.default_rng(seed)
+            self._rng = seeded_rng(seed)
         options = dict(options or {})  # other keys are ignored, as PettingZoo's API test expects
         perturb = bool(options.get("perturb", self.perturb))
         self._set_scenario(self.base_scenario.sample(self._rng) if perturb else self.base_scenario)

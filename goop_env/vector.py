@@ -69,7 +69,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from goop_env.actions import ActionType, OwnActions, make_action
-from goop_env.env import GoopEnv, crash_penalty
+from goop_env.env import GoopEnv, crash_penalty, seeded_rng
 from goop_env.observations import ObservationType, make_observation
 from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario
@@ -182,11 +182,14 @@ class GoopVectorEnv:
         mask = self._reset_mask(options.pop("reset_mask")) if "reset_mask" in options else None
         games = np.ones(self.num_envs, dtype=bool) if mask is None else mask
         if seed is not None:
+            if np.isscalar(seed):
+                seeded_rng(seed)  # the same check as a single game's
             seeds = [int(seed) + i for i in range(self.num_envs)] if np.isscalar(seed) else list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed must be an int or {self.num_envs} seeds, got {len(seeds)}")
-            for g in np.flatnonzero(games):
-                self._rngs[g] = np.random.default_rng(seeds[g])
+            rngs = {g: seeded_rng(seeds[g]) for g in np.flatnonzero(games)}  # every seed checked before any is used
+            for g, rng in rngs.items():
+                self._rngs[g] = rng
         self._episode_perturb = bool(options.get("perturb", self.perturb))
         self._reset_games(games)
         self._needs_reset[games] = False

@@ -177,6 +177,23 @@ def test_perturbation_varies_with_seed_and_repeats_under_it():
     assert not np.allclose(a, c)
 
 
+@pytest.mark.parametrize("seed", [-1, 1.5, "7", True])
+def test_a_bad_reset_seed_is_a_value_error_naming_it(seed):
+    from goop_env.vector import GoopVectorEnv
+
+    env = GoopEnv("highway")
+    env.reset(seed=3)
+    before = env.joint_state().copy()
+    with pytest.raises(ValueError, match=f"seed must be a non-negative integer, got {seed!r}"):
+        env.reset(seed=seed)
+    np.testing.assert_array_equal(env.joint_state(), before)  # nothing was reset
+    with pytest.raises(ValueError, match="non-negative integer"):
+        GoopVectorEnv("highway", num_envs=2).reset(seed=seed)
+    with pytest.raises(ValueError, match="non-negative integer"):
+        GoopVectorEnv("highway", num_envs=2).reset(seed=[0, -2])
+    env.reset(seed=np.int64(4))  # numpy integers are seeds too
+
+
 def test_goal_reached_when_passing_through_it_between_samples():
     env = GoopEnv("highway")
     env.reset(seed=0)
