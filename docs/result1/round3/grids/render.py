@@ -7,14 +7,14 @@ out = ["# Round 3: every variant and its rates", "",
        "Each cell: variations where the criterion holds / variations; `!` = fails on seed 0 unperturbed.", ""]
 for f in sorted(glob.glob(str(__import__('pathlib').Path(__file__).resolve().parents[1]) + '/*.jsonl')):
     rows = [json.loads(l) for l in open(f)]
-    n = rows[0]['highway']['n']
+    n = next(r[s]['n'] for r in rows for s in ('highway', 'city') if s in r)
     out += [f"## {os.path.basename(f)} ({len(rows)} variants, {n} variations each)", "",
             "| variant | " + " | ".join("H " + c[2] for c in H) + " | " + " | ".join("C " + c[2] for c in C) + " |",
             "|---|" + "---|" * (len(H) + len(C))]
     for r in rows:
         cells = []
         for s, k, _ in H + C:
-            cells.append(f"{r[s]['rates'][k]}{'' if r[s]['nominal'][k] else '!'}")
+            cells.append(f"{r[s]['rates'][k]}{'' if r[s]['nominal'][k] else '!'}" if s in r else "-")
         out.append(f"| {r['label'].replace('|','/')} | " + " | ".join(cells) + " |")
     out.append("")
 open(str(__import__('pathlib').Path(__file__).resolve().parents[1]) + '/variants.md','w').write("\n".join(out))
