@@ -379,6 +379,26 @@ def test_result1_study_reads_scenario_files_and_rejects_a_bad_entry_before_playi
         study([0], scenarios=["highway", "nowhere"])
 
 
+_DESIGN_C1 = [f"docs/result1/round5/c1-{name}.toml" for name in ("highway", "city")]
+
+
+def test_result1_design_c1_holds_on_seed_0_and_on_8_of_10_fresh_variations():
+    """Result 1 round 5's design C1 (kinematic bicycle, lanes 2.2 m, the city's pedestrian
+    pavements, the cars' comfort tie-break; docs/result1/README.md): every criterion of both
+    scenarios on seed 0 unperturbed and in at least 8 of the 10 variations of seeds 10-19, which
+    were not used to choose it (it was chosen on seeds 0-9). Over seeds 0-49 its weakest criterion,
+    car_1 leaving the road, holds in 38 of 50, and two of the five sets of ten fall below 8."""
+    from pathlib import Path
+
+    from goop.result1 import study
+
+    root = Path(__file__).resolve().parents[1]
+    out = study(list(range(10, 20)), scenarios=[str(root / f) for f in _DESIGN_C1])
+    for name, result in out.items():
+        assert all(result["nominal"].values()), (name, result["nominal"])
+        assert min(result["rates"].values()) >= 0.8, (name, result["rates"])
+
+
 def test_result1_no_collisions_and_the_ambulance_passes(result1):
     for name, (record, env) in result1.items():
         assert record.steps == env.T_g and not any(record.collision.values()), name
