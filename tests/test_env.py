@@ -18,6 +18,21 @@ def test_parallel_api(name):
     parallel_api_test(goop_env.parallel_env(name), num_cycles=60)
 
 
+_DOCS = __import__("pathlib").Path(__file__).resolve().parents[1] / "docs"
+SCENARIO_FILES = sorted(str(p.relative_to(_DOCS)) for p in _DOCS.rglob("*.toml"))  # the shipped research scenarios
+
+
+def test_the_shipped_scenario_files_are_found():
+    assert "result1/round5/c1-highway.toml" in SCENARIO_FILES and len(SCENARIO_FILES) >= 10
+
+
+@pytest.mark.parametrize("path", SCENARIO_FILES)
+def test_parallel_api_on_every_shipped_scenario_file(path):
+    from goop_env.scenarios import load_scenario
+
+    parallel_api_test(GoopEnv(load_scenario(_DOCS / path)), num_cycles=30)
+
+
 @pytest.mark.parametrize("name", NAMES)
 def test_parallel_seed(name):
     parallel_seed_test(lambda: goop_env.parallel_env(name, perturb=True))
