@@ -24,13 +24,13 @@ __all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state", "measured
            "seeded_rng"]
 
 
-
 def seeded_rng(seed: Any) -> np.random.Generator:
     """The episode generator of a reset ``seed`` (a non-negative integer); any other value is a
     ``ValueError`` naming it (numpy's own message does not)."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"a reset seed must be a non-negative integer, got {seed!r}")
     return np.random.default_rng(int(seed))
+
 
 class GoopEnv(ParallelEnv):
     """A game of ordered preference as a PettingZoo ``ParallelEnv``.

@@ -183,8 +183,10 @@ class GoopVectorEnv:
         games = np.ones(self.num_envs, dtype=bool) if mask is None else mask
         if seed is not None:
             if np.isscalar(seed):
-                seeded_rng(seed)  # the same check as a single game's
-            seeds = [int(seed) + i for i in range(self.num_envs)] if np.isscalar(seed) else list(seed)
+                seeded_rng(seed)  # the same check as a single game's, before int() could truncate it
+                seeds = [int(seed) + i for i in range(self.num_envs)]
+            else:
+                seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed must be an int or {self.num_envs} seeds, got {len(seeds)}")
             rngs = {g: seeded_rng(seeds[g]) for g in np.flatnonzero(games)}  # every seed checked before any is used

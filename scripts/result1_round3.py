@@ -7,8 +7,9 @@ the SAME parameters (only the preference orders differ), scored by ``goop.result
 
 A variant is a dict of changes to the built-in ``highway`` scenario (``road``, ``collision_*``,
 ``players`` by name, ``planner``, objective parameters by objective name) plus planner options
-(``options``) and new lowest levels (``append``, by role or name, e.g. ``{"car": [{"name":
-"comfort"}]}``); the city scenario gets the same changes and keeps its orders.
+(``options``), new lowest levels (``append``, by role or name, e.g. ``{"car": [{"name":
+"comfort"}]}``) and changes for the city alone (``city``); the city scenario gets the same
+changes and keeps its orders.
 """
 
 from __future__ import annotations
@@ -37,13 +38,10 @@ SHORT = {
 }
 
 
-def build(name: str, changes: dict[str, Any]):
-    """The built-in scenario ``name`` with ``changes`` (see the module docstring)."""
-    from goop_env.scenarios import get_scenario, scenario_from_dict
-
-    d = copy.deepcopy(get_scenario(name).to_dict())
+def _apply(d: dict[str, Any], changes: dict[str, Any]) -> None:
+    """Apply ``changes`` (see the module docstring) to the scenario dict ``d`` in place."""
     for key, value in changes.items():
-        if key in ("options",):
+        if key in ("options", "city"):
             continue
         if key == "road":
             d["road"].update(value)
@@ -68,6 +66,18 @@ def build(name: str, changes: dict[str, Any]):
                 p["preference"] = p["preference"] + [dict(o) for o in extra]
         else:
             d[key] = value
+
+
+def build(name: str, changes: dict[str, Any]):
+    """The built-in scenario ``name`` with ``changes`` (see the module docstring); for ``city``,
+    then ``changes["city"]`` (changes of the same form for the city alone, e.g. its pedestrian
+    pavements ``{"road": {"verge": 0.0}}``)."""
+    from goop_env.scenarios import get_scenario, scenario_from_dict
+
+    d = copy.deepcopy(get_scenario(name).to_dict())
+    _apply(d, changes)
+    if name == "city":
+        _apply(d, changes.get("city", {}))
     # keep the lane geometry of positions/goals consistent with the lane width
     w = d["road"]["lane_width"]
     for p in d["players"]:
@@ -153,17 +163,19 @@ def show(changes: dict[str, Any], name: str, seed: int = 0, perturb: bool = Fals
 
 def grid(variants: list[tuple[str, dict[str, Any]]], seeds: list[int], log: str | None = None) -> list[dict]:
     """Run labelled variants one after the other, print one line each, append JSON lines to ``log``."""
-    rows = []
-    for label, changes in variants:
-        res = run(changes, seeds)
-        row = {"label": label, "changes": changes,
-               **{n: {"nominal": r["nominal"], "rates": r["rates"], "n": r["n"]} for n, r in res.items()}}
-        rows.append(row)
-        print(line(label, res), flush=True)
-        if log:
-            with open(log, "a") as f:
-                f.write(json.dumps(row) + "\n")
-    return rows
+    return [record(label, changes, run(changes, seeds), log) for label, changes in variants]
+
+
+def record(label: str, changes: dict[str, Any], res: dict, log: str | None = None) -> dict:
+    """The JSON row of one variant's results ``res`` (from :func:`run`), printed as one line and
+    appended to ``log``."""
+    row = {"label": label, "changes": changes,
+           **{n: {"nominal": r["nominal"], "rates": r["rates"], "n": r["n"]} for n, r in res.items()}}
+    print(line(label, res), flush=True)
+    if log:
+        with open(log, "a") as f:
+            f.write(json.dumps(row) + "\n")
+    return row
 
 
 def score(row: dict) -> tuple[int, int]:

@@ -1,5 +1,7 @@
 """The parallel environment: PettingZoo API conformance, spaces, rewards, termination, bad input."""
 
+from pathlib import Path
+
 import numpy as np
 import pettingzoo
 import pytest
@@ -18,7 +20,7 @@ def test_parallel_api(name):
     parallel_api_test(goop_env.parallel_env(name), num_cycles=60)
 
 
-_DOCS = __import__("pathlib").Path(__file__).resolve().parents[1] / "docs"
+_DOCS = Path(__file__).resolve().parents[1] / "docs"
 SCENARIO_FILES = sorted(str(p.relative_to(_DOCS)) for p in _DOCS.rglob("*.toml"))  # the shipped research scenarios
 
 

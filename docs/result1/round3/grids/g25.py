@@ -7,11 +7,7 @@ rm, s0, s1 = float(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
 scen = tuple(sys.argv[4].split(",")) if len(sys.argv) > 4 else ("highway", "city")
 best = dict(w=2.75, verge=1.5, lm=0.5, shape=(5.0, 2.3), T=20, x0=14.0, x1=65.0, amb_top=14.0, rm=rm)
 o = {"order": ["car_0", "car_1", "ambulance"], "first_prediction": "solo"}
-ch = mk(**best, opts=o); ch["append"] = {"car": [{"name": "comfort"}]}
+ch = mk(**best, opts=o, comfort="cars")
 seeds = list(range(s0, s1)); label = f"r5 comfort-cars rm={rm} seeds {s0}-{s1 - 1}"
-res = R.run(ch, seeds, scenarios=scen)
-row = {"label": label, "changes": ch, **{n: {"nominal": r["nominal"], "rates": r["rates"], "n": r["n"]} for n, r in res.items()}}
-print(R.line(label, res), flush=True)
-if set(scen) == {"highway", "city"}:
-    with open(Path(__file__).resolve().parents[1] / "g25.jsonl", "a") as f:
-        f.write(json.dumps(row) + "\n")
+R.record(label, ch, R.run(ch, seeds, scenarios=scen),
+         log=str(Path(__file__).resolve().parents[1] / "g25.jsonl") if set(scen) == {"highway", "city"} else None)

@@ -6,7 +6,5 @@ from mk import mk
 w, cc = float(sys.argv[1]), sys.argv[2] == "1"
 best = dict(w=w, verge=1.5, lm=0.5, shape=(5.0, 2.3), T=20, x0=14.0, x1=65.0, amb_top=14.0)
 o = {"order": ["car_0", "car_1", "ambulance"], "first_prediction": "solo"}
-ch = mk(**best, opts=o)
-if cc:
-    ch["append"] = {"car": [{"name": "comfort"}]}
+ch = mk(**best, opts=o, comfort="cars" if cc else "none")
 R.grid([(f"r5 narrow w={w} comfort-cars={cc}", ch)], list(range(10)), log=str(Path(__file__).resolve().parents[1] / "g26.jsonl"))

@@ -6,5 +6,5 @@ from mk import mk
 T, x1 = int(sys.argv[1]), float(sys.argv[2])
 best = dict(w=2.75, verge=1.5, lm=0.5, shape=(5.0, 2.3), T=T, x0=14.0, x1=x1, amb_top=14.0)
 o = {"order": ["car_0", "car_1", "ambulance"], "first_prediction": "solo"}
-ch = mk(**best, opts=o); ch["append"] = {"car": [{"name": "comfort"}]}
+ch = mk(**best, opts=o, comfort="cars")
 R.grid([(f"r5 comfort-cars T={T} x1={x1}", ch)], list(range(10)), log=str(Path(__file__).resolve().parents[1] / "g27.jsonl"))
