@@ -14,11 +14,16 @@ meta-action for discrete ones).
   and heading).
 - ``lane``: keeps the centre of its own lane (PD on the lateral offset) at ``target_speed``
   [m/s] (default: its initial speed), and slows down behind a vehicle ahead in its lane to keep
-  a gap of ``min_gap + headway * speed`` [m]; accelerations are clipped to the model's bounds.
+  a gap (centre to centre) of ``collision_radius + min_gap + headway * speed`` [m], the scenario's
+  collision radius along the road plus a clearance; accelerations are clipped to the model's bounds.
+  When a vehicle comes towards it within ``meet_distance`` [m] ahead, it keeps to the outer side
+  of its lane (``lane_margin`` [m] inside the lane's outer edge) until it has passed: on a narrow
+  two-way road two cars at their lane centres would touch.
 - ``yield``: drives like ``lane`` until the ambulance is behind it within ``yield_distance``
-  [m] in the same lane (or coming at it head-on in its lane), then pulls over to the outer edge
-  of its lane (``edge_offset`` [m] from the centre, towards the road edge) and slows down to
-  ``yield_speed`` [m/s] until the ambulance has passed.
+  [m] in the same lane (or coming at it head-on in its lane), then pulls over towards the road
+  edge (``edge_offset`` [m] from the lane centre, but at most to ``edge_margin`` [m] inside the
+  drivable area's hard limit) and slows down to ``yield_speed`` [m/s], braking at most
+  ``yield_decel`` [m/s^2] for the ambulance's sake, until the ambulance has passed.
 """
 
 from __future__ import annotations
@@ -46,8 +51,12 @@ class DriverConfig:
     lateral_damping: float = 2.0  # [1/s]
     yield_distance: float = 30.0  # [m]
     yield_speed: float = 4.0  # [m/s]
+    yield_decel: float = 1.0  # [m/s^2] at most, slowing down to yield_speed (gently: the ambulance is behind)
     edge_offset: float = 2.6  # [m] from the lane centre towards the road edge (onto the shoulder)
-    min_gap: float = 6.0  # [m] kept to the vehicle ahead in the lane, plus ``headway`` * speed
+    edge_margin: float = 0.3  # [m] the yielding driver keeps inside the drivable area's hard limit
+    meet_distance: float = 40.0  # [m] ahead, a vehicle coming towards the driver makes it keep to its outer side
+    lane_margin: float = 0.3  # [m] inside the lane's outer edge, where a driver keeps when meeting another
+    min_gap: float = 3.5  # [m] kept to the vehicle ahead in the lane beyond the collision radius, plus ``headway`` * speed
     headway: float = 1.0  # [s]
 
 
@@ -84,18 +93,22 @@ class ScriptedDriver:
         speed = direction * vx  # along the lane
         if self._target_speed is None:
             self._target_speed = self.config.target_speed if self.config.target_speed is not None else max(speed, 0.0)
-        target_speed, target_offset = self._target_speed, 0.0
+        target_speed = self._target_speed
+        meeting = self._meeting(x, me, direction)
+        target_offset = _outer_offset(self.road, lane, _keep_side(self.road, self.config, lane)) if meeting else 0.0
         if self.behaviour == "yield" and self._ambulance_close(x, me, lane, direction):
             self.yielding_steps += 1
             target_speed = min(target_speed, self.config.yield_speed)
-            target_offset = self._edge_offset(lane)
+            target_offset = _outer_offset(self.road, lane, _pull_over(self.road, self.config, lane))
         offset = float(self.road.lateral_offset(me[0], me[1], lane))
         lateral_speed = vy * self.road.left_y(lane)
         c = self.config
         a_long = c.speed_gain * (target_speed - speed)
+        if self.behaviour == "yield" and target_speed < self._target_speed:  # yielding: brake gently
+            a_long = max(a_long, -c.yield_decel)
         gap, lead_speed = self._leader(x, me, lane, direction)
         if gap is not None:
-            desired = c.min_gap + c.headway * max(speed, 0.0)
+            desired = self.env.scenario.collision_radius + c.min_gap + c.headway * max(speed, 0.0)
             a_long = min(a_long, c.speed_gain * (gap - desired) + (lead_speed - speed))
         a_lat = c.lateral_gain * (target_offset - offset) - c.lateral_damping * lateral_speed
         u = self.model.control_from_acceleration(me, a_long, a_lat, direction)
@@ -129,12 +142,41 @@ class ScriptedDriver:
                 gap, lead_speed = ahead, direction * float(self.model.velocity(other)[0])
         return gap, lead_speed
 
-    def _edge_offset(self, lane: int) -> float:
-        """Target lateral offset (in ``lane``'s lateral coordinate) of ``edge_offset`` metres
-        from the lane centre towards the nearest road edge."""
-        centre = self.road.lane_centre(lane)
-        towards_y = -1.0 if centre - self.road.y_min <= self.road.y_max - centre else 1.0
-        return towards_y * self.config.edge_offset * self.road.left_y(lane)
+    def _meeting(self, x: np.ndarray, me: np.ndarray, direction: float) -> bool:
+        """Whether another vehicle within ``meet_distance`` ahead drives towards this one."""
+        for j, other in enumerate(x):
+            ahead = direction * (float(other[0]) - float(me[0]))
+            towards = direction * float(self.model.velocity(other)[0]) < 0.0
+            if j != self.index and towards and 0.0 < ahead < self.config.meet_distance:
+                return True
+        return False
+
+
+def _keep_side(road: Any, config: DriverConfig, lane: int) -> float:
+    """How far [m] from ``lane``'s centre a driver keeps when meeting another: ``lane_margin``
+    inside the lane's edge (0 when the lane is narrower than twice the margin)."""
+    return max(float(road.widths[lane]) / 2 - config.lane_margin, 0.0)
+
+
+def _pull_over(road: Any, config: DriverConfig, lane: int) -> float:
+    """How far [m] from ``lane``'s centre the yielding driver pulls over: ``edge_offset``, at
+    most ``edge_margin`` inside the hard limit on the lane's road-edge side."""
+    low, high = road.lateral_limits()
+    centre = road.lane_centre(lane)
+    room = centre - low if _edge_side(road, lane) < 0 else high - centre
+    return max(min(config.edge_offset, room - config.edge_margin), 0.0)
+
+
+def _edge_side(road: Any, lane: int) -> float:
+    """-1 if ``lane``'s nearest road edge is at lower y, +1 if at higher y."""
+    centre = road.lane_centre(lane)
+    return -1.0 if centre - road.y_min <= road.y_max - centre else 1.0
+
+
+def _outer_offset(road: Any, lane: int, distance: float) -> float:
+    """Target lateral offset (in ``lane``'s lateral coordinate) of ``distance`` metres from the
+    lane centre towards the nearest road edge."""
+    return _edge_side(road, lane) * distance * road.left_y(lane)
 
 
 def make_scripted(env: Any, agents: list[str], option: str | None = None, **options: Any) -> dict[str, ScriptedDriver]:
@@ -201,17 +243,22 @@ class BatchedScriptedDrivers:
         if unset.any():
             start = np.full_like(speed, c.target_speed) if c.target_speed is not None else np.maximum(speed, 0.0)
             self._target[k] = np.where(unset, start, self._target[k])
-        target_speed, target_offset = self._target[k], 0.0
+        target_speed = self._target[k]
+        side = _outer_offset(self.road, lane, _keep_side(self.road, c, lane))
+        target_offset = np.where(self._meeting(X, me, direction, i), side, 0.0)
         if self.behaviours[k] == "yield":
             close = self._ambulance_close(X, me, lane, direction, i)
             self.yielding_steps[k] += close
             target_speed = np.where(close, np.minimum(target_speed, c.yield_speed), target_speed)
-            target_offset = np.where(close, ScriptedDriver._edge_offset(self, lane), 0.0)
+            pull = _outer_offset(self.road, lane, _pull_over(self.road, c, lane))
+            target_offset = np.where(close, pull, target_offset)
         offset = self.road.lateral_offset(me[0], me[1], lane)
         lateral_speed = vy * self.road.left_y(lane)
         a_long = c.speed_gain * (target_speed - speed)
+        if self.behaviours[k] == "yield":  # yielding: brake gently
+            a_long = np.where(target_speed < self._target[k], np.maximum(a_long, -c.yield_decel), a_long)
         gap, lead_speed = self._leader(X, me, lane, direction, i)
-        desired = c.min_gap + c.headway * np.maximum(speed, 0.0)
+        desired = self.game.scenario.collision_radius + c.min_gap + c.headway * np.maximum(speed, 0.0)
         a_long = np.where(np.isfinite(gap), np.minimum(a_long, c.speed_gain * (gap - desired) + (lead_speed - speed)),
                           a_long)
         a_lat = c.lateral_gain * (target_offset - offset) - c.lateral_damping * lateral_speed
@@ -226,6 +273,15 @@ class BatchedScriptedDrivers:
         if self._amb_direction == direction:
             return same_lane & (0.0 < ahead) & (ahead < self.config.yield_distance)
         return same_lane & (-self.config.yield_distance < ahead) & (ahead < 0.0)
+
+    def _meeting(self, X: np.ndarray, me: np.ndarray, direction: float, i: int) -> np.ndarray:
+        """Per game, :meth:`ScriptedDriver._meeting`."""
+        out = np.zeros(X.shape[2], dtype=bool)
+        for j in range(X.shape[1]):
+            ahead = direction * (X[:, j, :][0] - me[0])
+            towards = direction * self.model.velocity(X[:, j, :])[0] < 0.0
+            out |= (j != i) & towards & (0.0 < ahead) & (ahead < self.config.meet_distance)
+        return out
 
     def _leader(self, X: np.ndarray, me: np.ndarray, lane: int, direction: float, i: int
                 ) -> tuple[np.ndarray, np.ndarray]:

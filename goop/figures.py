@@ -199,8 +199,8 @@ def draw_road_panel(ax: Any, record: Any) -> None:
     x_lo, x_hi = float(xs.min()) - 10.0, float(xs.max()) + 10.0
     ax.set_xlim(max(x_lo, -5.0), min(x_hi, road.length + 5.0))
     ys = states[:, :, 1]
-    y_lo = min(road.limit_low - 0.5, float(ys.min()) - 1.0)
-    y_hi = max(road.limit_high + 0.5, float(ys.max()) + 1.0)
+    y_lo = min(road.limit_low - road.pavement - 0.5, float(ys.min()) - 1.0)
+    y_hi = max(road.limit_high + road.pavement + 0.5, float(ys.max()) + 1.0)
     ax.set_ylim(y_hi, y_lo)  # y down, as in the videos
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
@@ -213,6 +213,8 @@ def draw_road_panel(ax: Any, record: Any) -> None:
     ax.plot([], [], "--", color="0.3", lw=1.0, label="predictions (per decision stage)")
     ax.plot([], [], "x", color="0.3", ms=8, mew=2, label="goal")
     ax.plot([], [], ":", color="0.1", lw=1.5, label="hard limit (road + verge)")
+    if road.pavement > 0:
+        ax.fill([], [], facecolor=(0.75, 0.71, 0.65), edgecolor="0.45", hatch="..", label="pavement (pedestrians)")
     ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, borderaxespad=0.0,
               title="agent (policy):\npreferences, highest first", title_fontsize=8)
 
@@ -278,6 +280,10 @@ def _draw_road(ax: Any, road: Any) -> None:
     ax.set_facecolor((0.55, 0.47, 0.40))  # beyond the hard limit
     ax.add_patch(Rectangle((0.0, road.limit_low), road.length, road.limit_high - road.limit_low,
                            color=(0.80, 0.87, 0.78), zorder=0))  # the verges: drivable, off road
+    if road.pavement > 0:  # pedestrian pavements beyond the hard limit (hatched)
+        for y0 in (road.limit_low - road.pavement, road.limit_high):
+            ax.add_patch(Rectangle((0.0, y0), road.length, road.pavement, facecolor=(0.75, 0.71, 0.65),
+                                   edgecolor="0.45", hatch="..", lw=0.0, zorder=0))
     for y in road.lateral_limits():
         ax.plot([0.0, road.length], [y, y], ":", color="0.1", lw=1.5, zorder=1)
     for k, lane in enumerate(road.lanes):

@@ -41,6 +41,7 @@ CAR_COLORS = ((100, 200, 255), (230, 200, 40), (60, 200, 60), (200, 0, 150), (25
               (0, 180, 170), (255, 120, 190), (170, 120, 60), (170, 170, 170))  # distinct up to 10 cars (traffic)
 OFF_ROAD_COLOR = (70, 95, 70)  # the verges: drivable, off the road
 BEYOND_LIMIT_COLOR = (95, 75, 60)  # beyond the hard limit of the drivable area (a crash)
+PAVEMENT_COLOR = (190, 180, 165)  # a pedestrian pavement beyond the hard limit (a city's kerb)
 CAPTION_BACKGROUND = (25, 25, 25)
 CAPTION_TEXT = (235, 235, 235)
 SATISFIED_COLOR = (120, 200, 120)
@@ -185,6 +186,10 @@ class Renderer:
         limit_low, limit_high = self.road.lateral_limits()
         for rect in ((x0, y0, x1, limit_low), (x0, limit_high, x1, y1)):
             self._fill_world_rect(*rect, BEYOND_LIMIT_COLOR)
+        if self.road.pavement > 0:  # pedestrians: the kerb is the hard limit
+            width = self.road.pavement
+            for rect in ((x0, limit_low - width, x1, limit_low), (x0, limit_high, x1, limit_high + width)):
+                self._fill_world_rect(*rect, PAVEMENT_COLOR)
 
     def _fill_world_rect(self, xa: float, ya: float, xb: float, yb: float, color: tuple[int, int, int]) -> None:
         if xb <= xa or yb <= ya:

@@ -17,7 +17,10 @@ Layouts:
 The **drivable area** is the road plus a verge of ``verge`` metres beyond each edge (a shoulder,
 then a kerb, guard rail or ditch): a vehicle whose centre leaves ``[limit_low, limit_high]``
 crashes (the environment ends the episode as for a collision) and every planner problem bounds
-the centre's lateral position to it (:meth:`Road.lateral_limits`).
+the centre's lateral position to it (:meth:`Road.lateral_limits`). A road may have a pedestrian
+**pavement** of ``pavement`` metres beyond each hard limit (a city street: ``verge = 0``, the kerb
+at the road edge, people on the pavement behind it); it is beyond the drivable area, so entering it
+is that crash, and the figures and videos draw it.
 
 Units: metres.
 """
@@ -38,14 +41,16 @@ LAYOUTS = ("two_way", "same_direction")
 @dataclass(frozen=True)
 class RoadSpec:
     """What a scenario says about its road: ``layout`` (see module doc), ``length`` [m],
-    ``lane_width`` [m], ``n_lanes`` (``two_way`` always has 2) and ``verge`` [m], the drivable
-    ground beyond each road edge (see the module docstring)."""
+    ``lane_width`` [m], ``n_lanes`` (``two_way`` always has 2), ``verge`` [m], the drivable
+    ground beyond each road edge, and ``pavement`` [m], the width of the pedestrian pavement beyond
+    each hard limit (0: none; see the module docstring)."""
 
     layout: str = "two_way"
     length: float = 200.0
     lane_width: float = 4.0
     n_lanes: int = 2
     verge: float = 2.0
+    pavement: float = 0.0
 
     def __post_init__(self) -> None:
         if self.layout not in LAYOUTS:
@@ -54,9 +59,10 @@ class RoadSpec:
             value = getattr(self, field)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise ValueError(f"road field {field!r} must be a positive number, got {value!r}")
-        if isinstance(self.verge, bool) or not isinstance(self.verge, (int, float)) or not (
-                np.isfinite(self.verge) and self.verge >= 0):
-            raise ValueError(f"road field 'verge' must be a non-negative number, got {self.verge!r}")
+        for field in ("verge", "pavement"):
+            value = getattr(self, field)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"road field {field!r} must be a non-negative number, got {value!r}")
         if not isinstance(self.n_lanes, int) or self.n_lanes < 1:
             raise ValueError(f"road field 'n_lanes' must be a positive integer, got {self.n_lanes!r}")
         if self.layout == "two_way" and self.n_lanes != 2:
@@ -68,7 +74,8 @@ class Road:
 
     ``directions[i]`` is +1 if lane ``i`` drives +x, -1 if it drives -x; ``centres_y[i]`` and
     ``widths[i]`` [m] its centre line and width; ``y_min``/``y_max`` [m] the road edges;
-    ``limit_low``/``limit_high`` [m] the edges of the drivable area.
+    ``limit_low``/``limit_high`` [m] the edges of the drivable area; ``pavement`` [m] the width of
+    the pedestrian pavement beyond each of them (0: none).
     """
 
     def __init__(self, spec: RoadSpec):
@@ -86,6 +93,7 @@ class Road:
         self.y_max = float(np.max(self.centres_y + self.widths / 2))
         self.limit_low = self.y_min - float(spec.verge)
         self.limit_high = self.y_max + float(spec.verge)
+        self.pavement = float(spec.pavement)
         self._network: Any = None
         self._lanes: list[Any] = []
 

@@ -168,7 +168,11 @@ class Perturbation:
 # the cars of the two-way road cruise: their goal counts as reached anywhere on the road, so
 # reach_goal does not drive them to full throttle for the whole game (it stays their last level)
 _CRUISING_GOAL = {"name": "reach_goal", "tolerance": 250.0}
-_HIGHWAY_CARS = ("not_brake", "stay_in_lane", _CRUISING_GOAL)  # the highway cars' order, highest first
+# the highway cars' order, highest first: the paper's three levels (not_brake with 0.5 m/s^2 of
+# tolerance, stay_in_lane 0.3 m inside the lane edges), then a comfort tie-break (all control effort,
+# the lowest level: once every preference is met, move the controls as little as possible)
+_HIGHWAY_CARS = ({"name": "not_brake", "tolerance": 0.5}, {"name": "stay_in_lane", "margin": 0.3}, _CRUISING_GOAL,
+                 "comfort")
 
 
 @dataclass(frozen=True)
@@ -478,6 +482,7 @@ class Scenario:
                 "lane_width": self.road.lane_width,
                 "n_lanes": self.road.n_lanes,
                 "verge": self.road.verge,
+                **({"pavement": self.road.pavement} if self.road.pavement else {}),
             },
             "planner": {"T": self.planner.T, "T_l": self.planner.T_l,
                         **({} if self.planner.order is None else {"order": list(self.planner.order)}),
@@ -533,7 +538,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     for required in ("name", "road", "players"):
         if required not in data:
             raise ValueError(f"scenario field {required!r} is missing")
-    road = RoadSpec(**_table("road", data["road"], {"layout", "length", "lane_width", "n_lanes", "verge"}))
+    road = RoadSpec(**_table("road", data["road"], {"layout", "length", "lane_width", "n_lanes", "verge", "pavement"}))
     if not isinstance(data["players"], list):
         raise ValueError(f"scenario field 'players' must be a list of tables, got {data['players']!r}")
     players = []
@@ -590,31 +595,43 @@ def load_scenario(path: str | Path) -> Scenario:
 
 # -- built-in scenarios ----------------------------------------------------------------------
 
-_TWO_WAY = RoadSpec(layout="two_way", length=250.0, lane_width=4.0, n_lanes=2)
+# The paper's qualitative road (Result 1; docs/result1/README.md has the five research rounds that
+# chose it): a narrow two-way rural road, lanes narrower than a car plus its clearance, so that where
+# the ambulance overtakes, three vehicles abreast only just fit between the hard limits and a car
+# must choose between leaving its lane (or the road) and braking.
+_TWO_WAY = RoadSpec(layout="two_way", length=250.0, lane_width=2.2, n_lanes=2, verge=0.25)
+# the city street: the same road, the kerb at the road edge and people on the pavement behind it
+_CITY_STREET = RoadSpec(layout="two_way", length=250.0, lane_width=2.2, n_lanes=2, verge=0.0, pavement=2.0)
 _TWO_LANES = RoadSpec(layout="same_direction", length=250.0, lane_width=4.0, n_lanes=2)
 
 
-def _two_way(name: str, description: str, ambulance: Preference, cars: Preference) -> Scenario:
+def _two_way(name: str, description: str, ambulance: Preference, cars: Preference, road: RoadSpec = _TWO_WAY) -> Scenario:
     """The paper's qualitative road: the ambulance behind ``car_0`` in lane 0 (driving +x),
-    ``car_1`` coming the other way in lane 1. ``car_1`` starts 55 m ahead so that it meets the
-    ambulance while the ambulance (accelerating towards its goal) overtakes ``car_0``. The
-    ambulance's goal, 200 m down the road, is within reach in the game's 8 s only by speeding up
-    (at a constant 12 m/s it covers 96 m), so "goal reached" and "time to goal" tell teams apart."""
+    ``car_1`` coming the other way in lane 1, all three kinematic bicycles (a car can only move
+    sideways by driving forwards). ``car_1`` starts 60 m ahead so that it meets the ambulance
+    while the ambulance (accelerating to its 14 m/s) overtakes ``car_0`` (cruising at 8 m/s, at
+    most 8.5). The collision shape is an ellipse of semi-axes 6 m along the road (a car's length
+    and a safety gap) and 2.3 m across it. The cars best-respond first and predict the ambulance
+    by its solo plan (they hear its siren). The ambulance's goal, 200 m down the road, is out of
+    reach in the game's 8 s (at 14 m/s it covers 112 m), so "progress" and "time to goal" tell
+    teams apart."""
+    w = road.lane_width
     return Scenario(
         name=name,
         description=description,
-        road=_TWO_WAY,
+        road=road,
         players=(
-            PlayerSpec("ambulance", "ambulance", (0.0, 0.0), (12.0, 0.0), 0, (200.0, 0.0), ambulance),
-            PlayerSpec("car_0", "car", (18.0, 0.0), (8.0, 0.0), 0, (240.0, 0.0), cars),
-            PlayerSpec("car_1", "car", (55.0, 4.0), (-8.0, 0.0), 1, (0.0, 4.0), cars),
+            PlayerSpec("ambulance", "ambulance", (0.0, 0.0), (12.0, 0.0), 0, (200.0, 0.0), ambulance, max_speed=14.0),
+            PlayerSpec("car_0", "car", (16.0, 0.0), (8.0, 0.0), 0, (240.0, 0.0), cars, max_speed=8.5),
+            PlayerSpec("car_1", "car", (60.0, w), (-8.0, 0.0), 1, (0.0, w), cars, max_speed=8.5),
         ),
         dt=0.1,
         T_g=80,
-        collision_radius=2.5,
-        dynamics="double_integrator",
+        collision_radius=6.0,
+        collision_width=2.3,
+        dynamics="kinematic_bicycle",
         dynamics_params={"accel_max": 4.0},
-        planner=PlannerDefaults(T=15, T_l=5),
+        planner=PlannerDefaults(T=18, T_l=5, order=("car_0", "car_1", "ambulance"), first_prediction="solo"),
         perturbation=Perturbation(position=(2.0, 0.25), speed=1.0),
     )
 
@@ -641,9 +658,11 @@ def _overtake(name: str, description: str, ambulance: Preference, cars: Preferen
     )
 
 
-def _traffic(base: Scenario, name: str, description: str, traffic: Traffic) -> Scenario:
-    """``base``'s ambulance alone on its road, with ``traffic``'s cars."""
-    alone = replace(base, name=name, description=description, players=(base.player("ambulance"),))
+def _traffic(base: Scenario, name: str, description: str, traffic: Traffic, road: RoadSpec) -> Scenario:
+    """``base``'s ambulance alone on ``road``, with ``traffic``'s cars (the planner's update order
+    the players' order: the generated cars do not have ``base``'s names)."""
+    alone = replace(base, name=name, description=description, road=road, players=(base.player("ambulance"),),
+                    planner=replace(base.planner, order=None))
     return alone.with_traffic(traffic)
 
 
@@ -661,7 +680,8 @@ SCENARIOS: dict[str, Scenario] = {
         "city",
         "Two-way road, city preferences: nobody leaves the road, cars keep their lane before their speed.",
         Preference.of("stay_on_road", "reach_goal"),
-        Preference.of("stay_in_lane", "not_brake", _CRUISING_GOAL),
+        Preference.of(*(_HIGHWAY_CARS[i] for i in (1, 0, 2, 3))),  # stay_in_lane over not_brake
+        road=_CITY_STREET,
     ),
     "overtake": _overtake(
         "overtake",
@@ -679,8 +699,9 @@ SCENARIOS: dict[str, Scenario] = {
 SCENARIOS["highway-traffic"] = _traffic(
     SCENARIOS["highway"], "highway-traffic",
     "Two-way road, highway preferences, the ambulance in traffic: 6 cars from the seeded traffic generator, both "
-    "directions.",
+    "directions, on a road of 3.5 m lanes (two cars pass each other without leaving their lanes).",
     Traffic(n_cars=6, seed=0, start=15.0, gap=(15.0, 35.0), speed=(6.0, 10.0), preference=Preference.of(*_HIGHWAY_CARS)),
+    RoadSpec(layout="two_way", length=250.0, lane_width=3.5, n_lanes=2, verge=0.5),
 )
 
 

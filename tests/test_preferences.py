@@ -89,9 +89,11 @@ def test_reward_is_lexicographic():
     assert pref.reward([1e9, 0.0, 0.0]) < worst_lower
 
 
+# the paper's orders; on the two-way road the cars' three levels are followed by a comfort
+# tie-break (the lowest level: it decides nothing the paper's levels decide)
 PAPER_ORDERS = {
-    "highway": {"ambulance": ("reach_goal", "stay_on_road"), "car": ("not_brake", "stay_in_lane", "reach_goal")},
-    "city": {"ambulance": ("stay_on_road", "reach_goal"), "car": ("stay_in_lane", "not_brake", "reach_goal")},
+    "highway": {"ambulance": ("reach_goal", "stay_on_road"), "car": ("not_brake", "stay_in_lane", "reach_goal", "comfort")},
+    "city": {"ambulance": ("stay_on_road", "reach_goal"), "car": ("stay_in_lane", "not_brake", "reach_goal", "comfort")},
     "overtake": {"ambulance": ("reach_goal", "speed_limit", "comfort"), "car": ("speed_limit", "reach_goal", "comfort")},
 }
 

@@ -33,9 +33,13 @@ def test_scripted_rollout_runs_to_the_end_and_repeats(name):
 
 
 def test_yielding_car_pulls_over_for_the_ambulance():
+    from agents.scripted import DriverConfig
+
     record, env = run("highway", seed=0)
     y = record.states_array[:, 1, 1]  # car_0 lateral position
-    assert y.min() < -1.5  # pulled toward the road edge (lane 0 centre is y = 0)
+    # pulled over towards the road edge (lane 0's centre is y = 0), to the edge margin inside the hard limit
+    target = env.road.limit_low + DriverConfig().edge_margin
+    assert target - 1e-6 < y.min() < target + 0.05 and not any(record.collision.values())
 
 
 def test_record_round_trips_through_json(tmp_path):

@@ -221,7 +221,8 @@ def test_goal_bonus_is_paid_once_per_episode_batched_as_single():
     from goop_env.scenarios import get_scenario
 
     highway = get_scenario("highway")
-    near = replace(highway, players=(replace(highway.players[0], goal=(30.0, 0.0)), *highway.players[1:]))
+    near = replace(highway, players=(replace(highway.players[0], goal=(30.0, 0.0)),  # car_0 out of the way
+                                     replace(highway.players[1], position=(45.0, 0.0)), *highway.players[2:]))
     vec = GoopLearnerVecEnv(near, "ambulance", batched_others_from("scripted:lane", "ambulance"), B, max_cycles=30,
                             goal_bonus=5.0)
     singles = [SingleAgentEnv(near, "ambulance", others_from("scripted:lane", "ambulance"), max_cycles=30,
