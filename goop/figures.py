@@ -10,7 +10,10 @@
   lateral axis is stretched and points down, as in the videos;
 - bottom: speed [m/s], lateral offset from the own lane's centre [m] and the pairwise distances
   (with more than ``MAX_PAIRWISE`` vehicles, each vehicle's distance to its nearest other)
-  [m] with the collision radius, over time [s].
+  [m] with the collision radius, over time [s]; with an elliptical collision shape (a
+  ``collision_width``) the distance is measured in the ellipse's metric,
+  ``radius * sqrt((dx / radius)^2 + (dy / width)^2)``, so that the vehicles touch where it
+  crosses the radius.
 
 :func:`learning_curve_figure` draws ``goop train``'s evaluations against the learner steps
 (mean return; goal, collision and off-road rates; the final held-out evaluation marked apart).
@@ -70,21 +73,25 @@ def trajectory_figure(record: Any):
         ax_speed.plot(times, speed, color=colors[agent], label=agent)
         ax_lat.plot(times, lateral, color=colors[agent], label=agent)
     d_min = np.inf
+    radius, width = scenario.collision_radius, scenario.collision_width or scenario.collision_radius
+    stretch = np.array([1.0, radius / width])  # the collision ellipse's metric (1, 1 for a disc)
     if len(agents) <= MAX_PAIRWISE:
         for i, j in itertools.combinations(range(len(agents)), 2):
-            d = np.linalg.norm(states[:, i, :2] - states[:, j, :2], axis=1)
+            d = np.linalg.norm((states[:, i, :2] - states[:, j, :2]) * stretch, axis=1)
             d_min = min(d_min, float(d.min()))
             ax_dist.plot(times, d, color=colors[agents[i]], ls=(0, (6, 2)), label=f"{agents[i]} - {agents[j]}")
             ax_dist.plot(times, d, color=colors[agents[j]], ls=(6, (6, 2)))
         dist_label = "pairwise distance [m]"
     else:  # traffic: N (N - 1) / 2 pairs would be unreadable; each vehicle's nearest other
-        gaps = np.linalg.norm(states[:, :, None, :2] - states[:, None, :, :2], axis=-1)
+        gaps = np.linalg.norm((states[:, :, None, :2] - states[:, None, :, :2]) * stretch, axis=-1)
         gaps[:, np.arange(len(agents)), np.arange(len(agents))] = np.inf
         for i, agent in enumerate(agents):
             d = gaps[:, i].min(axis=1)
             d_min = min(d_min, float(d.min()))
             ax_dist.plot(times, d, color=colors[agent], label=agent)
         dist_label = "distance to the nearest other [m]"
+    if width != radius:
+        dist_label += f"\n(metric of the {radius:g} x {width:g} m collision ellipse)"
     ax_dist.axhline(scenario.collision_radius, color="r", ls=":", lw=1.5, label=f"collision radius {scenario.collision_radius:g} m")
     ax_dist.set_yscale("log")
     ax_dist.set_ylim(bottom=max(min(0.5 * scenario.collision_radius, 0.8 * d_min), 1e-2))

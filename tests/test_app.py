@@ -22,11 +22,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _fast_ambulance_scenario(goal_x: float):
-    """highway with the ambulance at 25 m/s (2.5 m per step) and its goal at ``(goal_x, 0)``."""
+    """highway with the ambulance at 25 m/s (2.5 m per step; its top speed the model's, so that
+    it keeps 25 m/s) and its goal at ``(goal_x, 0)``."""
     from goop_env.scenarios import get_scenario
 
     highway = get_scenario("highway")
-    ambulance = replace(highway.players[0], velocity=(25.0, 0.0), goal=(goal_x, 0.0))
+    ambulance = replace(highway.players[0], velocity=(25.0, 0.0), goal=(goal_x, 0.0), max_speed=None)
     return replace(highway, name="fast-ambulance", players=(ambulance,) + highway.players[1:])
 
 

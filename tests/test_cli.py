@@ -251,8 +251,8 @@ def test_rollout_compare_writes_one_stacked_figure(in_tmp, capsys):
 def test_rollout_compare_takes_scenario_files(in_tmp, capsys):
     from goop_env.scenarios import get_scenario
 
-    Path("narrow-city.toml").write_text(get_scenario("city").to_toml().replace("lane_width = 4.0", "lane_width = 3.0"))
-    assert "lane_width = 3.0" in Path("narrow-city.toml").read_text()
+    Path("narrow-city.toml").write_text(get_scenario("city").to_toml().replace("lane_width = 2.2", "lane_width = 2.0"))
+    assert "lane_width = 2.0" in Path("narrow-city.toml").read_text()
     assert main(["rollout", "--compare", "highway,narrow-city.toml", "--policy", "all=scripted:lane", "-n", "3",
                  "--plot", "cmp.png", "--quiet"]) == 0
     assert imageio.imread("cmp.png").ndim == 3

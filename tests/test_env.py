@@ -1,5 +1,6 @@
 """The parallel environment: PettingZoo API conformance, spaces, rewards, termination, bad input."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -111,7 +112,7 @@ def test_truncates_at_game_length():
 def test_collision_terminates_and_is_penalised():
     env = GoopEnv("highway")
     env.reset(seed=0)
-    # ambulance (12 m/s) drives into car_0 (8 m/s, 18 m ahead) if the car brakes and nobody steers
+    # ambulance (12 m/s) drives into car_0 (8 m/s, 16 m ahead) if the car brakes and nobody steers
     for _ in range(200):
         obs, rew, term, trunc, infos = env.step({a: np.array([-4.0 if a == "car_0" else 0.0, 0.0]) for a in env.agents})
         if not env.agents:
@@ -212,11 +213,15 @@ def test_a_bad_reset_seed_is_a_value_error_naming_it(seed):
 
 
 def test_goal_reached_when_passing_through_it_between_samples():
-    env = GoopEnv("highway")
+    highway = goop_env.get_scenario("highway")
+    ambulance = replace(highway.players[0], max_speed=None)  # the model's top speed: 40 m/s stays 40 m/s
+    env = GoopEnv(replace(highway, players=(ambulance,) + highway.players[1:]))
     env.reset(seed=0)
     goal = np.array(env.scenario.player("ambulance").goal)
     x = env.x.copy()
-    x[0] = [goal[0] - 2.0, goal[1], 40.0, 0.0]  # 4 m per step: the samples straddle the goal
+    speed = 4.0 / env.scenario.dt  # 4 m per step: the samples straddle the goal
+    assert env.model.speed_bounds is None or env.model.speed_bounds[1] >= speed
+    x[0] = env.model.state_from_velocity(goal[0] - 2.0, goal[1], speed, 0.0)
     env.x = x
     _, _, _, _, infos = env.step({a: np.zeros(2) for a in env.agents})
     assert infos["ambulance"]["goal_distance"] > 1.0

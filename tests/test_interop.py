@@ -59,8 +59,9 @@ def test_others_as_a_mapping_of_names_and_built_policies_or_a_callable():
     by_callable = gymnasium.make("goop/HighwayAmbulance-v0", others=build).unwrapped
     for env in (by_text, by_mapping, by_callable):
         env.reset(seed=1)
-        for _ in range(25):
-            env.step(np.array([0.1, 0.05], dtype=np.float32))
+        for _ in range(25):  # easing off behind car_0, which yields: no crash
+            *_, terminated, truncated, _ = env.step(np.array([-0.5, 0.0], dtype=np.float32))
+            assert not (terminated or truncated)
     np.testing.assert_allclose(by_text.game.x, by_mapping.game.x)
     np.testing.assert_allclose(by_text.game.x, by_callable.game.x)
     constant = SingleAgentEnv("highway", "ambulance", others_from("scripted:lane", "ambulance"))
@@ -137,7 +138,10 @@ def test_fixed_shape_infos_keep_the_padded_violations_only():
     zero = {a: np.zeros(2, dtype=np.float32) for a in env.possible_agents}
     *_, infos = env.step(zero)
     *_, reference = plain.step(zero)
-    assert {len(info["violations_padded"]) for info in infos.values()} == {3}
+    K = {p.name: p.preference.K for p in get_scenario("highway").players}
+    K_max = max(K.values())
+    assert K["ambulance"] < K_max  # the ambulance's violations are padded
+    assert {len(info["violations_padded"]) for info in infos.values()} == {K_max}
     assert all("violations" not in info for info in infos.values())
     for agent, info in reference.items():
         np.testing.assert_array_equal(infos[agent]["violations_padded"], info["violations_padded"])

@@ -34,7 +34,8 @@ def test_train_writes_model_and_config(tiny_model):
     assert config["trained_timesteps"] >= 1024
     assert config["observation"] == "kinematics" and config["action"] == "unit"
     assert config["observation_space"]["shape"] == [37] and config["action_space"]["shape"] == [2]
-    assert config["control_low"] == [-4.0, -4.0] and config["control_high"] == [4.0, 4.0]
+    model = GoopEnv("highway").model  # the game's control bounds, which the unit actions scale to
+    assert config["control_low"] == model.control_low.tolist() and config["control_high"] == model.control_high.tolist()
     assert len(config["obs_normalization"]["mean"]) == 37
     assert [e["timesteps"] for e in config["evaluations"]] == [512, 1024, 1024]  # periodic, then the saved model
     periodic, final = config["evaluations"][:-1], config["evaluations"][-1]
@@ -58,7 +59,7 @@ def test_loaded_model_acts_deterministically_within_bounds(tiny_model):
     first = rollout(env, make_policies(env, assignments), seed=7)
     second = rollout(env, make_policies(env, assignments), seed=7)
     actions = first.actions_array[:, 0, :]
-    assert np.all(actions >= -4.0) and np.all(actions <= 4.0)
+    assert np.all(actions >= env.model.control_low) and np.all(actions <= env.model.control_high)
     np.testing.assert_array_equal(actions, second.actions_array[:, 0, :])
     assert first.policy_stats["ambulance"]["decisions"] == first.steps
 
@@ -81,7 +82,7 @@ def test_mismatching_model_is_refused(tiny_model, tmp_path):
     from agents.learned import make_sb3
 
     highway = get_scenario("highway")
-    two_players = replace(highway, name="highway-2", players=highway.players[:2])
+    two_players = replace(highway, name="highway-2", players=highway.players[:2], planner=replace(highway.planner, order=None))
     env = GoopEnv(two_players)
 
     class FullObservations(gym.Env):  # a model of the three-player game's full observation
@@ -176,7 +177,8 @@ def test_sac_trains_and_acts(tmp_path):
     from agents.base import make_policies
 
     record = rollout(env, make_policies(env, {"ambulance": f"sb3:{path}", "car_0": "scripted:lane", "car_1": "scripted:lane"}), seed=0)
-    assert record.steps > 0 and np.all(np.abs(record.actions_array[:, 0]) <= 4.0)
+    actions = record.actions_array[:, 0]
+    assert record.steps > 0 and np.all(actions >= env.model.control_low) and np.all(actions <= env.model.control_high)
 
 
 def test_model_without_config_loads_with_a_warning(tiny_model, tmp_path):
@@ -250,7 +252,8 @@ def test_dqn_on_meta_actions_trains_and_drives_a_continuous_game(tmp_path):
     first, second = (rollout(env, make_policies(env, team), seed=3) for _ in range(2))
     assert first.policies and first.steps > 0
     actions = first.actions_array[:, 0, :]
-    assert np.all(np.abs(actions) <= 4.0) and np.abs(actions).sum() > 0
+    assert np.all(actions >= env.model.control_low) and np.all(actions <= env.model.control_high)
+    assert np.abs(actions).sum() > 0
     np.testing.assert_array_equal(actions, second.actions_array[:, 0, :])  # the controller reset per episode
 
 

@@ -149,7 +149,8 @@ def test_trajectory_figure_draws_paths_predictions_and_preferences(tmp_path):
     assert "stay_on_road > reach_goal" in legend and "stay_in_lane > not_brake > reach_goal" in legend
     assert len(plain.axes) == 4  # road, speed, lateral offset, pairwise distance
     distance_axis = plain.axes[3]
-    assert any(list(ln.get_ydata()) == [2.5, 2.5] for ln in distance_axis.get_lines())  # collision radius
+    radius = env.scenario.collision_radius
+    assert any(list(ln.get_ydata()) == [radius, radius] for ln in distance_axis.get_lines())  # collision radius
 
     for k, overlay in enumerate(record.overlays):  # a prediction per 5-step stage
         stage = record.states[k - k % 5]

@@ -27,7 +27,9 @@ def test_shared_view_spaces_reset_and_step():
     assert env.single_action_space.shape == (2,) and np.allclose(env.single_action_space.high, 1.0)
     obs, infos = env.reset(seed=5)
     assert obs.shape == (6,) + env.single_observation_space.shape and obs.dtype == np.float32
-    assert infos["violations"].shape == (6, 3)
+    K = env.game.scenario.player("car_0").preference.K  # the cars' levels (both cars share them)
+    assert env.game.scenario.player("car_1").preference.K == K
+    assert infos["violations"].shape == (6, K)
     # entry g * 2 + j is learner j of game g: the same as the batched game's own observations
     game = GoopVectorEnv("highway", 3, perturb=True, observation="kinematics")
     ref, _ = game.reset(seed=5)
@@ -49,7 +51,7 @@ def test_shared_view_same_step_autoreset_gives_final_obs():
     for _ in range(3):
         obs, rewards, term, trunc, infos = env.step(np.zeros((4, 2)))
     assert trunc.all() and infos["_final_obs"].all() and infos["final_obs"].shape == obs.shape
-    assert infos["final_info"]["violations"].shape == (4, 3)
+    assert infos["final_info"]["violations"].shape == (4, env.game.scenario.player("car_0").preference.K)
 
 
 @pytest.mark.parametrize("agents", [[], ["car_0", "car_0"], ["truck"]])
@@ -90,7 +92,9 @@ def test_train_shared_writes_model_and_config(tiny_cars):
     assert final["episodes"] == 2 and final["seeds"] == "10000..10001" and final["perturb"] is True
     assert final["policies"] == f"ambulance=lexibr,car_0=sb3:{tiny_cars},car_1=sb3:{tiny_cars}"
     assert 0.0 <= final["collision_rate"] <= 1.0 and 0.0 <= final["ambulance_goal_rate"] <= 1.0
-    assert {a: len(v) for a, v in final["violations"].items()} == {"car_0": 3, "car_1": 3}
+    highway = get_scenario("highway")
+    assert {a: len(v) for a, v in final["violations"].items()} == {a: highway.player(a).preference.K
+                                                                   for a in ("car_0", "car_1")}
     assert all(v >= 0.0 for vs in final["violations"].values() for v in vs)
     assert "--final-episodes 2" in config["command"]
 

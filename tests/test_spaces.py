@@ -114,53 +114,88 @@ def test_full_observation_is_the_joint_state_in_float32():
 def test_kinematics_is_ego_relative_nearest_first_in_the_lane_frame():
     env = GoopEnv("highway", observation=KinematicsObservation(n_slots=3))
     obs, _ = env.reset(seed=0)
-    L, W, V = env.road.length, env.road.limit_high - env.road.limit_low, env.speed_bound
+    road, sc = env.road, env.scenario
+    L, W, V = road.length, road.limit_high - road.limit_low, env.speed_bound
+    y_c = 0.5 * (road.limit_low + road.limit_high)  # the centre of the drivable area
+    me, c0, c1 = (sc.player(a) for a in ("ambulance", "car_0", "car_1"))
+    (x, y), (vx, _), (gx, gy) = me.position, me.velocity, me.goal
     amb, car_1 = obs["ambulance"], obs["car_1"]
     assert amb.shape == (7 + 6 * 3,)
-    np.testing.assert_allclose(amb[:7], [1.0, (0.0 - 2.0) / (W / 2), 12.0 / V, 0.0, 200.0 / L, 0.0, -1.0], atol=1e-6)
-    # nearest first: car_0 18 m ahead, then car_1 55 m ahead and 4 m to the left; the third slot is empty
-    np.testing.assert_allclose(amb[7:13], [1.0, 0.0, 18.0 / L, 0.0, (8.0 - 12.0) / (2 * V), 0.0], atol=1e-6)
-    np.testing.assert_allclose(amb[13:19], [1.0, 0.0, 55.0 / L, 4.0 / W, (-8.0 - 12.0) / (2 * V), 0.0], atol=1e-6)
+    np.testing.assert_allclose(amb[:7], [1.0, (y - y_c) / (W / 2), vx / V, 0.0, (gx - x) / L, (gy - y) / W, -1.0],
+                               atol=1e-6)
+    # nearest first: car_0 ahead in the ambulance's lane, then car_1 further ahead in the oncoming lane, to the
+    # left; the third slot is empty
+    ahead_0, ahead_1, left_1 = c0.position[0] - x, c1.position[0] - x, c1.position[1] - y
+    assert c0.position[1] == y and 0.0 < ahead_0 < np.hypot(ahead_1, left_1) and left_1 > 0.0
+    np.testing.assert_allclose(amb[7:13], [1.0, 0.0, ahead_0 / L, 0.0, (c0.velocity[0] - vx) / (2 * V), 0.0], atol=1e-6)
+    np.testing.assert_allclose(amb[13:19], [1.0, 0.0, ahead_1 / L, left_1 / W, (c1.velocity[0] - vx) / (2 * V), 0.0],
+                               atol=1e-6)
     assert not amb[19:].any()
-    # car_1 drives -x: in its frame the ambulance (55 m behind it in x) is ahead and to its right
+    # car_1 drives -x: in its frame the ambulance (behind it in x) is ahead and, as it sees car_1, to its left
+    assert road.directions[c1.lane] == -1.0
     slot = car_1[7:13] if car_1[8] == 1.0 else car_1[13:19]
-    np.testing.assert_allclose(slot, [1.0, 1.0, 55.0 / L, 4.0 / W, -20.0 / (2 * V), 0.0], atol=1e-6)  # closing in
-    assert car_1[2] == pytest.approx(8.0 / V)  # its own velocity forward
+    np.testing.assert_allclose(slot, [1.0, 1.0, ahead_1 / L, left_1 / W, -(vx - c1.velocity[0]) / (2 * V), 0.0],
+                               atol=1e-6)  # closing in
+    assert car_1[2] == pytest.approx(-c1.velocity[0] / V)  # its own velocity forward
 
 
 def test_occupancy_grid_channels():
-    env = GoopEnv("highway", observation=OccupancyObservation(x_range=(-20, 60), y_range=(-12, 12), cell=(4, 2)))
+    grid_type = OccupancyObservation(x_range=(-20, 80), y_range=(-12, 12), cell=(4, 2))
+    env = GoopEnv("highway", observation=grid_type)
     obs, _ = env.reset(seed=0)
-    grid = obs["ambulance"]
-    assert grid.shape == (6, 12, 20)
-    ego_row, ego_col = 6, 5  # the cell of the ego's centre: (0 - (-12)) / 2, (0 - (-20)) / 4
+    grid, road, sc = obs["ambulance"], env.road, env.scenario
+    assert grid.shape == (6, 12, 25)
+    (x, y), me = sc.player("ambulance").position, sc.player("ambulance")
+
+    def cell(name):  # the (row, column) of a player's start, relative to the ambulance's (which drives +x)
+        px, py = sc.player(name).position
+        return int((py - y + 12) // 2), int((px - x + 20) // 4)
+
+    ego_row, ego_col = cell("ambulance")
+    assert (ego_row, ego_col) == (6, 5)  # (0 - (-12)) / 2, (0 - (-20)) / 4
     assert grid[0, ego_row, ego_col] == 1 and grid[3, ego_row, ego_col] == 1  # itself, the ambulance
-    assert grid[1, ego_row, ego_col] == pytest.approx(12.0 / env.speed_bound)
-    assert grid[0, ego_row, ego_col + 4] == 1 and grid[3, ego_row, ego_col + 4] == 0  # car_0, 18 m ahead
-    assert grid[0, ego_row + 2, ego_col + 13] == 1  # car_1, 55 m ahead and 4 m to the left
+    assert grid[1, ego_row, ego_col] == pytest.approx(me.velocity[0] / env.speed_bound)
+    (r0, k0), (r1, k1) = cell("car_0"), cell("car_1")
+    assert r0 == ego_row and k0 > ego_col and (r1, k1) != (r0, k0) and r1 > ego_row  # ahead; car_1 to the left
+    assert grid[0, r0, k0] == 1 and grid[3, r0, k0] == 0  # car_0, ahead in the ambulance's lane
+    assert grid[1, r0, k0] == pytest.approx(sc.player("car_0").velocity[0] / env.speed_bound)
+    assert grid[0, r1, k1] == 1 and grid[3, r1, k1] == 0  # car_1, ahead in the oncoming lane
+    assert grid[1, r1, k1] == pytest.approx(sc.player("car_1").velocity[0] / env.speed_bound)  # coming towards it
     assert grid[0].sum() == 3
-    # drivable rows: centre lateral positions -11 .. 11 m around y = 0; the area is [-4, 8]
-    rows = (-12 + (np.arange(12) + 0.5) * 2)
-    np.testing.assert_array_equal(grid[4, :, 0], ((rows >= -4) & (rows <= 8)).astype(np.float32))
-    assert grid[5, ego_row, -1] == 1 and grid[5].sum() == 1  # the goal 200 m ahead: the compass cell
+    # drivable rows: centre lateral positions -11 .. 11 m around the ego's y; the area is the road's hard limits
+    rows = y + (-12 + (np.arange(12) + 0.5) * 2)
+    drivable = ((rows >= road.limit_low) & (rows <= road.limit_high)).astype(np.float32)
+    assert drivable.any() and not drivable.all()
+    np.testing.assert_array_equal(grid[4, :, 0], drivable)
+    assert me.goal[0] - x > grid_type.x_range[1] and me.goal[1] == y  # the goal is off the grid, straight ahead:
+    assert grid[5, ego_row, -1] == 1 and grid[5].sum() == 1  # the compass cell
     with pytest.raises(ValueError, match="whole number"):
         OccupancyObservation(x_range=(-20, 61), cell=(4, 2))
 
 
 def test_discrete_meta_actions_change_lane_and_speed():
     sc = get_scenario("highway")
-    sc = replace(sc, players=sc.players[:2] + (replace(sc.players[2], position=(250.0, 4.0)),))  # car_1 far away
+    road = sc.make_road()
+    # car_1 far away, and car_0 ahead out of the ambulance's way while it changes lanes: the built-in lanes are
+    # narrower than the collision ellipse (passing side by side at the lane centres is a collision); car_0 has no
+    # top speed of its own, so that "faster" shows beyond it
+    assert road.lane_centre(1) - road.lane_centre(0) < sc.collision_width
+    car_0 = replace(sc.players[1], position=(40.0, road.lane_centre(0)), max_speed=None)
+    car_1 = replace(sc.players[2], position=(road.length, road.lane_centre(1)))
+    sc = replace(sc, players=(sc.players[0], car_0, car_1))
     env = GoopEnv(sc, action=DiscreteMetaAction(speed_step=3.0))
+    model = env.model
     env.reset(seed=0)
     for _ in range(50):  # the ambulance: lane left (onto the oncoming lane), every step
         env.step({"ambulance": 0, "car_0": 1, "car_1": 1})
     assert env.agents and env.x[0, 1] == pytest.approx(env.road.lane_centre(1), abs=0.1)
-    assert env.x[1, 1] == pytest.approx(0.0, abs=1e-9) and env.x[1, 2] == pytest.approx(8.0)  # idle keeps all
+    np.testing.assert_allclose(model.position(env.x[1])[1], road.lane_centre(0), atol=1e-9)  # idle keeps all
+    np.testing.assert_allclose(model.velocity(env.x[1]), car_0.velocity, atol=1e-9)
     env.reset(seed=0)
     for _ in range(40):
         env.step({"ambulance": 4, "car_0": 3, "car_1": 2})  # car_1's right (in its direction) is no lane: stays
-    assert env.agents and 0.0 <= env.x[0, 2] < 0.5 and env.x[1, 2] > 8.0 + 12.0
-    assert env.x[2, 1] == pytest.approx(4.0, abs=1e-9)
+    assert env.agents and 0.0 <= model.speed(env.x[0]) < 0.5 and model.speed(env.x[1]) > car_0.velocity[0] + 12.0
+    assert env.x[2, 1] == pytest.approx(road.lane_centre(1), abs=1e-9)
 
 
 @pytest.mark.parametrize("bad", [5, -1, 2.5, "left", np.array([1, 2]), True])
@@ -199,13 +234,16 @@ def test_scenario_file_sets_the_default_types(tmp_path):
 
 
 def test_violations_padded_have_the_scenarios_largest_K():
-    env = GoopEnv("highway")  # the ambulance has K = 2, the cars K = 3
+    env = GoopEnv("highway")  # the ambulance has fewer levels than the cars
+    K = {p.name: p.preference.K for p in env.scenario.players}
+    K_max = max(K.values())
+    assert K["ambulance"] < K_max == K["car_0"]
     _, infos = env.reset(seed=0)
-    assert {a: infos[a]["violations_padded"].shape for a in infos} == {a: (3,) for a in env.possible_agents}
+    assert {a: infos[a]["violations_padded"].shape for a in infos} == {a: (K_max,) for a in env.possible_agents}
     _, _, _, _, infos = env.step({a: np.array([4.0, 4.0]) for a in env.agents})
     v, padded = infos["ambulance"]["violations"], infos["ambulance"]["violations_padded"]
-    assert v.shape == (2,) and padded[2] == 0.0
-    np.testing.assert_array_equal(padded[:2], v)
+    assert v.shape == (K["ambulance"],) and not padded[K["ambulance"]:].any()
+    np.testing.assert_array_equal(padded[:K["ambulance"]], v)
     np.testing.assert_array_equal(infos["car_0"]["violations_padded"], infos["car_0"]["violations"])
 
 
@@ -281,11 +319,18 @@ def test_reachable_box_holds_every_state_of_long_extreme_runs(model_name):
 
 
 def _record_reference() -> None:
-    """Write tests/data's reference episodes from the current code (see the test above)."""
+    """Write tests/data's reference episodes (states, and the applied controls beside them) from the
+    current code (see the test above), noting the commit they were recorded at."""
+    import subprocess
+
     data = json.loads(REFERENCE.read_text())
     for key in ("all_lexibr", "mixed"):
         env = GoopEnv("highway")
-        data[key]["states"] = rollout(env, make_policies(env, data[key]["policies"]), seed=0).states_array.tolist()
+        record = rollout(env, make_policies(env, data[key]["policies"]), seed=0)
+        data[key]["states"], data[key]["actions"] = record.states_array.tolist(), record.actions_array.tolist()
+    head = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=Path(__file__).parent, capture_output=True,
+                          text=True).stdout.strip()
+    data["recorded_with"] = f"python tests/test_spaces.py at {head or 'an unknown commit'}"
     REFERENCE.write_text(json.dumps(data))
 
 

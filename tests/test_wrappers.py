@@ -96,7 +96,9 @@ def test_seeded_reset_replays_the_episode():
 
 
 def test_episode_ends_as_the_game_does():
-    env = SingleAgentEnv("highway", "ambulance", others_from("scripted:constant", "ambulance"))
+    # lane-keeping cars: they keep their speed and, meeting each other, the outer side of their lanes (at their
+    # lane centres they would touch on the built-in road's narrow lanes, and that crash would end the game)
+    env = SingleAgentEnv("highway", "ambulance", others_from("scripted:lane", "ambulance"))
     env.reset(seed=0)
     steps, terminated, truncated = 0, False, False
     while not (terminated or truncated):
@@ -105,7 +107,7 @@ def test_episode_ends_as_the_game_does():
     assert truncated and not terminated and steps == env.game.T_g
     env.reset(seed=0)
     terminated = truncated = False
-    while not (terminated or truncated):  # full throttle into car_0, which keeps its speed
+    while not (terminated or truncated):  # full throttle into car_0, which keeps its speed (nobody is ahead of it)
         _, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0], dtype=np.float32))
     assert terminated and info["collision"] and reward < -(2**2) * 10
     with pytest.raises(ValueError, match="ambulance.*reset"):
@@ -147,13 +149,14 @@ def test_others_from_policies_and_from_a_callable():
     by_callable = SingleAgentEnv("highway", "ambulance",
                                  lambda game: {**make_scripted(game, ["car_0"], "yield"), **make_scripted(game, ["car_1"], "lane")},
                                  perturb=False)
-    a = np.array([0.5, 0.1], dtype=np.float32)
+    a = np.array([-0.5, 0.0], dtype=np.float32)  # easing off behind car_0, which pulls over (yields) for it
     for env in (by_name, by_callable):
         env.reset(seed=2)
         for _ in range(20):
-            env.step(a)
+            *_, terminated, truncated, _ = env.step(a)
+            assert not (terminated or truncated)
     np.testing.assert_allclose(by_name.game.x, by_callable.game.x)
-    assert by_name.others["car_0"].behaviour == "yield"
+    assert by_name.others["car_0"].behaviour == "yield" and by_name.others["car_0"].yielding_steps > 0
 
 
 def test_supersuit_shared_vec_env_steps():
