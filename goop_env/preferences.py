@@ -85,13 +85,15 @@ class Context:
         stop = self.model.lateral_stop(x)
         return [] if stop is None else [(stop, *self.road.lateral_limits())]
 
-    def state_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+    def state_bounds(self, margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """The player's hard state bounds ``(low, high)``, each ``(n,)``, that every planner problem
         keeps: :meth:`clip_bounds`, with the centre's lateral position ``py`` (state 1: every state
-        begins with the position) in the road's drivable area (leaving it is a crash)."""
+        begins with the position) in the road's drivable area (leaving it is a crash), ``margin``
+        [m] inside its limits (a planner's allowance for its solver's tolerances: the environment
+        tests the limits exactly)."""
         low, high = self.clip_bounds()
         y_low, y_high = self.road.lateral_limits()
-        low[1], high[1] = max(low[1], y_low), min(high[1], y_high)
+        low[1], high[1] = max(low[1], y_low + margin), min(high[1], y_high - margin)
         return low, high
 
 

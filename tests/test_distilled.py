@@ -91,7 +91,9 @@ def test_missing_model_and_model_of_another_game(tiny_model, tmp_path):
         make_distilled(GoopEnv("highway"), ["ambulance"], str(tmp_path / "none.pt"))
     with pytest.raises(ValueError, match="needs a model path"):
         make_distilled(GoopEnv("highway"), ["ambulance"], None)
-    with pytest.warns(UserWarning, match="another game"):
+    with pytest.warns(UserWarning, match="another game"):  # the same dynamics, another game
+        make_distilled(GoopEnv("city"), ["ambulance"], str(tiny_model))
+    with pytest.raises(ValueError, match="control bounds"):  # another dynamics model: unusable
         make_distilled(GoopEnv("overtake"), ["ambulance"], str(tiny_model))
 
 
@@ -100,11 +102,11 @@ def test_one_network_shared_by_several_agents(tmp_path):
 
     output = tmp_path / "cars.pt"
     code = main(["distill", *TINY, "--agent", "car_1,car_0", "--others",
-                 "ambulance=scripted:lane;ambulance=scripted:constant", "--output", str(output)])
+                 "ambulance=scripted:lane;ambulance=scripted:yield", "--output", str(output)])
     assert code == 0
     config = json.loads(output.with_suffix(".json").read_text())
     assert config["agents"] == ["car_0", "car_1"] and set(config["history"][0]["level_1"]) == {"car_0", "car_1"}
-    assert config["others"] == "ambulance=scripted:lane;ambulance=scripted:constant"  # played in turn
+    assert config["others"] == "ambulance=scripted:lane;ambulance=scripted:yield"  # played in turn
     assert config["history"][0]["samples"] == 2 * 2 * get_scenario("highway").T_g  # both cars, every step
     env = GoopEnv("highway", perturb=True)
     policies = make_policies(env, {"ambulance": "scripted:lane", "car_0": f"distilled:{output}",

@@ -41,7 +41,7 @@ The last state must satisfy the player's terminal conditions (``Context.terminal
 it can still stop moving sideways inside the drivable area), so that the next stage's problem
 keeps a feasible point. The state bounds ``x_low``/``x_high`` are the player's hard bounds
 (:meth:`goop_env.preferences.Context.state_bounds`: the model's, e.g. the bicycle's speed, and the
-road's drivable area for the lateral position).
+road's drivable area for the lateral position, ``LIMIT_MARGIN`` inside its limits).
 """
 
 from __future__ import annotations
@@ -69,6 +69,10 @@ __all__ = [
 ]
 
 FEASIBILITY_TOL = 1e-4  # largest constraint violation accepted as feasible (scaled units)
+# [m] the planner keeps inside the drivable area's hard limits, ten times FEASIBILITY_TOL: the
+# environment tests the limits exactly, so a plan on a limit within the solver's tolerances
+# (1e-8 m beyond it, say) would be a crash
+LIMIT_MARGIN = 1e-3
 
 
 # -- symbolic pieces -------------------------------------------------------------------------
@@ -168,7 +172,7 @@ def player_pieces(
         collision.append(col_fn(xn, others[:, t]) if n_others else ca.SX(0, 1))
         for k, fn in enumerate(res_fns):
             residuals[k].append(fn(xn, u[t]))
-    state_low, state_high = ctx.state_bounds()
+    state_low, state_high = ctx.state_bounds(LIMIT_MARGIN)
     return PlayerPieces(model, ctx, preference, T, n_others, float(radius), None if width is None else float(width),
                         x, u, x0, others,
                         next_states, defects, collision, residuals, state_low, state_high)
