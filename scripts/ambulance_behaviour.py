@@ -6,8 +6,8 @@
 Plays ``--episodes`` episodes (seeds ``--seed`` + i, Monte Carlo variations) with the ambulance on
 the given policy and ``car_0=scripted:yield,car_1=scripted:lane`` (or ``--others``), and prints,
 averaged over the episodes (from the rollout records' states): the ambulance's largest lateral
-position [m], its closest distance to each car [m] (centre to centre), its top speed [m/s] and its
-return (environment reward).
+position [m], its closest distance to each car [m] (centre to centre), its top speed [m/s], where it
+ends (x [m]) and its return (environment reward).
 """
 
 from __future__ import annotations
@@ -33,12 +33,13 @@ def main(argv: list[str] | None = None) -> int:
     env = GoopEnv("highway", perturb=True)
     team = {"ambulance": args.policy, **parse_assignments(args.others, [a for a in env.possible_agents if a != "ambulance"])}
     policies = make_policies(env, team)
-    lateral, closest, top, returns, goals = [], {a: [] for a in env.possible_agents[1:]}, [], [], 0
+    lateral, closest, top, returns, goals, reached = [], {a: [] for a in env.possible_agents[1:]}, [], [], 0, []
     for seed in range(args.seed, args.seed + args.episodes):
         record = rollout(env, policies, seed=seed)
-        states = np.array(record.states)  # (T + 1, N, n): px, py, vx, vy
+        states = np.array(record.states)  # (T + 1, N, n): px, py, then the model's own states
         lateral.append(states[:, 0, 1].max())
-        top.append(np.hypot(states[:, 0, 2], states[:, 0, 3]).max())
+        reached.append(states[-1, 0, 0])
+        top.append(float(np.max(env.model.speed(states[:, 0].T))))
         for j, agent in enumerate(env.possible_agents[1:], start=1):
             closest[agent].append(np.hypot(*(states[:, 0, :2] - states[:, j, :2]).T).min())
         returns.append(sum(record.rewards["ambulance"]))
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.policy}, {args.episodes} episodes from seed {args.seed}: goal {goals}/{args.episodes}; largest lateral "
           f"position {np.mean(lateral):.2f} m ({min(lateral):.2f}..{max(lateral):.2f}); "
           + "; ".join(f"closest to {a} {np.mean(d):.2f} m (min {min(d):.2f})" for a, d in closest.items())
-          + f"; top speed {np.mean(top):.1f} m/s; return {np.mean(returns):.2f}")
+          + f"; top speed {np.mean(top):.1f} m/s; final x {np.mean(reached):.1f} m; return {np.mean(returns):.2f}")
     return 0
 
 

@@ -38,10 +38,10 @@ def main(argv: list[str] | None = None) -> int:
     rows: dict[str, list[list[float]]] = {a: [] for a in cars}
     for seed in range(args.seed, args.seed + args.episodes):
         record = rollout(env, policies, seed=seed)
-        states = np.array(record.states)  # (T + 1, N, n): px, py, vx, vy
+        states = np.array(record.states)  # (T + 1, N, n): px, py, then the model's own states
         for agent in cars:
             j = env.agent_index[agent]
-            speed = states[:, j, 2] * env.directions[j]  # along its lane's direction
+            speed = env.model.velocity(states[:, j].T)[0] * env.directions[j]  # along its lane's direction
             gap = np.hypot(*(states[:, 0, :2] - states[:, j, :2]).T).min()
             rows[agent].append([speed.min(), speed[0], np.abs(states[:, j, 1] - states[0, j, 1]).max(), gap,
                                 sum(record.rewards[agent])])

@@ -160,3 +160,33 @@ def test_trajectory_figure_draws_paths_predictions_and_preferences(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["fig.png"]
     with pytest.raises(ValueError, match=r"'\.jpg'.*'\.png'"):
         save_trajectory_figure(record, tmp_path / "fig.jpg")
+
+
+def test_city_pedestrian_pavements_are_part_of_the_scenario_and_drawn():
+    """The city's pedestrians: no verge (the kerb at the road edge is the hard limit) and a
+    pavement beyond it, kept by the scenario file, drawn in the video (its colour beyond both
+    limits) and in the figure (a hatched band and its legend entry); a bad width is a ValueError
+    naming the field."""
+    from goop.figures import trajectory_figure
+    from goop_env.rendering import PAVEMENT_COLOR
+    from goop_env.road import RoadSpec
+    from goop_env.scenarios import get_scenario, scenario_from_dict
+
+    city, highway = get_scenario("city"), get_scenario("highway")
+    assert city.road.verge == 0.0 and city.road.pavement > 0 and highway.road.pavement == 0.0
+    assert scenario_from_dict(city.to_dict()).road == city.road and "pavement" not in highway.to_dict()["road"]
+    with pytest.raises(ValueError, match="'pavement'.*-1"):
+        RoadSpec(pavement=-1.0)
+    env = GoopEnv("city", render_mode="rgb_array", max_cycles=2)
+    env.reset(seed=0)
+    frame = env.render()
+    assert np.all(frame == PAVEMENT_COLOR, axis=-1).any()
+    plain = GoopEnv("highway", render_mode="rgb_array", max_cycles=2)
+    plain.reset(seed=0)
+    assert not np.all(plain.render() == PAVEMENT_COLOR, axis=-1).any()
+    from agents.base import make_policies
+
+    short = GoopEnv("city", max_cycles=3)
+    record = rollout(short, make_policies(short, {a: "scripted:lane" for a in city.agents}), seed=0)
+    legend = " ".join(t.get_text() for t in trajectory_figure(record).axes[0].get_legend().get_texts())
+    assert "pavement (pedestrians)" in legend
