@@ -146,8 +146,10 @@ def test_level_problem_layout_is_the_documented_one():
 
 def test_state_bounds_are_the_players_hard_bounds():
     """The player's hard state bounds (the bicycle's speed bound, and the drivable area for the
-    lateral position) are variable bounds of x_1 .. x_T in a level problem and a row per step and
-    finite bound in the flattened baseline."""
+    lateral position, LIMIT_MARGIN inside it) are variable bounds of x_1 .. x_T in a level problem
+    and a row per step and finite bound in the flattened baseline."""
+    from agents.lexibr.problem import LIMIT_MARGIN
+
     sc = replace(get_scenario("overtake-k2"), dynamics="kinematic_bicycle")
     sc = replace(sc, players=sc.players[:2])
     model = sc.make_model()
@@ -157,8 +159,9 @@ def test_state_bounds_are_the_players_hard_bounds():
     problem = LevelProblem(pieces, 0, "ipopt")
     lbx, ubx = problem.nlp.lbx[problem.ix], problem.nlp.ubx[problem.ix]  # (T + 1, n)
     assert np.all(np.isinf(lbx[0])) and np.all(np.isinf(ubx[0]))  # x_0 is pinned by a constraint instead
-    low, high = ctx.state_bounds()
-    assert (low[1], high[1]) == ctx.road.lateral_limits()
+    low, high = ctx.state_bounds(LIMIT_MARGIN)
+    y_low, y_high = ctx.road.lateral_limits()
+    assert (low[1], high[1]) == (y_low + LIMIT_MARGIN, y_high - LIMIT_MARGIN) and LIMIT_MARGIN > 0
     assert low[3] == model.state_low[3] and high[3] == model.state_high[3]
     np.testing.assert_array_equal(lbx[1:], np.tile(low, (T, 1)))
     np.testing.assert_array_equal(ubx[1:], np.tile(high, (T, 1)))
