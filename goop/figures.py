@@ -220,8 +220,8 @@ def draw_road_panel(ax: Any, record: Any) -> None:
     ax.plot([], [], "--", color="0.3", lw=1.0, label="predictions (per decision stage)")
     ax.plot([], [], "x", color="0.3", ms=8, mew=2, label="goal")
     ax.plot([], [], ":", color="0.1", lw=1.5, label="hard limit (road + verge)")
-    if road.pavement > 0:
-        ax.fill([], [], facecolor=(0.75, 0.71, 0.65), edgecolor="0.45", hatch="..", label="pavement (pedestrians)")
+    if road.pavement > 0:  # a legend entry after the agents' (the bands are drawn first, under everything)
+        ax.fill([], [], **_PAVEMENT, label="pavement (pedestrians)")
     ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize=8, borderaxespad=0.0,
               title="agent (policy):\npreferences, highest first", title_fontsize=8)
 
@@ -281,6 +281,9 @@ def _colors(scenario: Any) -> dict[str, tuple[float, ...]]:
     return {a: tuple(c / 255 for c in rgb) for a, rgb in agent_colors(scenario).items()}
 
 
+_PAVEMENT = {"facecolor": (0.75, 0.71, 0.65), "edgecolor": "0.45", "hatch": ".."}  # a pedestrian pavement
+
+
 def _draw_road(ax: Any, road: Any) -> None:
     from matplotlib.patches import Rectangle
 
@@ -289,8 +292,7 @@ def _draw_road(ax: Any, road: Any) -> None:
                            color=(0.80, 0.87, 0.78), zorder=0))  # the verges: drivable, off road
     if road.pavement > 0:  # pedestrian pavements beyond the hard limit (hatched)
         for y0 in (road.limit_low - road.pavement, road.limit_high):
-            ax.add_patch(Rectangle((0.0, y0), road.length, road.pavement, facecolor=(0.75, 0.71, 0.65),
-                                   edgecolor="0.45", hatch="..", lw=0.0, zorder=0))
+            ax.add_patch(Rectangle((0.0, y0), road.length, road.pavement, **_PAVEMENT, lw=0.0, zorder=0))
     for y in road.lateral_limits():
         ax.plot([0.0, road.length], [y, y], ":", color="0.1", lw=1.5, zorder=1)
     for k, lane in enumerate(road.lanes):

@@ -168,11 +168,12 @@ class Perturbation:
 # the cars of the two-way road cruise: their goal counts as reached anywhere on the road, so
 # reach_goal does not drive them to full throttle for the whole game (it stays their last level)
 _CRUISING_GOAL = {"name": "reach_goal", "tolerance": 250.0}
-# the highway cars' order, highest first: the paper's three levels (not_brake with 0.5 m/s^2 of
-# tolerance, stay_in_lane 0.3 m inside the lane edges), then a comfort tie-break (all control effort,
-# the lowest level: once every preference is met, move the controls as little as possible)
-_HIGHWAY_CARS = ({"name": "not_brake", "tolerance": 0.5}, {"name": "stay_in_lane", "margin": 0.3}, _CRUISING_GOAL,
-                 "comfort")
+_NOT_BRAKE = {"name": "not_brake", "tolerance": 0.5}  # [m/s^2] of deceleration allowed
+_STAY_IN_LANE = {"name": "stay_in_lane", "margin": 0.3}  # [m] inside the lane edges
+# the two-way road's cars, highest first: the paper's three levels, then a comfort tie-break (all
+# control effort, the lowest level: once every preference is met, move the controls as little as possible)
+_HIGHWAY_CARS = (_NOT_BRAKE, _STAY_IN_LANE, _CRUISING_GOAL, "comfort")
+_CITY_CARS = (_STAY_IN_LANE, _NOT_BRAKE, _CRUISING_GOAL, "comfort")
 
 
 @dataclass(frozen=True)
@@ -595,13 +596,13 @@ def load_scenario(path: str | Path) -> Scenario:
 
 # -- built-in scenarios ----------------------------------------------------------------------
 
-# The paper's qualitative road (Result 1; docs/result1/README.md has the five research rounds that
+# The paper's qualitative road (Result 1; docs/result1/README.md has the six research rounds that
 # chose it): a narrow two-way rural road, lanes narrower than a car plus its clearance, so that where
 # the ambulance overtakes, three vehicles abreast only just fit between the hard limits and a car
 # must choose between leaving its lane (or the road) and braking.
 _TWO_WAY = RoadSpec(layout="two_way", length=250.0, lane_width=2.2, n_lanes=2, verge=0.25)
 # the city street: the same road, the kerb at the road edge and people on the pavement behind it
-_CITY_STREET = RoadSpec(layout="two_way", length=250.0, lane_width=2.2, n_lanes=2, verge=0.0, pavement=2.0)
+_CITY_STREET = replace(_TWO_WAY, verge=0.0, pavement=2.0)
 _TWO_LANES = RoadSpec(layout="same_direction", length=250.0, lane_width=4.0, n_lanes=2)
 
 
@@ -613,8 +614,8 @@ def _two_way(name: str, description: str, ambulance: Preference, cars: Preferenc
     most 8.5). The collision shape is an ellipse of semi-axes 6 m along the road (a car's length
     and a safety gap) and 2.3 m across it. The cars best-respond first and predict the ambulance
     by its solo plan (they hear its siren). The ambulance's goal, 200 m down the road, is out of
-    reach in the game's 8 s (at 14 m/s it covers 112 m), so "progress" and "time to goal" tell
-    teams apart."""
+    reach in the game's 8 s (at its 14 m/s it covers about 111 m), so progress ("closest to
+    goal") tells teams apart."""
     w = road.lane_width
     return Scenario(
         name=name,
@@ -680,7 +681,7 @@ SCENARIOS: dict[str, Scenario] = {
         "city",
         "Two-way road, city preferences: nobody leaves the road, cars keep their lane before their speed.",
         Preference.of("stay_on_road", "reach_goal"),
-        Preference.of(*(_HIGHWAY_CARS[i] for i in (1, 0, 2, 3))),  # stay_in_lane over not_brake
+        Preference.of(*_CITY_CARS),
         road=_CITY_STREET,
     ),
     "overtake": _overtake(
