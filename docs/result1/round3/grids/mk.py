@@ -18,3 +18,19 @@ def mk(w=2.75, verge=0.5, shape=(4.5,2.0), T=20, T_l=5, amb_top=14.0, car_top=8.
     if bicycle: d["dynamics"], d["dynamics_params"] = "kinematic_bicycle", {"accel_max": 4.0}
     if pavements: d["city"] = {"road": {"verge": 0.0}}
     return d
+
+
+def neighbourhood(label, choices, seeds, log, rng, count):
+    """A random neighbourhood search of the bicycle designs of round 5 (g37, g39): ``count`` designs,
+    each parameter drawn by ``rng.choice`` from ``choices`` (a dict of w, hverge, lm, rm, x0, x1, T
+    in the order they are drawn), played on ``seeds`` with the siren, cars first, the cars' comfort and the city's
+    pavements; rows appended to ``log``, the score printed."""
+    import result1_round3 as R
+
+    o = {"order": ["car_0", "car_1", "ambulance"], "first_prediction": "solo"}
+    for _ in range(count):
+        p = {k: rng.choice(v) for k, v in choices.items()}
+        ch = mk(w=p["w"], verge=p["hverge"], lm=p["lm"], shape=(5.0, 2.3), T=p["T"], x0=p["x0"], x1=p["x1"], amb_top=14.0,
+                rm=p["rm"], opts=o, comfort="cars", bicycle=True, pavements=True)
+        row = R.grid([(f"{label} " + " ".join(f"{k}={v}" for k, v in p.items()), ch)], seeds, log=log)[0]
+        print("score", R.score(row), flush=True)
