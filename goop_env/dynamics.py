@@ -151,6 +151,25 @@ class _Semantics:
         shape = (-1,) + (1,) * (u.ndim - 1)
         return np.clip(u, self.control_low.reshape(shape), self.control_high.reshape(shape))
 
+    def full_throttle_travel(self, speed: Any, steps: int, top_speed: float | None = None) -> Any:
+        """The distance [m] a vehicle covers along its direction of travel in ``steps`` steps
+        from ``speed`` [m/s] at full acceleration ``accel_max`` and no steering, its speed
+        clipped to ``top_speed`` [m/s] (None: the model's limit) after every step, as the
+        environment steps it: the ceiling of what any policy can drive. ``speed``: a float or an
+        array ``(B,)``."""
+        a, dt = self.accel_max, self.dt
+        top = math.inf if top_speed is None else float(top_speed)
+        if self.speed_index is not None:
+            top = min(top, float(self.speed_bounds[1]))
+        k = np.arange(steps)
+        v = np.minimum(np.asarray(speed, dtype=float)[..., None] + k * (a * dt), top)  # the speed at each step's start
+        v[..., 0] = speed
+        travel = dt * v.sum(axis=-1) + steps * self._travel_per_step_at_full_throttle
+        return float(travel) if np.ndim(travel) == 0 else travel
+
+    # the distance [m] a step adds on top of ``dt`` times the speed at its start, at full throttle
+    _travel_per_step_at_full_throttle: float = 0.0
+
     def roll_out(self, x0: Any, U: Any, bounds: tuple[np.ndarray, np.ndarray] | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
         """States ``(T + 1, n)`` reached from ``x0`` ``(n,)`` under the controls ``U`` ``(T, m)``
@@ -227,6 +246,10 @@ class DoubleIntegrator(_Semantics):
 
     _numeric_step = _step_items
     exact_symbolic_step = True  # + and * only
+
+    @property
+    def _travel_per_step_at_full_throttle(self) -> float:
+        return 0.5 * self.dt * self.dt * self.accel_max
 
     def position(self, x: Any) -> tuple[Any, Any]:
         return x[0], x[1]

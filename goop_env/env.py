@@ -17,6 +17,7 @@ from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
 from goop_env.actions import ActionType, ContinuousAction, make_action
 from goop_env.observations import ObservationType, make_observation
+from goop_env.outcomes import episode_outcome, progress, remaining, success_rule, top_level_kept
 from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario, get_scenario
 
@@ -75,16 +76,34 @@ class GoopEnv(ParallelEnv):
       player does not have is never violated);
     - ``collision``: whether another vehicle's centre is inside its collision ellipse
       (``collision_radius`` along the road, ``collision_width`` across it; a disc by default);
-    - ``goal_distance`` [m], ``goal_reached`` (within the ``reach_goal`` tolerance of the goal at
-      some point of this step's straight segment, so a fast vehicle cannot skip over it),
+    - ``goal_distance`` [m] (left to drive along the road to the goal line ``x = gx``; 0 once
+      crossed), ``goal_reached`` (the line crossed, within the ``reach_goal`` tolerance),
       ``lane`` (nearest lane), ``on_road``, ``off_limits`` (its centre left the drivable area:
-      the road and its verges, see :mod:`goop_env.road`).
+      the road and its verges, see :mod:`goop_env.road`);
+    - ``progress`` (0..1, the distance gained towards the goal line over what the agent alone at
+      its limits gains in the game), ``outcome`` (``""`` while the episode runs; at its last step
+      one of ``success``, ``collision``, ``off_road``, ``timeout``) and ``is_success`` (the
+      outcome is ``success``; what Gymnasium and SB3 read): :mod:`goop_env.outcomes` states
+      each agent's success rule.
 
     Reward: ``Preference.reward(violations)``, i.e. ``-sum_k 2^(K-k) h_k / (h_k + c_k)`` with
     ``h_k = sqrt(v_k)`` the violation in the objective's unit and ``c_k`` its scale (in
-    ``(-2^K, 0]``); an agent that crashes (a collision, or its centre beyond the drivable area)
-    additionally gets ``-2^K * (T_g - t + 1)``, more than any sequence of steps could cost, so
-    crashing never pays. Everything in ``infos`` is deterministic.
+    ``(-(2^K - 1), 0]``); an agent that crashes (a collision, or its centre beyond the drivable
+    area) additionally gets ``-2^K * T_g`` (:func:`crash_penalty`), more than a whole episode of
+    steps could cost, so every episode with a crash returns less than every episode without.
+    Once the goal line is crossed ``reach_goal`` costs nothing, so a pass returns more than
+    stopping short of it. Everything in ``infos`` is deterministic.
+
+    Version history (the registered IDs, ``goop/Highway-v1``, ...; :mod:`goop_env`):
+
+    - **v1**: the Result 1 game (kinematic bicycles on a two-way road of 2.2 m lanes for
+      ``highway`` and ``city``) with reachable goals: a goal is a line across the road, the games
+      last long enough for the ambulance alone to cross it with 3 s to spare (``highway`` and
+      ``city`` 18 s, ``overtake`` 12.5 s), every agent's episode has one outcome, a crash costs
+      ``2^K * T_g``.
+    - **v0**: the double integrator on 4 m lanes, 8 s, goals as points within 1 m, a crash
+      costing ``2^K * (T_g - t + 1)``. (From commit e1638eb to the v1 change the Result 1 game
+      was served under v0 too.)
 
     Termination: a crash (a collision, or a vehicle's centre beyond the drivable area, the hard
     limit of the road and its verges) terminates every agent. Truncation: the game length ``T_g`` [steps]
@@ -109,7 +128,7 @@ class GoopEnv(ParallelEnv):
             ``"continuous"`` by default).
     """
 
-    metadata = {"name": "goop_v0", "render_modes": ["human", "rgb_array"], "render_fps": 10, "is_parallelizable": True}
+    metadata = {"name": "goop_v1", "render_modes": ["human", "rgb_array"], "render_fps": 10, "is_parallelizable": True}
 
     def __init__(
         self,
@@ -191,6 +210,7 @@ class GoopEnv(ParallelEnv):
         self.last_violations = {a: np.zeros(self._K[a]) for a in self.agents}
         self.action_type.reset(self)
         xs = self.x.tolist()
+        self._start_progress(xs)
         infos = {a: self._info(a, xs[self._index[a]], np.zeros(self._K[a]), False) for a in self.agents}
         return self._observations(), infos
 
@@ -211,22 +231,25 @@ class GoopEnv(ParallelEnv):
         crashed = [c or o for c, o in zip(collided, off_limits)]
         any_crash = any(crashed)
         truncate = self.t >= self.T_g
+        ending = any_crash or truncate
         rewards, infos, violations = {}, {}, {}
-        constants = self._constants
+        constants, kept = self._constants, self._top_kept
         for a in self.agents:
             i, pref, ctx, pad = constants[a]
             x = xs[i]
             v = pref.stage_violations(ctx, x, us[i])
             reward = pref.reward(v)
             if crashed[i]:
-                reward -= crash_penalty(pref.K, self.T_g, self.t)
+                reward -= crash_penalty(pref.K, self.T_g)
             rewards[a] = reward
+            if kept[a] and not top_level_kept(v[0]):
+                kept[a] = False
             if pad:  # one array: violations is a view of its first K entries
                 padded = np.array(v + pad)
                 violations[a] = vs = padded[: len(v)]
             else:
                 violations[a] = vs = padded = np.array(v)
-            infos[a] = self._info(a, x, vs, collided[i], rows[i], off_limits[i], padded)
+            infos[a] = self._info(a, x, vs, collided[i], off_limits[i], padded, ending)
         self.last_violations = violations
         observations = self.observation_type.observe_all(self)  # (self._observations())
         terminations = dict.fromkeys(self.agents, any_crash)
@@ -296,11 +319,12 @@ class GoopEnv(ParallelEnv):
         self._prefs = {p.name: p.preference for p in scenario.players}
         self._K = {a: pref.K for a, pref in self._prefs.items()}
         self._pads = {a: [0.0] * (self._K_max - K) for a, K in self._K.items()}  # violations_padded's zeros
-        self._goal_list = [p.goal for p in scenario.players]
-        self._goal_tol = {p.name: p.preference.goal_tolerance for p in scenario.players}
+        self._rules = {p.name: success_rule(p.role) for p in scenario.players}
         # per agent, what the step reads: (index, preference, context, violations_padded's zeros)
         self._constants = {a: (self._index[a], self._prefs[a], self._contexts[a], self._pads[a]) for a in self._prefs}
-        self._info_constants = {a: (self._goal_list[self._index[a]], self._goal_tol[a], self._pads[a]) for a in self._prefs}
+        # per agent, what its info reads: (goal line x [m], lane direction, goal tolerance [m], padding, top speed)
+        self._info_constants = {p.name: (p.goal[0], float(self.road.directions[p.lane]), p.preference.goal_tolerance,
+                                         self._pads[p.name], p.max_speed) for p in scenario.players}
 
     def _check_known(self, agent: Any) -> None:
         if agent not in self._index:
@@ -345,17 +369,38 @@ class GoopEnv(ParallelEnv):
     def _observations(self) -> dict[str, np.ndarray]:
         return self.observation_type.observe_all(self)
 
+    def _start_progress(self, xs: list[list[float]]) -> None:
+        """The episode's trackers from the initial states ``xs``: per agent the goal line not yet
+        crossed, its top level kept, and the remaining distances [m] at the start and at the end of
+        the ride at its limits (:mod:`goop_env.outcomes`)."""
+        self._crossed = dict.fromkeys(self.possible_agents, False)
+        self._top_kept = dict.fromkeys(self.possible_agents, True)
+        self._progress_span = {}
+        for a, (goal_x, direction, tolerance, _, top_speed) in self._info_constants.items():
+            x = xs[self._index[a]]
+            distance = goal_test(x[0], goal_x, direction, tolerance)[0]
+            travel = self.model.full_throttle_travel(float(self.model.speed(np.asarray(x))), self.T_g, top_speed)
+            self._progress_span[a] = (remaining(distance, tolerance), remaining(max(distance - travel, 0.0), tolerance))
+
     def _info(
-        self, agent: str, x: list[float], violations: np.ndarray, collision: bool, previous: list[float] | None = None,
-        off_limits: bool = False, padded: np.ndarray | None = None,
+        self, agent: str, x: list[float], violations: np.ndarray, collision: bool, off_limits: bool = False,
+        padded: np.ndarray | None = None, ending: bool = False,
     ) -> dict[str, Any]:
-        """The info of one agent at state ``x``; ``previous`` is its state before the step, so
-        that a vehicle passing through its goal between two samples counts as reaching it."""
+        """The info of one agent at state ``x`` (``ending``: the episode's last step, which
+        decides its outcome)."""
         px, py = x[0], x[1]
-        goal, tolerance, pad = self._info_constants[agent]
-        distance, reached = goal_test(None if previous is None else (previous[0], previous[1]), (px, py), goal, tolerance)
+        goal_x, direction, tolerance, pad, _ = self._info_constants[agent]
+        distance, reached = goal_test(px, goal_x, direction, tolerance)
+        if reached:
+            self._crossed[agent] = True
         if padded is None:
             padded = np.append(violations, pad)
+        outcome = ""
+        if ending:
+            rule = self._rules[agent]
+            success = self._crossed[agent] if rule == "goal" else self._top_kept[agent]
+            outcome = episode_outcome(collision, off_limits, success)
+        start, ceiling = self._progress_span[agent]
         road = self.road
         return {
             "violations": violations,
@@ -366,14 +411,17 @@ class GoopEnv(ParallelEnv):
             "lane": road.lane_at(px, py),
             "on_road": road.on_road(py),
             "off_limits": off_limits,
+            "progress": progress(remaining(distance, tolerance), start, ceiling),
+            "outcome": outcome,
+            "is_success": outcome == "success",
         }
 
 
-def crash_penalty(K: int, T_g: int, t: Any) -> Any:
-    """What a crash at step ``t`` (1-based: the step just taken; an array for B games) costs a
-    player with K levels on top of the step's reward: ``2^K * (T_g - t + 1)``, more than any
-    sequence of the remaining steps could cost, so crashing never pays."""
-    return float(1 << K) * (T_g - t + 1)
+def crash_penalty(K: int, T_g: int) -> float:
+    """What a crash costs a player with K levels on top of the step's reward: ``2^K * T_g``,
+    more than a whole game of ``T_g`` steps could cost (a step costs less than ``2^K - 1``), so
+    an episode with a crash always returns less than one without."""
+    return float(1 << K) * T_g
 
 
 def joint_state(obs: np.ndarray, agent: str, agents: list[str], state_dim: int) -> np.ndarray:

@@ -10,7 +10,9 @@ hinge in a smooth form with one slack per residual (``min s^2  s.t.  s >= r``).
 Objectives (parameters in brackets, SI units):
 
 ==============  ===========================================================================
-reach_goal      distance to the goal beyond ``tolerance`` [m] (default 1.0)
+reach_goal      distance along the road still to drive to the goal line beyond ``tolerance``
+                [m] (default 1.0): the goal ``(gx, gy)`` stands for the line ``x = gx``
+                across the road, crossed in the direction of the player's lane
 stay_on_road    the vehicle centre within ``margin`` [m] (default 1.0) of the road edges
 stay_in_lane    the vehicle centre within ``margin`` [m] (1.0) of the edges of ``lane``
                 (default: the player's own lane)
@@ -102,9 +104,8 @@ def _sqrt(v: Any) -> Any:
 
 
 def _reach_goal(ctx: Context, x: Any, u: Any, tolerance: float) -> list[Any]:
-    px, py = ctx.model.position(x)
-    dx, dy = px - ctx.goal[0], py - ctx.goal[1]
-    return [_sqrt(dx * dx + dy * dy + _EPS) - tolerance]
+    px, _ = ctx.model.position(x)
+    return [ctx.direction * (ctx.goal[0] - px) - tolerance]
 
 
 def _stay_on_road(ctx: Context, x: Any, u: Any, margin: float) -> list[Any]:
@@ -147,7 +148,7 @@ class _Kind:
 
 OBJECTIVES: Mapping[str, _Kind] = MappingProxyType(
     {
-        "reach_goal": _Kind(_reach_goal, {"tolerance": 1.0}, 100.0, "distance to the goal [m]"),
+        "reach_goal": _Kind(_reach_goal, {"tolerance": 1.0}, 100.0, "distance to the goal line [m]"),
         "stay_on_road": _Kind(_stay_on_road, {"margin": 1.0}, 1.0, "distance outside the road [m]"),
         "stay_in_lane": _Kind(_stay_in_lane, {"margin": 1.0, "lane": None}, 1.0, "distance outside the lane [m]"),
         "not_brake": _Kind(_not_brake, {"tolerance": 0.0}, 1.0, "deceleration [m/s^2]"),
@@ -248,7 +249,7 @@ class Preference:
     @property
     def goal_tolerance(self) -> float:
         """The ``reach_goal`` tolerance [m] (1.0 when the preference has no ``reach_goal``): how
-        near the goal counts as reaching it (the environment's ``goal_reached``)."""
+        near the goal line counts as crossing it (the environment's ``goal_reached``)."""
         return next((o.params["tolerance"] for o in self.objectives if o.name == "reach_goal"), 1.0)
 
     def reward(self, violations: list[float]) -> float:
@@ -343,29 +344,14 @@ def colliding(positions: Any, radius: float, width: float | None = None) -> list
     return out
 
 
-def goal_test(previous: Any, current: Any, goal: tuple[Any, Any], tolerance: Any) -> tuple[Any, Any]:
-    """The environment's goal rule: ``(distance, reached)``, the distance [m] from the position
-    ``current = (px, py)`` to ``goal = (gx, gy)``, and whether the goal lies within ``tolerance``
-    [m] of some point of the straight segment travelled from ``previous`` (a fast vehicle cannot
-    skip over its goal between two samples; ``previous`` None, or equal to ``current``: the
-    distance itself). Floats, or arrays of one shape (B games, or N vehicles of B games)."""
-    px, py = current
-    gx, gy = goal
-    distance = ((px - gx) ** 2 + (py - gy) ** 2) ** 0.5
-    if previous is None:
-        return distance, distance <= tolerance
-    qx, qy = previous
-    sx, sy = px - qx, py - qy
-    length2 = sx * sx + sy * sy
-    dot = (gx - qx) * sx + (gy - qy) * sy
-    if type(length2) is not float and isinstance(length2, np.ndarray):
-        moving = length2 > 0.0
-        f = np.minimum(np.maximum(dot / np.where(moving, length2, 1.0), 0.0), 1.0)
-        passed = np.where(moving, ((qx + f * sx - gx) ** 2 + (qy + f * sy - gy) ** 2) ** 0.5, distance)
-    elif length2 > 0.0:
-        f = min(1.0, max(0.0, dot / length2))
-        passed = ((qx + f * sx - gx) ** 2 + (qy + f * sy - gy) ** 2) ** 0.5
-    else:
-        passed = distance
-    return distance, passed <= tolerance
-
+def goal_test(px: Any, goal_x: Any, direction: Any, tolerance: Any) -> tuple[Any, Any]:
+    """The environment's goal rule: ``(distance, reached)``. A goal is the line ``x = goal_x``
+    across the road, driven towards in ``direction`` (+1: +x, -1: -x): ``distance`` [m] is what
+    is left to drive along the road to it from ``px`` (0 once it is crossed) and ``reached``
+    whether ``px`` is within ``tolerance`` [m] of it or beyond it (vehicles never reverse, so a
+    fast one cannot skip it between two samples). Floats, or arrays of one shape (B games, or N
+    vehicles of B games). The ``reach_goal`` objective is the same rule as a residual."""
+    ahead = direction * (goal_x - px)
+    if isinstance(ahead, float):  # a float or a numpy scalar
+        return float(ahead if ahead > 0.0 else 0.0), bool(ahead <= tolerance)
+    return np.maximum(ahead, 0.0), ahead <= tolerance

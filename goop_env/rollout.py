@@ -31,7 +31,9 @@ class RolloutRecord:
     (steps, K) with level names in ``preferences[agent]``; ``goal_reached[agent]`` whether the
     environment said so at some step (its ``infos``: the one definition) and ``goal_step[agent]``
     the first such step (0: at the reset; None: never), so ``goal_step * dt`` is the time to
-    goal [s]; ``overlays`` one entry per step
+    goal [s]; ``outcome[agent]`` the episode's outcome and ``progress[agent]`` its progress
+    (0..1), the environment's at the last step (:mod:`goop_env.outcomes`); ``overlays`` one entry
+    per step
     (``{"plans": {agent: [[x, y], ...]}, "predictions": {...}}``, possibly empty)."""
 
     scenario: dict[str, Any]
@@ -49,6 +51,8 @@ class RolloutRecord:
     goal_reached: dict[str, bool] = field(default_factory=dict)
     goal_step: dict[str, int | None] = field(default_factory=dict)
     min_goal_distance: dict[str, float] = field(default_factory=dict)
+    outcome: dict[str, str] = field(default_factory=dict)
+    progress: dict[str, float] = field(default_factory=dict)
     terminated: bool = False
     steps: int = 0
     policy_stats: dict[str, Any] = field(default_factory=dict)
@@ -155,6 +159,9 @@ def rollout(
                 record.goal_step[a] = record.steps + 1
             record.goal_reached[a] |= bool(infos[a]["goal_reached"])
             record.min_goal_distance[a] = min(record.min_goal_distance[a], float(infos[a]["goal_distance"]))
+            if infos[a]["outcome"]:
+                record.outcome[a] = str(infos[a]["outcome"])
+                record.progress[a] = float(infos[a]["progress"])
         record.terminated |= any(terminations.values())
         record.steps += 1
         if on_step is not None:

@@ -613,9 +613,9 @@ def _two_way(name: str, description: str, ambulance: Preference, cars: Preferenc
     while the ambulance (accelerating to its 14 m/s) overtakes ``car_0`` (cruising at 8 m/s, at
     most 8.5). The collision shape is an ellipse of semi-axes 6 m along the road (a car's length
     and a safety gap) and 2.3 m across it. The cars best-respond first and predict the ambulance
-    by its solo plan (they hear its siren). The ambulance's goal, 200 m down the road, is out of
-    reach in the game's 8 s (at its 14 m/s it covers about 111 m), so progress ("closest to
-    goal") tells teams apart."""
+    by its solo plan (they hear its siren). The ambulance's goal is the line 200 m down the road;
+    alone at its limits it crosses it in at most 14.5 s of the game's 18 s (3.5 s to spare from
+    any start of the Monte Carlo variations); the paper's figure is the first 8 s."""
     w = road.lane_width
     return Scenario(
         name=name,
@@ -627,7 +627,7 @@ def _two_way(name: str, description: str, ambulance: Preference, cars: Preferenc
             PlayerSpec("car_1", "car", (60.0, w), (-8.0, 0.0), 1, (0.0, w), cars, max_speed=8.5),
         ),
         dt=0.1,
-        T_g=80,
+        T_g=180,
         collision_radius=6.0,
         collision_width=2.3,
         dynamics="kinematic_bicycle",
@@ -639,7 +639,9 @@ def _two_way(name: str, description: str, ambulance: Preference, cars: Preferenc
 
 def _overtake(name: str, description: str, ambulance: Preference, cars: Preference) -> Scenario:
     """The efficiency study: the ambulance behind two cars driving side by side in the two
-    lanes of a same-direction road."""
+    lanes of a same-direction road. Its goal is the line 240 m down the road; alone at its limits
+    it crosses it in at most 9 s of the game's 12.5 s (the Table I study plays its own, shorter
+    game length)."""
     return Scenario(
         name=name,
         description=description,
@@ -650,7 +652,7 @@ def _overtake(name: str, description: str, ambulance: Preference, cars: Preferen
             PlayerSpec("car_1", "car", (15.0, 4.0), (7.0, 0.0), 1, (240.0, 4.0), cars),
         ),
         dt=0.1,
-        T_g=50,
+        T_g=125,
         collision_radius=2.5,
         dynamics="double_integrator",
         dynamics_params={"accel_max": 4.0},

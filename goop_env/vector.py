@@ -7,7 +7,8 @@ call with array operations, and its learner views.
   observations ``(B, *shape)``, rewards ``(B,)``, terminations and truncations ``(B,)``, and
   ``infos[agent]`` a dict of arrays ``(B, ...)`` with the single env's keys (``violations``
   ``(B, K)``, ``violations_padded`` ``(B, K_max)``, ``collision``, ``goal_distance``,
-  ``goal_reached``, ``lane``, ``on_road``, ``off_limits``). Every agent is live in every game
+  ``goal_reached``, ``lane``, ``on_road``, ``off_limits``, ``progress``, ``outcome`` (``""``
+  but at a game's last step), ``is_success``). Every agent is live in every game
   at every step (games restart on their own, or when reset: the autoreset mode below).
 - :class:`GoopLearnerVecEnv`: a Gymnasium ``VectorEnv`` of one learning agent, the others driven
   by a batched policy (``others(game) -> {agent: (B, ...) actions}``, e.g.
@@ -71,6 +72,7 @@ from gymnasium.vector.utils import batch_space
 from goop_env.actions import ActionType, OwnActions, make_action
 from goop_env.env import GoopEnv, crash_penalty, seeded_rng
 from goop_env.observations import ObservationType, make_observation
+from goop_env.outcomes import episode_outcome, progress, remaining, success_rule, top_level_kept
 from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario
 from goop_env.wrappers import LEARNER_PERTURB
@@ -122,7 +124,7 @@ class GoopVectorEnv:
         self.single = single
         self.num_envs = B = int(num_envs)
         self.autoreset_mode = mode
-        self.metadata = {**single.metadata, "name": "goop_vector_v0", "autoreset_mode": mode}
+        self.metadata = {**single.metadata, "name": "goop_vector_v1", "autoreset_mode": mode}
         self.base_scenario = self.scenario = single.base_scenario
         self.perturb = single.perturb
         for name in ("T_g", "model", "road", "possible_agents", "agent_index", "roles", "goals", "directions",
@@ -146,8 +148,14 @@ class GoopVectorEnv:
         self._clip_high = np.stack([b[1] for b in bounds], axis=1)[:, :, None]
         self._clipped_components = [k for k in range(n) if np.isfinite(self._clip_low[k]).any()
                                     or np.isfinite(self._clip_high[k]).any()]
-        self._goal = (self.goals[:, 0:1], self.goals[:, 1:2])  # (N, 1) each
+        self._goal_x = self.goals[:, 0:1]  # (N, 1): the goal lines
+        self._direction = self.directions[:, None]
         self._goal_tol = np.array([[p.goal_tolerance] for p in self._prefs])
+        self._goal_rule = np.array([[success_rule(p.role) == "goal"] for p in sc.players])  # (N, 1)
+        self._top_speeds = [p.max_speed for p in sc.players]
+        self._crossed = np.zeros((N, B), dtype=bool)  # the episode's trackers (:mod:`goop_env.outcomes`)
+        self._top_kept = np.ones((N, B), dtype=bool)
+        self._span = np.zeros((2, N, B))  # the remaining distances [m] at the start and at the ceiling
         self._u_low = self.model.control_low.reshape(-1, 1, 1)
         self._u_high = self.model.control_high.reshape(-1, 1, 1)
         self._start = sc.initial_states(self.model).T[:, :, None]  # (n, N, 1)
@@ -196,7 +204,7 @@ class GoopVectorEnv:
         self._reset_games(games)
         self._needs_reset[games] = False
         self.last_reset = games
-        infos = self._infos(self.X[:2], self._zeros_violations(), None, None)
+        infos = self._infos(self._zeros_violations(), None, None)
         if mask is not None and self._last_infos is not None:
             infos = {a: {k: np.where(_column(mask, v), v, self._last_infos[a][k]) for k, v in info.items()}
                      for a, info in infos.items()}
@@ -213,7 +221,6 @@ class GoopVectorEnv:
         X = self.model.step(self.X, U)
         for k in self._clipped_components:  # each player's clip_bounds, where they bound anything
             np.minimum(np.maximum(X[k], self._clip_low[k], out=X[k]), self._clip_high[k], out=X[k])
-        previous = self.X[:2]
         self.X, self.t = X, self.t + 1
         collided = np.zeros((self._N, B), dtype=bool) | np.array(colliding(
             X.transpose(1, 0, 2), self.base_scenario.collision_radius, self.base_scenario.collision_width))
@@ -224,15 +231,15 @@ class GoopVectorEnv:
             pref = self._prefs[i]
             v = pref.stage_violations(self._contexts[i], X[:, i, :], U[:, i, :])
             reward = pref.reward(v)
-            rewards[a] = reward - crashed[i] * crash_penalty(pref.K, self.T_g, self.t)
+            rewards[a] = reward - crashed[i] * crash_penalty(pref.K, self.T_g)
             violations.append(np.stack(v, axis=1))
+            self._top_kept[i] &= top_level_kept(v[0])
         terminated = crashed.any(axis=0)
         truncated = self.t >= self.T_g
         resetting = self._needs_reset if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
         extra: dict[str, Any] | None = None
         if resetting is not None and resetting.any():  # NEXT_STEP: these games restart instead
             self._reset_games(resetting)
-            previous = np.where(resetting, self.X[:2], previous)  # the reset info's goal test: no segment
             for i, a in enumerate(self.possible_agents):
                 rewards[a][resetting] = 0.0
                 violations[i][resetting] = 0.0
@@ -240,14 +247,14 @@ class GoopVectorEnv:
             terminated, truncated = terminated & ~resetting, truncated & ~resetting
         done = terminated | truncated
         observations = self._observations()
-        infos = self._infos(previous, violations, collided, off_limits)
+        infos = self._infos(violations, collided, off_limits, done)
         self.last_reset = resetting if resetting is not None else np.zeros(B, dtype=bool)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             if done.any():
                 extra = {"final_obs": observations, "final_info": infos}
                 self._reset_games(done)
                 observations = self._observations()
-                reset_infos = self._infos(self.X[:2], self._zeros_violations(), None, None)
+                reset_infos = self._infos(self._zeros_violations(), None, None)
                 infos = {a: {k: np.where(_column(done, v), reset_infos[a][k], v) for k, v in info.items()}
                          for a, info in infos.items()}
                 for a in self.possible_agents:
@@ -310,6 +317,15 @@ class GoopVectorEnv:
             self.X[:, :, games] = self._start
         self.t[games] = 0
         self.action_type.reset_batch(self, self.X, mask)
+        self._crossed[:, games] = False
+        self._top_kept[:, games] = True
+        distance = goal_test(self.X[0][:, games], self._goal_x, self._direction, self._goal_tol)[0]  # (N, k)
+        speed = self.model.speed(self.X[:, :, games])
+        for i, top in enumerate(self._top_speeds):
+            travel = self.model.full_throttle_travel(speed[i], self.T_g, top)
+            tol = self._goal_tol[i]
+            self._span[0, i, games] = remaining(distance[i], tol)
+            self._span[1, i, games] = remaining(np.maximum(distance[i] - travel, 0.0), tol)
 
     def _observations(self) -> dict[str, np.ndarray]:
         out = self.observation_type.observe_batch(self, self.X, self.t)
@@ -318,16 +334,23 @@ class GoopVectorEnv:
     def _zeros_violations(self) -> list[np.ndarray]:
         return [np.zeros((self.num_envs, p.K)) for p in self._prefs]
 
-    def _infos(self, previous: np.ndarray, violations: list[np.ndarray], collided: np.ndarray | None,
-               off_limits: np.ndarray | None) -> dict[str, dict[str, np.ndarray]]:
-        """Every agent's infos ``(B, ...)`` at the current states; ``previous`` ``(2, N, B)`` the
-        positions before the step (the current ones at a reset); None flags: all False."""
+    def _infos(self, violations: list[np.ndarray], collided: np.ndarray | None, off_limits: np.ndarray | None,
+               ending: np.ndarray | None = None) -> dict[str, dict[str, np.ndarray]]:
+        """Every agent's infos ``(B, ...)`` at the current states; None flags: all False
+        (``ending``: the games whose episode ends at this step, which decide their outcomes)."""
         X, B = self.X, self.num_envs
-        distance, reached = goal_test((previous[0], previous[1]), (X[0], X[1]), self._goal, self._goal_tol)
+        distance, reached = goal_test(X[0], self._goal_x, self._direction, self._goal_tol)
+        self._crossed |= reached
         lane, on_road = self.road.lane_at(X[0], X[1]), self.road.on_road(X[1])
         no = np.zeros((self._N, B), dtype=bool)
         collided = no if collided is None else collided
         off_limits = no if off_limits is None else off_limits
+        gained = progress(remaining(distance, self._goal_tol), self._span[0], self._span[1])
+        if ending is None or not ending.any():
+            outcome = np.full((self._N, B), "", dtype="<U9")
+        else:
+            success = np.where(self._goal_rule, self._crossed, self._top_kept)
+            outcome = np.where(ending, episode_outcome(collided, off_limits, success), "")
         infos = {}
         for i, a in enumerate(self.possible_agents):
             v = violations[i]
@@ -335,7 +358,8 @@ class GoopVectorEnv:
                 [v, np.zeros((B, self._K_max - v.shape[1]))], axis=1)
             infos[a] = {"violations": v, "violations_padded": padded, "collision": collided[i],
                         "goal_distance": distance[i], "goal_reached": reached[i], "lane": lane[i],
-                        "on_road": on_road[i], "off_limits": off_limits[i]}
+                        "on_road": on_road[i], "off_limits": off_limits[i], "progress": gained[i],
+                        "outcome": outcome[i], "is_success": outcome[i] == "success"}
         return infos
 
 

@@ -1,0 +1,79 @@
+"""Episode outcomes: what success is for each agent, the one outcome of its episode, and its
+progress. The single and the batched environment report them through these functions, on floats
+or on arrays of B games.
+
+Success, by role (:data:`SUCCESS_RULES`):
+
+- the **ambulance** (``"goal"``): it crosses its goal line (``reach_goal``'s tolerance included,
+  :func:`~goop_env.preferences.goal_test`) within the game and does not crash;
+- a **car** (``"top_level"``): it does not crash and keeps its top preference level throughout:
+  the level's violation never exceeds :data:`TOP_LEVEL_TOLERANCE` in the objective's own unit
+  (m/s^2 of braking for ``not_brake``, metres outside the lane for ``stay_in_lane``, ...).
+
+The **outcome** of an agent's episode is exactly one of :data:`OUTCOMES`, decided when the episode
+ends, in this order: ``collision`` (its centre inside another vehicle's collision ellipse at the
+last step), ``off_road`` (its centre beyond the drivable area, the hard limit), ``success`` (its
+rule above holds), ``timeout`` (the episode ended, at the game length or by another vehicle's
+crash, before it succeeded).
+
+**Progress** (0..1) is the distance an agent gained towards its goal line over what it alone would
+gain at its limits (full throttle, no steering, its top speed) from the same start in the same
+game length: 1 when it is already past the line at the start.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["OUTCOMES", "SUCCESS_RULES", "TOP_LEVEL_TOLERANCE", "episode_outcome", "success_rule", "remaining",
+           "progress", "top_level_kept"]
+
+OUTCOMES = ("success", "collision", "off_road", "timeout")
+"""An agent's episode ends in exactly one of these (module docstring)."""
+
+SUCCESS_RULES = {"ambulance": "goal", "car": "top_level"}
+"""Success by role: ``goal`` (cross the goal line, no crash), ``top_level`` (no crash, the top
+preference level kept throughout)."""
+
+TOP_LEVEL_TOLERANCE = 0.05
+"""The largest violation of a car's top level, in the objective's unit, that still keeps it."""
+
+_TOP_LEVEL_VIOLATION = TOP_LEVEL_TOLERANCE**2  # in the violation's unit (the squared hinge)
+
+
+def success_rule(role: str) -> str:
+    """The success rule (:data:`SUCCESS_RULES`) of a player of ``role``."""
+    if role not in SUCCESS_RULES:
+        raise ValueError(f"no success rule for role {role!r}; expected one of {sorted(SUCCESS_RULES)}")
+    return SUCCESS_RULES[role]
+
+
+def top_level_kept(violation: Any) -> Any:
+    """Whether a step's level-1 violation (the squared hinge, a float or an array) keeps the level."""
+    return violation <= _TOP_LEVEL_VIOLATION
+
+
+def episode_outcome(collision: Any, off_road: Any, success: Any) -> Any:
+    """The outcome (:data:`OUTCOMES`) of an episode that ended: a ``str`` for bools, an array of
+    them for arrays (the first that applies of collision, off-road, success, timeout)."""
+    out = np.where(collision, "collision", np.where(off_road, "off_road", np.where(success, "success", "timeout")))
+    return str(out) if out.ndim == 0 else out
+
+
+def remaining(distance: Any, tolerance: Any) -> Any:
+    """What is left to drive [m] beyond the goal's ``tolerance`` from the goal-line ``distance``
+    of :func:`~goop_env.preferences.goal_test` (0: reached)."""
+    return np.maximum(np.asarray(distance, dtype=float) - tolerance, 0.0) if not isinstance(distance, float) \
+        else max(distance - tolerance, 0.0)
+
+
+def progress(now: Any, start: Any, ceiling: Any) -> Any:
+    """Progress in [0, 1] from the remaining distances [m] ``now``, at the ``start`` and at the end
+    of the ride at the limits (``ceiling``); 1 where the start leaves nothing to gain."""
+    gain = np.asarray(start, dtype=float) - ceiling
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = np.where(gain > 0.0, (np.asarray(start, dtype=float) - now) / np.where(gain > 0.0, gain, 1.0), 1.0)
+    p = np.clip(p, 0.0, 1.0)
+    return float(p) if p.ndim == 0 else p
