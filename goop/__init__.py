@@ -3,8 +3,8 @@
 videos (:mod:`goop.video`) and figures (:mod:`goop.figures`).
 
 ``import goop`` registers the Gymnasium IDs of the single-agent learner views
-(``gymnasium.make("goop/HighwayAmbulance-v0", others="scripted:yield")``; :mod:`goop.registration`),
-as ``import highway_env`` registers highway-env's. The PettingZoo IDs (``goop/Highway-v0``, ...)
+(``gymnasium.make("goop/HighwayAmbulance-v1", others="scripted:yield")``; :mod:`goop.registration`),
+as ``import highway_env`` registers highway-env's. The PettingZoo IDs (``goop/Highway-v1``, ...)
 come with ``import goop_env``.
 
 Light at import time: CasADi, Stable-Baselines3 and matplotlib load inside the functions that

@@ -4,13 +4,13 @@
     import gymnasium
     import goop  # registers the IDs below
 
-    env = gymnasium.make("goop/HighwayAmbulance-v0", others="car_0=scripted:yield,car_1=scripted:lane")
-    vec = gymnasium.make_vec("goop/HighwayAmbulance-v0", num_envs=64)   # the batched GoopLearnerVecEnv
-    # or without the import: gymnasium.make("goop:goop/HighwayAmbulance-v0"), which imports goop first
+    env = gymnasium.make("goop/HighwayAmbulance-v1", others="car_0=scripted:yield,car_1=scripted:lane")
+    vec = gymnasium.make_vec("goop/HighwayAmbulance-v1", num_envs=64)   # the batched GoopLearnerVecEnv
+    # or without the import: gymnasium.make("goop:goop/HighwayAmbulance-v1"), which imports goop first
 
-One ID per built-in scenario with a PettingZoo ID (``goop_env.REGISTERED_IDS``: ``goop/Highway-v0``
--> ``Highway``) and per agent of it: ``goop/<Scenario><Agent>-v0`` with the agent in CamelCase
-(``goop/HighwayAmbulance-v0``, ``goop/HighwayCar0-v0``, ``goop/OvertakeK2Car1-v0``, ...;
+One ID per built-in scenario with a PettingZoo ID (``goop_env.REGISTERED_IDS``: ``goop/Highway-v1``
+-> ``Highway``) and per agent of it: ``goop/<Scenario><Agent>-v<version>`` (the scenario's version) with the agent in CamelCase
+(``goop/HighwayAmbulance-v1``, ``goop/HighwayCar0-v1``, ``goop/OvertakeK2Car1-v1``, ...;
 :data:`GYMNASIUM_IDS`). The agent learns, every other agent follows ``others``:
 
 - a policy name for all of them (``"scripted:yield"``), assignments
@@ -48,9 +48,9 @@ def _ids() -> dict[str, tuple[str, str]]:
 
     out = {}
     for parallel_id, scenario in REGISTERED_IDS.items():
-        base = parallel_id.split("/", 1)[1].rsplit("-v", 1)[0]  # goop/Highway-v0 -> Highway
+        base, version = parallel_id.split("/", 1)[1].rsplit("-v", 1)  # goop/Highway-v1 -> Highway, 1
         for agent in get_scenario(scenario).agents:
-            out[f"goop/{base}{_camel(agent)}-v0"] = (scenario, agent)
+            out[f"goop/{base}{_camel(agent)}-v{version}"] = (scenario, agent)
     return out
 
 

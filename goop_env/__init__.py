@@ -12,9 +12,9 @@ views) on import; ``goop_env.rendering`` (pygame, highway-env) on first
 ``render()`` or import.
 
 Registered IDs (``pettingzoo.make("parallel", ID)``, pettingzoo 1.27 or later; older versions
-have no registry and the environment works without it): ``goop/Highway-v0``, ``goop/City-v0``,
-``goop/Overtake-v0``, ``goop/OvertakeK2-v0``, ``goop/HighwayTraffic-v0``. The Gymnasium IDs of the
-single-agent learner views (``goop/HighwayAmbulance-v0``, ...) are registered by ``import goop``
+have no registry and the environment works without it): ``goop/Highway-v1``, ``goop/City-v1``,
+``goop/Overtake-v1``, ``goop/OvertakeK2-v1``, ``goop/HighwayTraffic-v1``. The Gymnasium IDs of the
+single-agent learner views (``goop/HighwayAmbulance-v1``, ...) are registered by ``import goop``
 (their other agents' policies are built by ``agents``, which this package does not import).
 """
 
@@ -27,11 +27,11 @@ __all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state", "Scenario
            "get_scenario", "load_scenario", "REGISTERED_IDS"]
 
 REGISTERED_IDS = {
-    "goop/Highway-v0": "highway",
-    "goop/City-v0": "city",
-    "goop/Overtake-v0": "overtake",
-    "goop/OvertakeK2-v0": "overtake-k2",
-    "goop/HighwayTraffic-v0": "highway-traffic",
+    "goop/Highway-v1": "highway",
+    "goop/City-v1": "city",
+    "goop/Overtake-v1": "overtake",
+    "goop/OvertakeK2-v1": "overtake-k2",
+    "goop/HighwayTraffic-v1": "highway-traffic",
 }
 
 

@@ -1,4 +1,4 @@
-"""Environment speed: parallel-API steps per second of ``goop/Highway-v0`` with random actions,
+"""Environment speed: parallel-API steps per second of ``goop/Highway-v1`` with random actions,
 next to highway-env's own ``two-way-v0`` (policy and simulation frequency 10 Hz), and the batched
 env (:mod:`goop_env.vector`) at B = 1, 64, 256, 1024 games, in one run.
 
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     he = max(highway_env_rate(he_steps) for _ in range(repeats))
     batched = {B: max(batched_rate(B, 50 * goop_steps if B > 1 else goop_steps // 4) for _ in range(repeats))
                for B in (1, 64, 256, 1024)}
-    print(f"goop/Highway-v0 (3 agents, parallel API): {goop:12,.0f} steps/s")
+    print(f"goop/Highway-v1 (3 agents, parallel API): {goop:12,.0f} steps/s")
     print(f"highway-env two-way-v0 (10 Hz):          {he:12,.0f} steps/s")
     print(f"ratio goop / highway-env:                {goop / he:12.1f}x")
     for B, rate in batched.items():

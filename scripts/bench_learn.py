@@ -2,7 +2,7 @@
 (:func:`goop_env.vector.sb3_vec_env`, batched scripted drivers for the other agents) against
 ``DummyVecEnv`` and ``SubprocVecEnv`` of single :class:`~goop_env.wrappers.SingleAgentEnv` (the
 ``scripted:yield`` drivers, each wrapped in ``Monitor``), with the same ``n_envs`` and the same
-hyperparameters, in one run (``goop/Highway-v0``, the ambulance learns, unit actions, full
+hyperparameters, in one run (``goop/Highway-v1``, the ambulance learns, unit actions, full
 observations, one torch thread).
 
     python scripts/bench_learn.py            # 3 x 65,536 learner steps per env kind

@@ -34,14 +34,14 @@ def _fast_ambulance_scenario(goal_x: float):
 def test_evaluate_takes_goal_reached_and_time_to_goal_from_the_environment(tmp_path):
     from goop.evaluation import evaluate, parse_teams
 
-    scenario = _fast_ambulance_scenario(goal_x=8.75)  # between the samples x = 7.5 (step 3) and 10 (step 4)
+    scenario = _fast_ambulance_scenario(goal_x=8.75)  # its line between the samples x = 7.5 (step 3) and 10 (step 4)
     tolerance = next(o.params["tolerance"] for o in scenario.players[0].preference.objectives if o.name == "reach_goal")
-    assert 1.25 > tolerance  # no sampled state is within the tolerance: only the step's segment is
+    assert 1.25 > tolerance  # step 3 is short of the line by more than the tolerance: step 4 crosses it
     teams = parse_teams("constant=all=scripted:constant", scenario.agents)
     (row,) = evaluate(scenario, teams, episodes=1, folder=tmp_path, progress=False)
     assert row["ambulance_goal_reached"] == 1
     assert row["ambulance_time_to_goal"] != "" and float(row["ambulance_time_to_goal"]) == pytest.approx(0.4)
-    assert float(row["ambulance_min_goal_distance"]) == pytest.approx(1.25)
+    assert float(row["ambulance_min_goal_distance"]) == 0.0  # the line is behind it
     written = list(csv.DictReader(open(tmp_path / "episodes.csv")))
     assert written[0]["ambulance_goal_reached"] == "1" and written[0]["ambulance_time_to_goal"] == "0.400"
 

@@ -212,19 +212,26 @@ def test_a_bad_reset_seed_is_a_value_error_naming_it(seed):
     env.reset(seed=np.int64(4))  # numpy integers are seeds too
 
 
-def test_goal_reached_when_passing_through_it_between_samples():
+def test_goal_is_a_line_crossed_at_any_lateral_position_and_any_speed():
+    """A goal is the line x = gx across the road: a fast vehicle that jumps over it between two
+    samples, off the goal's lateral position, has reached it, and it stays behind it (distance 0)."""
     highway = goop_env.get_scenario("highway")
     ambulance = replace(highway.players[0], max_speed=None)  # the model's top speed: 40 m/s stays 40 m/s
     env = GoopEnv(replace(highway, players=(ambulance,) + highway.players[1:]))
     env.reset(seed=0)
     goal = np.array(env.scenario.player("ambulance").goal)
     x = env.x.copy()
-    speed = 4.0 / env.scenario.dt  # 4 m per step: the samples straddle the goal
+    speed = 4.0 / env.scenario.dt  # 4 m per step: the samples straddle the line
     assert env.model.speed_bounds is None or env.model.speed_bounds[1] >= speed
-    x[0] = env.model.state_from_velocity(goal[0] - 2.0, goal[1], speed, 0.0)
+    x[0] = env.model.state_from_velocity(goal[0] - 2.0, goal[1] + 1.0, speed, 0.0)  # 1 m to the side of the goal
     env.x = x
     _, _, _, _, infos = env.step({a: np.zeros(2) for a in env.agents})
-    assert infos["ambulance"]["goal_distance"] > 1.0
-    assert infos["ambulance"]["goal_reached"]
+    assert infos["ambulance"]["goal_distance"] == 0.0 and infos["ambulance"]["goal_reached"]
     _, _, _, _, infos = env.step({a: np.zeros(2) for a in env.agents})
-    assert not infos["ambulance"]["goal_reached"]
+    assert infos["ambulance"]["goal_reached"] and infos["ambulance"]["goal_distance"] == 0.0
+    short = x.copy()
+    short[0] = env.model.state_from_velocity(goal[0] - 60.0, goal[1], 1.0, 0.0)
+    env.reset(seed=0)
+    env.x = short
+    _, _, _, _, infos = env.step({a: np.zeros(2) for a in env.agents})
+    assert not infos["ambulance"]["goal_reached"] and infos["ambulance"]["goal_distance"] == pytest.approx(59.9)

@@ -28,18 +28,18 @@ def test_one_id_per_registered_scenario_and_agent():
     expected = {(scenario, agent) for scenario in goop_env.REGISTERED_IDS.values()
                 for agent in get_scenario(scenario).agents}
     assert set(GYMNASIUM_IDS.values()) == expected
-    assert GYMNASIUM_IDS["goop/HighwayAmbulance-v0"] == ("highway", "ambulance")
-    assert GYMNASIUM_IDS["goop/OvertakeK2Car1-v0"] == ("overtake-k2", "car_1")
+    assert GYMNASIUM_IDS["goop/HighwayAmbulance-v1"] == ("highway", "ambulance")
+    assert GYMNASIUM_IDS["goop/OvertakeK2Car1-v1"] == ("overtake-k2", "car_1")
     assert all(env_id in gymnasium.registry for env_id in GYMNASIUM_IDS)
 
 
 def test_make_by_name_is_the_single_agent_view_and_make_vec_the_batched_one():
-    env = gymnasium.make("goop/HighwayAmbulance-v0", others=OTHERS, perturb=True, max_cycles=30)
+    env = gymnasium.make("goop/HighwayAmbulance-v1", others=OTHERS, perturb=True, max_cycles=30)
     assert isinstance(env.unwrapped, SingleAgentEnv) and env.unwrapped.others["car_0"].behaviour == "yield"
-    vec = gymnasium.make_vec("goop/HighwayAmbulance-v0", num_envs=3, others=OTHERS, perturb=True, max_cycles=30)
-    sync = gymnasium.make_vec("goop/HighwayAmbulance-v0", num_envs=3, vectorization_mode="sync", others=OTHERS,
+    vec = gymnasium.make_vec("goop/HighwayAmbulance-v1", num_envs=3, others=OTHERS, perturb=True, max_cycles=30)
+    sync = gymnasium.make_vec("goop/HighwayAmbulance-v1", num_envs=3, vectorization_mode="sync", others=OTHERS,
                               perturb=True, max_cycles=30)
-    assert isinstance(vec, GoopLearnerVecEnv) and vec.spec.id == "goop/HighwayAmbulance-v0"
+    assert isinstance(vec, GoopLearnerVecEnv) and vec.spec.id == "goop/HighwayAmbulance-v1"
     np.testing.assert_allclose(vec.reset(seed=5)[0], sync.reset(seed=5)[0], atol=1e-6)
     np.testing.assert_allclose(vec.reset(seed=5)[0][1], env.reset(seed=6)[0], atol=1e-6)  # game 1: seed 5 + 1
     rng = np.random.default_rng(0)
@@ -53,10 +53,10 @@ def test_others_as_a_mapping_of_names_and_built_policies_or_a_callable():
     def build(game):
         return {**make_scripted(game, ["car_0"], "yield"), **make_scripted(game, ["car_1"], "lane")}
 
-    by_text = gymnasium.make("goop/HighwayAmbulance-v0", others=OTHERS).unwrapped
-    by_mapping = gymnasium.make("goop/HighwayAmbulance-v0", others={"car_0": "scripted:yield",
+    by_text = gymnasium.make("goop/HighwayAmbulance-v1", others=OTHERS).unwrapped
+    by_mapping = gymnasium.make("goop/HighwayAmbulance-v1", others={"car_0": "scripted:yield",
                                                                     "car_1": "scripted:lane"}).unwrapped
-    by_callable = gymnasium.make("goop/HighwayAmbulance-v0", others=build).unwrapped
+    by_callable = gymnasium.make("goop/HighwayAmbulance-v1", others=build).unwrapped
     for env in (by_text, by_mapping, by_callable):
         env.reset(seed=1)
         for _ in range(25):  # easing off behind car_0, which yields: no crash
@@ -81,13 +81,13 @@ def test_others_as_a_mapping_of_names_and_built_policies_or_a_callable():
 ])
 def test_bad_options_are_value_errors_naming_them(make, kwargs, match):
     with pytest.raises(ValueError, match=match):
-        make("goop/HighwayAmbulance-v0", **kwargs)
+        make("goop/HighwayAmbulance-v1", **kwargs)
 
 
 def test_the_batched_view_refuses_built_policies():
     game = SingleAgentEnv("highway", "ambulance", others_from("scripted:lane", "ambulance")).game
     with pytest.raises(ValueError, match=r"\['car_0'\] of a batched learner view must be policy names"):
-        gymnasium.make_vec("goop/HighwayAmbulance-v0", num_envs=2,
+        gymnasium.make_vec("goop/HighwayAmbulance-v1", num_envs=2,
                            others={"car_0": make_scripted(game, ["car_0"], "yield")["car_0"], "car_1": "scripted:lane"})
 
 

@@ -274,13 +274,14 @@ def test_mixed_team_plays_a_full_episode_under_every_type(observation, action):
 def test_planner_trajectory_under_full_continuous_is_unchanged():
     """The seed-0 highway episodes (all lexibr; lexibr with scripted cars) recorded in tests/data
     (first from the code before the observation and action types, so that they were shown not to
-    change the game): the same states, exactly. A change of the game on purpose regenerates them:
-    ``python tests/test_spaces.py``."""
+    change the game): the same states within 1e-6 (m, rad, m/s), far below any change of the game
+    but above the last-bit differences of another CPU's floating point (1.6e-10 seen on an AMD
+    EPYC host). A change of the game on purpose regenerates them: ``python tests/test_spaces.py``."""
     reference = json.loads(REFERENCE.read_text())
     for key in ("all_lexibr", "mixed"):
         env = GoopEnv("highway")
         record = rollout(env, make_policies(env, reference[key]["policies"]), seed=0)
-        np.testing.assert_array_equal(record.states_array, np.array(reference[key]["states"]))
+        np.testing.assert_allclose(record.states_array, np.array(reference[key]["states"]), rtol=0, atol=1e-6)
 
 
 def test_planner_emits_the_env_action_type():

@@ -25,6 +25,9 @@ def _actions(rng, env, action, B):
 def _assert_same(single, batched, g, what):
     assert set(single) <= set(batched), what
     for key, value in single.items():
+        if isinstance(value, str):  # the outcome
+            assert value == batched[key][g], f"{what}[{key}] of game {g}"
+            continue
         np.testing.assert_allclose(np.asarray(value, float), np.asarray(batched[key][g], float), rtol=TOL, atol=TOL,
                                    err_msg=f"{what}[{key}] of game {g}")
 
