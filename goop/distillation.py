@@ -213,7 +213,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
         next_seed += episodes
         if not config.quiet:
             _write(f"round {r} ({entry['kind']}): {outcome['samples']} samples ({entry['samples_total']} in all), "
-                   f"episodes by {entry['driven_by']}: goal rate {outcome['goal_rate']:.2f}, collision rate "
+                   f"episodes by {entry['driven_by']}: success rate {outcome['success_rate']:.2f}, collision rate "
                    f"{outcome['collision_rate']:.2f}, crash rate {outcome['crash_rate']:.2f}; loss {loss:.4f}")
         if checkpoints is not None:
             save_model(checkpoints / f"round_{r}.pt", network, {**data, "history": list(history),
@@ -228,7 +228,8 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
                         "seeds": [next_seed, next_seed + config.final_episodes - 1], **outcome,
                         "collection_time": time.perf_counter() - t0})
         if not config.quiet:
-            _write(f"final network: goal rate {outcome['goal_rate']:.2f}, collision rate {outcome['collision_rate']:.2f}")
+            _write(f"final network: success rate {outcome['success_rate']:.2f}, collision rate "
+                   f"{outcome['collision_rate']:.2f}")
     data.update(history=history, train_wall_time=time.perf_counter() - start, **_provenance(config))
     save_model(output, network, data)
     return output, data
@@ -272,40 +273,32 @@ def _collect(env: Any, learners: list[str], teacher: dict[str, Any] | None, stud
              rng: np.random.Generator, X: list | None, Y: list | None, progress: bool, label: str) -> dict[str, Any]:
     """Play one episode per seed (the others of episode ``seed - first_seed`` of the run: its
     alternative, in turn); append the labelled samples (of every learning agent) to ``X``,
-    ``Y``; return the episodes' outcome: ``episodes``, ``samples``, ``goal_rate`` (over episodes and
-    learning agents), ``collision_rate`` (as ``goop evaluate`` counts it), ``crash_rate`` (a
-    collision or a vehicle beyond the drivable area) and ``level_1``: per learning agent, its
-    level-1 violation summed over an episode, mean over the episodes."""
-    from goop_env.rollout import rollout
+    ``Y``; return the episodes' outcome (:func:`goop.episodes.play`): ``episodes``, ``samples``,
+    ``success_rate`` and ``goal_rate`` (over episodes and learning agents: their outcome
+    ``success``; their goal line crossed), ``collision_rate`` (as ``goop evaluate`` counts it),
+    ``crash_rate`` (a collision or a vehicle beyond the drivable area) and ``level_1``: per learning
+    agent, its level-1 violation summed over an episode, mean over the episodes."""
+    from goop.episodes import play
 
     xs: list[np.ndarray] = []
     ys: list[np.ndarray] = []
     drivers = {a: _Driver(a, None if teacher is None else teacher[a], None if student is None else student[a],
                           features, low, high, beta, rng, xs, ys) for a in learners}
-    goals = collisions = crashes = 0
-    level_1 = dict.fromkeys(learners, 0.0)
-    iterator: Any = seeds
-    if progress:
-        from tqdm import tqdm
 
-        iterator = tqdm(seeds, desc=label, unit="episode", dynamic_ncols=True)
-    for seed in iterator:
+    def team(seed: int) -> dict[str, Any]:
         alternative = others[(seed - first_seed) % len(others)]
-        policies = {a: drivers.get(a) or alternative[a] for a in env.possible_agents}
-        record = rollout(env, policies, seed=seed)
-        goals += sum(bool(record.goal_reached[a]) for a in learners)
-        collisions += any(record.collision.values())
-        crashes += any(record.collision.values()) or any(record.off_limits.values())
-        totals = record.total_violations()
-        for a in learners:
-            level_1[a] += float(totals[a][0]) if totals[a] else 0.0
+        return {a: drivers.get(a) or alternative[a] for a in env.possible_agents}
+
+    played = list(play(env, team, seeds, progress=label if progress else None))
     if X is not None and xs:
         X.append(np.asarray(xs, dtype=np.float32))
         Y.append(np.asarray(ys, dtype=np.float32))
-    n = max(len(seeds), 1)
-    return {"episodes": len(seeds), "samples": len(xs), "goal_rate": goals / (n * len(learners)),
-            "collision_rate": collisions / n, "crash_rate": crashes / n,
-            "level_1": {a: v / n for a, v in level_1.items()}}
+    n = max(len(played), 1)
+    return {"episodes": len(played), "samples": len(xs),
+            "success_rate": sum(e.outcome[a] == "success" for e in played for a in learners) / (n * len(learners)),
+            "goal_rate": sum(bool(e.record.goal_reached[a]) for e in played for a in learners) / (n * len(learners)),
+            "collision_rate": sum(e.collision for e in played) / n, "crash_rate": sum(e.crashed for e in played) / n,
+            "level_1": {a: sum(float(e.violations[a][0]) for e in played) / n for a in learners}}
 
 
 def _fit(network: Any, optimizer: Any, X: np.ndarray, Y: np.ndarray, epochs: int, batch_size: int, seed: int) -> float:

@@ -15,7 +15,8 @@ cars). Scripted cars: the first car yields (``scripted:yield``), the others keep
 anything runs.
 
 Episode ``i`` of every team uses seed ``--seed + i`` (the same Monte Carlo variation with
-``--perturb``), played by :func:`goop_env.rollout.rollout`. Defaults: with ``--perturb``, 50
+``--perturb``), played by :func:`goop.episodes.play`; every agent's outcome (success, collision,
+off road, timeout) and progress are the environment's (:mod:`goop_env.outcomes`). Defaults: with ``--perturb``, 50
 held-out variations from seed :data:`HELD_OUT_SEED` (the seeds training never uses); without it,
 20 episodes of the exact scenario. "Goal reached" and the time to goal are the environment's
 (the first step whose segment passes within the goal tolerance, ``record.goal_step``).
@@ -27,13 +28,16 @@ Written into ``--output-folder``:
   interrupted evaluation keeps them; a rerun with the same folder skips the episodes already
   there (same team name, assignments and planner options, scenario, perturb and seed) unless
   ``--overwrite``;
-- ``summary.csv`` and ``summary.md``: per team, over its episodes: collision rate, ambulance
-  goal reached rate, ambulance time to goal [s] (mean over the episodes that reached it), its
-  closest distance to the goal [m], every agent's mean per-level violation (summed over an
-  episode, level 1 first), the decision time [ms] (wall time of the team's ``act`` calls in one
-  step, all its agents together: mean and max over steps) and the planner fallbacks; then a
-  lexicographic scorecard: per agent, teams ranked on (collision rate, level 1, level 2, ...),
-  each compared at the first of these where they differ by more than 1 % (relative, or 1e-6);
+- ``summary.csv`` and ``summary.md``: per team, over its episodes (:func:`team_scores`): the
+  crash rate (a collision or a centre beyond the hard limit, any vehicle), the collision and
+  off-road rates, every agent's success rate and the ambulance's progress, each with its 95 %
+  interval (:mod:`goop.scores`), the ambulance's time to goal [s] (mean over the episodes that
+  reached it), every agent's mean per-level violation (summed over an episode, level 1 first), the
+  decision time [ms] (wall time of the team's ``act`` calls in one step, all its agents together:
+  mean and max over steps) and the planner fallbacks; then the ranking of the teams, crash rate
+  first, then the ambulance's success rate, then its progress (never a sum that rewards stopping),
+  and a per-agent lexicographic scorecard (crash rate, its success rate, level 1, level 2, ...),
+  each compared at the first criterion where they differ by more than 1 % (relative, or 1e-6);
 - ``summary.png``: the table as bar charts per team (:func:`goop.figures.evaluation_figure`):
   ambulance goal rate, collision rate, decision time, and every agent's per-level violations.
 
@@ -43,17 +47,16 @@ The Markdown table is also printed.
 from __future__ import annotations
 
 import csv
-import functools
 import io
 import json
 import math
 import re
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from goop.results import ResultsCSV
+from goop.scores import RTOL
 
 __all__ = ["Team", "parse_teams", "standard_teams", "TEAM_PRESETS", "evaluate", "summarize", "scorecard",
            "summary_csv", "HELD_OUT_SEED", "HELD_OUT_EPISODES", "AMBULANCE_MODEL"]
@@ -70,7 +73,6 @@ AMBULANCE_MODEL = "models/ambulance_ppo.zip"
 
 TEAM_PRESETS = ("standard",)
 
-RTOL, ATOL = 0.01, 1e-6  # tie tolerance of the lexicographic scorecard
 _TEAM_NAME = re.compile(r"^[A-Za-z0-9_.+-]+$")
 
 
@@ -161,11 +163,12 @@ def evaluate(
     policy_options: Mapping[str, Any] | None = None,
     scenario_label: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Play every team on seeds ``seed .. seed + episodes - 1``, appending a row per episode to
-    ``folder/episodes.csv`` (skipping rows already there); return this evaluation's rows."""
+    """Play every team on seeds ``seed .. seed + episodes - 1`` (:func:`goop.episodes.play`),
+    appending a row per episode to ``folder/episodes.csv`` (skipping rows already there); return
+    this evaluation's rows."""
     from agents.base import make_policies
+    from goop.episodes import play
     from goop_env.env import GoopEnv
-    from goop_env.rollout import rollout
 
     for team in teams:  # every model file exists, before any planner is compiled
         for spec in team.assignments.values():
@@ -180,12 +183,11 @@ def evaluate(
             if _key(team.name, spec[team.name], label, perturb, s) not in done]
     # every team's policies are resolved and built (models loaded, problems compiled) before the
     # first episode, so a bad policy or option costs nothing and writes nothing
-    built: dict[str, tuple[Any, dict[str, Any], _Clock]] = {}
+    built: dict[str, tuple[Any, dict[str, Any]]] = {}
     for team in teams:
         if any(t is team for _, _, t in todo):
-            env, clock = GoopEnv(scenario, perturb=perturb), _Clock()
-            policies = make_policies(env, team.assignments, **options)
-            built[team.name] = (env, {a: _Timed(p, clock) for a, p in policies.items()}, clock)
+            env = GoopEnv(scenario, perturb=perturb)
+            built[team.name] = (env, make_policies(env, team.assignments, **options))
     if overwrite and results.path.exists():
         results.path.unlink()
     bar = None
@@ -195,12 +197,9 @@ def evaluate(
         bar = tqdm(total=len(todo), desc="evaluate", unit="episode")
     with results.appender() as append:
         for i, s, team in todo:
-            env, policies, clock = built[team.name]
-            clock.reset()
-            start = time.perf_counter()
-            record = rollout(env, policies, seed=s, perturb=perturb, policy_names=team.assignments, on_step=clock.on_step)
-            wall = time.perf_counter() - start
-            row = _row(scenario, record, team, label, perturb, i, s, clock, wall)
+            env, policies = built[team.name]
+            (episode,) = play(env, policies, [s], perturb=perturb, names=team.assignments)
+            row = _row(scenario, episode, team, label, perturb, i)
             row["policies"] = spec[team.name]  # with the planner options, if any
             append(row)
             done[_row_key(row)] = row
@@ -211,17 +210,48 @@ def evaluate(
     return [done[_key(t.name, spec[t.name], label, perturb, s)] for s in seeds for t in teams]
 
 
+def team_scores(rows: Sequence[Mapping[str, Any]], scenario: Any) -> dict[str, Any]:
+    """The scores of one team's episode rows: ``episodes``; the rates (:func:`goop.scores.rate`,
+    with 95 % intervals) of ``crash`` (a collision or a centre beyond the hard limit, any vehicle),
+    ``collision`` and ``off_road`` episodes; per agent its ``success`` rate and mean ``progress``
+    (:func:`goop.scores.mean`, bootstrap interval); and the ranking's ``crash_rate``,
+    ``success_rate`` and ``progress`` (the ambulance's, or the first agent's without one)."""
+    from goop.scores import mean, rate
+
+    n = len(rows)
+    out: dict[str, Any] = {"episodes": n}
+    for what in ("crash", "collision", "off_road"):
+        out[what] = rate(sum(int(_f(r[what])) for r in rows), n)
+    for a in scenario.agents:
+        out[f"{a}_success"] = rate(sum(r[f"{a}_outcome"] == "success" for r in rows), n)
+        out[f"{a}_progress"] = mean([_f(r[f"{a}_progress"]) for r in rows])
+    main = _ambulance(scenario) or scenario.agents[0]
+    out.update(crash_rate=out["crash"], success_rate=out[f"{main}_success"], progress=out[f"{main}_progress"])
+    return out
+
+
 def summarize(rows: Sequence[Mapping[str, Any]], teams: Sequence[Team], scenario: Any,
               command: str | None = None) -> tuple[str, list[dict[str, Any]]]:
-    """The comparison table (Markdown text, and rows for ``summary.csv``) and the scorecard."""
+    """The comparison table (Markdown text, and rows for ``summary.csv``: point estimates and
+    ``_low``/``_high`` interval ends) and the ranking: teams ordered by crash rate, then the
+    ambulance's success rate, then its progress (:func:`goop.scores.rank`)."""
+    from goop.scores import rank
+
     agents = scenario.agents
     levels = {p.name: list(p.preference.names) for p in scenario.players}
     ambulance = _ambulance(scenario)
     table: list[dict[str, Any]] = []
+    scores: list[dict[str, Any]] = []
     for team in teams:
         mine = [r for r in rows if r["team"] == team.name]
-        entry: dict[str, Any] = {"team": team.name, "policies": team.spec, "episodes": len(mine),
-                                 "collision_rate": _mean(_f(r["collision"]) for r in mine)}
+        score = team_scores(mine, scenario)
+        scores.append({"team": team.name, **score})
+        entry: dict[str, Any] = {"team": team.name, "policies": team.spec, "episodes": len(mine)}
+        for key in ("crash", "collision", "off_road"):
+            entry.update(_estimate_columns(f"{key}_rate", score[key]))
+        for a in agents:
+            entry.update(_estimate_columns(f"{a}_success_rate", score[f"{a}_success"]))
+            entry.update(_estimate_columns(f"{a}_progress", score[f"{a}_progress"]))
         if ambulance:
             times = [_f(r["ambulance_time_to_goal"]) for r in mine if r["ambulance_time_to_goal"] not in ("", None)]
             entry["ambulance_goal_rate"] = _mean(_f(r[f"{ambulance}_goal_reached"]) for r in mine)
@@ -235,54 +265,50 @@ def summarize(rows: Sequence[Mapping[str, Any]], teams: Sequence[Team], scenario
         entry["decide_ms_max"] = max((_f(r["decide_ms_max"]) for r in mine), default=float("nan"))
         entry["fallbacks"] = int(sum(_f(r["fallbacks"]) for r in mine))
         table.append(entry)
+    main = ambulance or agents[0]
     lines = []
     if command:
         lines += [f"`{command}`", ""]
-    header = ["team", "episodes", "collision rate"]
+    header = ["team", "episodes", "crash rate", "collision", "off road", f"{main} success", f"{main} progress"]
+    header += [f"{a} success" for a in agents if a != main]
     if ambulance:
-        header += ["amb. goal rate", "amb. time to goal [s]", "amb. closest to goal [m]"]
+        header += ["amb. time to goal [s]"]
     header += [f"{a} violations ({' / '.join(levels[a])})" for a in agents]
     header += ["decision [ms] mean / max", "fallbacks"]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for e in table:
-        cells = [e["team"], str(e["episodes"]), _fmt(e["collision_rate"], 2)]
+    for e, score in zip(table, scores):
+        cells = [e["team"], str(e["episodes"]), score["crash"].text(), score["collision"].text(),
+                 score["off_road"].text(), score[f"{main}_success"].text(), score[f"{main}_progress"].text()]
+        cells += [score[f"{a}_success"].text() for a in agents if a != main]
         if ambulance:
-            cells += [_fmt(e["ambulance_goal_rate"], 2), _fmt(e["ambulance_time_to_goal"], 2),
-                      _fmt(e["ambulance_min_goal_distance"], 1)]
+            cells += [_fmt(e["ambulance_time_to_goal"], 2)]
         cells += [" / ".join(_fmt_g(e[f"{a}_L{k}_{n}"]) for k, n in enumerate(levels[a], 1)) for a in agents]
         cells += [f"{_fmt(e['decide_ms_mean'], 2)} / {_fmt(e['decide_ms_max'], 1)}", str(e["fallbacks"])]
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Policies: " + "; ".join(f"**{t.name}** = `{t.spec}`" for t in teams), ""]
-    lines += ["Lexicographic scorecard (per agent, teams ranked on collision rate, then level 1, level 2, ...; "
-              f"ties within {RTOL:.0%}):", "", "| agent | ranking | decided at |", "|---|---|---|"]
+    lines += ["", "Rates with 95 % Wilson intervals, progress with 95 % bootstrap intervals.", "",
+              "Policies: " + "; ".join(f"**{t.name}** = `{t.spec}`" for t in teams), ""]
+    ranking, decided = rank(scores)
+    lines += [f"Ranking (crash rate, then {main} success rate, then {main} progress): **{ranking}** "
+              f"(decided by {decided.replace('_', ' ')})", ""]
+    lines += ["Lexicographic scorecard (per agent, teams ranked on crash rate, its success rate, then level 1, "
+              f"level 2, ...; ties within {RTOL:.0%}):", "", "| agent | ranking | decided at |", "|---|---|---|"]
     for a, (ranking, decided) in scorecard(table, scenario).items():
         lines.append(f"| {a} | {ranking} | {decided} |")
     return "\n".join(lines) + "\n", table
 
 
 def scorecard(table: Sequence[Mapping[str, Any]], scenario: Any) -> dict[str, tuple[str, str]]:
-    """Per agent: the teams ranked lexicographically (``"A > B = C"``) and the criterion that
-    separated the first two (``"collision rate"``, ``"L1 reach_goal"``, ... or ``"tie"``)."""
+    """Per agent: the teams ranked lexicographically (``"A > B = C"``) on crash rate, the agent's
+    success rate, then its levels' mean violations, and the criterion that separated the first
+    two (``"crash rate"``, ``"success"``, ``"L1 reach_goal"``, ... or ``"tie"``)."""
+    from goop.scores import rank
+
     out: dict[str, tuple[str, str]] = {}
     for p in scenario.players:
-        criteria = [("collision rate", "collision_rate")] + [
-            (f"L{k} {n}", f"{p.name}_L{k}_{n}") for k, n in enumerate(p.preference.names, 1)]
-
-        def compare(x: Mapping[str, Any], y: Mapping[str, Any]) -> int:
-            for _, col in criteria:
-                c = _cmp(x[col], y[col])
-                if c:
-                    return c
-            return 0
-
-        ranked = sorted(table, key=functools.cmp_to_key(compare))
-        text = ranked[0]["team"]
-        for prev, cur in zip(ranked, ranked[1:]):
-            text += (" = " if compare(prev, cur) == 0 else " > ") + cur["team"]
-        decided = "tie"
-        if len(ranked) > 1:
-            decided = next((label for label, col in criteria if _cmp(ranked[0][col], ranked[1][col])), "tie")
-        out[p.name] = (text, decided)
+        criteria = [("crash rate", "crash_rate", "min"), ("success", f"{p.name}_success_rate", "max")] + [
+            (f"L{k} {n}", f"{p.name}_L{k}_{n}", "min") for k, n in enumerate(p.preference.names, 1)]
+        ranking, decided = rank(table, [(col, better) for _, col, better in criteria])
+        out[p.name] = (ranking, next((label for label, col, _ in criteria if col == decided), "tie"))
     return out
 
 
@@ -298,48 +324,15 @@ def summary_csv(table: Sequence[Mapping[str, Any]]) -> str:
 # -- helpers --------------------------------------------------------------------------------
 
 
-class _Clock:
-    """Wall time of a team's ``act`` calls, summed per environment step [s]."""
-
-    def __init__(self) -> None:
-        self.reset()
-
-    def reset(self) -> None:
-        self.current, self.steps = 0.0, []
-
-    def on_step(self, env: Any, t: int) -> None:
-        if t > 0:
-            self.steps.append(self.current)
-        self.current = 0.0
-
-
-class _Timed:
-    """A policy whose ``act`` time goes to a :class:`_Clock`; everything else is the policy's."""
-
-    def __init__(self, policy: Any, clock: _Clock):
-        self._policy, self._clock = policy, clock
-
-    def reset(self, seed: int | None = None) -> None:
-        self._policy.reset(seed)
-
-    def act(self, observation: Any) -> Any:
-        start = time.perf_counter()
-        action = self._policy.act(observation)
-        self._clock.current += time.perf_counter() - start
-        return action
-
-    def __getattr__(self, name: str) -> Any:  # stats(), overlays(), ... when the policy has them
-        return getattr(self._policy, name)
-
-
 def _ambulance(scenario: Any) -> str | None:
     return next((p.name for p in scenario.players if p.role == "ambulance"), None)
 
 
 def _fields(scenario: Any) -> list[str]:
-    fields = ["team", "policies", "scenario", "perturb", "episode", "seed", "variation", "steps", "collision",
-              "terminated"]
-    fields += [f"{a}_goal_reached" for a in scenario.agents]
+    fields = ["team", "policies", "scenario", "perturb", "episode", "seed", "variation", "steps", "crash", "collision",
+              "off_road", "terminated"]
+    for a in scenario.agents:
+        fields += [f"{a}_outcome", f"{a}_progress", f"{a}_return", f"{a}_goal_reached"]
     fields += ["ambulance_time_to_goal", "ambulance_min_goal_distance"]
     fields += [f"{p.name}_L{k}_{n}" for p in scenario.players for k, n in enumerate(p.preference.names, 1)]
     return fields + ["decide_ms_mean", "decide_ms_max", "fallbacks", "wall_time"]
@@ -354,61 +347,37 @@ def _row_key(row: Mapping[str, Any]) -> tuple[str, ...]:
     return _key(row["team"], row["policies"], row["scenario"], row["perturb"], row["seed"])
 
 
-def _row(scenario: Any, record: Any, team: Team, label: str, perturb: bool, episode: int, seed: int,
-         clock: _Clock, wall: float) -> dict[str, Any]:
+def _row(scenario: Any, episode: Any, team: Team, label: str, perturb: bool, index: int) -> dict[str, Any]:
+    record = episode.record
     row: dict[str, Any] = {
         "team": team.name, "policies": team.spec, "scenario": label, "perturb": str(bool(perturb)),
-        "episode": episode, "seed": seed, "variation": _variation(record.states[0]), "steps": record.steps,
-        "collision": int(any(record.collision.values())), "terminated": int(record.terminated),
+        "episode": index, "seed": episode.seed, "variation": episode.variation, "steps": episode.steps,
+        "crash": int(episode.crashed), "collision": int(episode.collision), "off_road": int(episode.off_road),
+        "terminated": int(record.terminated),
     }
     for a in record.agents:
+        row[f"{a}_outcome"] = episode.outcome[a]
+        row[f"{a}_progress"] = f"{episode.progress[a]:.6g}"
+        row[f"{a}_return"] = f"{episode.return_[a]:.6g}"
         row[f"{a}_goal_reached"] = int(record.goal_reached[a])
     row["ambulance_time_to_goal"], row["ambulance_min_goal_distance"] = "", ""
     amb = _ambulance(scenario)
     if amb:
-        step = record.goal_step.get(amb)
-        row["ambulance_time_to_goal"] = "" if step is None else f"{step * record.dt:.3f}"
-        row["ambulance_min_goal_distance"] = f"{float(record.min_goal_distance[amb]):.3f}"
-    for a, totals in record.total_violations().items():
+        time_to_goal = episode.time_to_goal.get(amb)
+        row["ambulance_time_to_goal"] = "" if time_to_goal is None else f"{time_to_goal:.3f}"
+        row["ambulance_min_goal_distance"] = f"{episode.closest[amb]:.3f}"
+    for a, totals in episode.violations.items():
         for k, (name, v) in enumerate(zip(record.preferences[a], totals), 1):
             row[f"{a}_L{k}_{name}"] = f"{v:.6g}"
-    steps = clock.steps or [0.0]
-    row["decide_ms_mean"] = f"{1e3 * sum(steps) / len(steps):.4f}"
-    row["decide_ms_max"] = f"{1e3 * max(steps):.4f}"
-    row["fallbacks"] = _fallbacks(record.policy_stats)
-    row["wall_time"] = f"{wall:.3f}"
+    row["decide_ms_mean"], row["decide_ms_max"] = (f"{v:.4f}" for v in episode.decide_ms)
+    row["fallbacks"] = episode.fallbacks
+    row["wall_time"] = f"{episode.wall_time:.3f}"
     return row
 
 
-def _variation(initial_states: Any) -> str:
-    """A short fingerprint of the initial joint state (equal across teams on the same seed)."""
-    import hashlib
-
-    text = json.dumps([[round(float(v), 9) for v in row] for row in initial_states])
-    return hashlib.sha1(text.encode()).hexdigest()[:10]
-
-
-def _fallbacks(policy_stats: Mapping[str, Any]) -> int:
-    """Planner fallbacks of the episode, counting a planner shared by several agents once."""
-    seen, total = set(), 0
-    for stats in policy_stats.values():
-        if not isinstance(stats, Mapping) or "stages" not in stats:
-            continue
-        text = json.dumps(stats, sort_keys=True, default=str)
-        if text in seen:
-            continue
-        seen.add(text)
-        total += sum(len(stage.get("fallbacks") or []) for stage in stats["stages"])
-    return total
-
-
-def _cmp(a: float, b: float) -> int:
-    a, b = float(a), float(b)
-    if math.isnan(a) or math.isnan(b):
-        return 0 if math.isnan(a) and math.isnan(b) else (1 if math.isnan(a) else -1)
-    if abs(a - b) <= ATOL + RTOL * max(abs(a), abs(b)):
-        return 0
-    return -1 if a < b else 1
+def _estimate_columns(name: str, estimate: Any) -> dict[str, float]:
+    """``{name: value, name_low: low, name_high: high}`` of a :class:`goop.scores.Estimate`."""
+    return {name: estimate.value, f"{name}_low": estimate.low, f"{name}_high": estimate.high}
 
 
 def _f(value: Any) -> float:

@@ -237,7 +237,8 @@ def learning_curve_figure(evaluations: Sequence[dict[str, Any]], title: str = ""
     ax_return, ax_rates = fig.subplots(2, 1, sharex=True)
     periodic = [e for e in evaluations if not e.get("final")]
     final = [e for e in evaluations if e.get("final")]
-    rates = (("goal_rate", "goal", "tab:green"), ("collision_rate", "collision", "tab:red"),
+    success = "success_rate" if all("success_rate" in e for e in evaluations) else "goal_rate"  # (older histories)
+    rates = ((success, success.split("_")[0], "tab:green"), ("collision_rate", "collision", "tab:red"),
              ("off_road_rate", "off road", "tab:orange"))
     steps = [e["timesteps"] for e in periodic]
     ax_return.plot(steps, [e["mean_return"] for e in periodic], "o-", color="tab:blue", ms=3, label="validation")

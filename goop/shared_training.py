@@ -236,28 +236,32 @@ def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
 def final_evaluation(model_path: Path, scenario: Any, learners: list[str], others: str, episodes: int
                      ) -> dict[str, Any]:
     """The saved model driving every learner (``sb3:PATH``) with the other agents on ``others``,
-    through :func:`goop.evaluation.evaluate` on ``episodes`` held-out variations (seeds
-    ``HELD_OUT_SEED ..``): collision rate, the ambulance's goal rate (if any) and each learner's mean
-    violation per preference level, highest first."""
-    import tempfile
-
-    from agents.base import as_assignments, parse_assignments
-    from goop.evaluation import HELD_OUT_SEED, Team, evaluate, summarize
+    on ``episodes`` held-out variations (seeds ``HELD_OUT_SEED ..``, :func:`goop.episodes.play`, as
+    ``goop evaluate`` plays them): the crash and collision rates, each learner's success rate, the
+    ambulance's goal rate (if any) and each learner's mean violation per preference level, highest
+    first."""
+    from agents.base import as_assignments, make_policies, parse_assignments
+    from goop.episodes import play
+    from goop.evaluation import HELD_OUT_SEED
+    from goop_env.env import GoopEnv
 
     rest = [a for a in scenario.agents if a not in learners]
     assignments = {a: f"sb3:{model_path}" for a in learners}
     assignments.update(parse_assignments(as_assignments(others), rest))
-    team = Team("learned", {a: assignments[a] for a in scenario.agents})
-    with tempfile.TemporaryDirectory(prefix="goop-train-shared-") as folder:
-        rows = evaluate(scenario, [team], episodes=episodes, seed=HELD_OUT_SEED, perturb=True, folder=Path(folder),
-                        progress=False)
-    _, (entry,) = summarize(rows, [team], scenario)
-    levels = {p.name: list(p.preference.names) for p in scenario.players}
+    assignments = {a: assignments[a] for a in scenario.agents}
+    env = GoopEnv(scenario, perturb=True)
+    played = list(play(env, make_policies(env, assignments), range(HELD_OUT_SEED, HELD_OUT_SEED + episodes),
+                       perturb=True, names=assignments))
+    n = max(len(played), 1)
     out = {"episodes": episodes, "seeds": f"{HELD_OUT_SEED}..{HELD_OUT_SEED + episodes - 1}", "perturb": True,
-           "policies": team.spec, "collision_rate": entry["collision_rate"],
-           "violations": {a: [entry[f"{a}_L{k}_{n}"] for k, n in enumerate(levels[a], 1)] for a in learners}}
-    if "ambulance_goal_rate" in entry:
-        out["ambulance_goal_rate"] = entry["ambulance_goal_rate"]
+           "policies": ",".join(f"{a}={p}" for a, p in assignments.items()),
+           "crash_rate": sum(e.crashed for e in played) / n, "collision_rate": sum(e.collision for e in played) / n,
+           "success_rate": {a: sum(e.outcome[a] == "success" for e in played) / n for a in learners},
+           "violations": {a: [sum(e.violations[a][k] for e in played) / n
+                              for k in range(len(scenario.player(a).preference.names))] for a in learners}}
+    ambulance = next((p.name for p in scenario.players if p.role == "ambulance"), None)
+    if ambulance is not None:
+        out["ambulance_goal_rate"] = sum(bool(e.record.goal_reached[ambulance]) for e in played) / n
     return out
 
 

@@ -28,9 +28,11 @@ rewards are normalised with ``VecNormalize``.
   ``--final-episodes`` held-out variations, seeds ``HELD_OUT_SEED + i`` (the same episodes as
   ``goop evaluate --seed 10000 --perturb``); ``--keep best`` saves the checkpoint of the best
   validation evaluation instead of the last model (its ``selected_timesteps`` in the JSON). Each
-  reports the mean environment return, the learner's goal rate (the environment's goal rule),
-  the collision rate (any vehicle, as ``goop evaluate`` counts it), the learner's off-road rate,
-  the mean episode length and the closest approach to the goal.
+  plays its episodes through :func:`goop.episodes.play` (as ``goop evaluate`` does) and reports
+  the mean environment return, the learner's success rate and progress (its outcomes,
+  :mod:`goop_env.outcomes`), the crash rate (any vehicle), the goal rate (its goal line crossed),
+  the collision rate (any vehicle), the learner's off-road rate, the mean episode length and the
+  closest approach to the goal line.
   ``--tensorboard DIR`` also logs SB3's training scalars and these (needs ``tensorboard``).
 
 Written into ``--output-folder``:
@@ -43,8 +45,9 @@ Written into ``--output-folder``:
   evaluation history (the last entry, ``"final": true``, the held-out evaluation of the saved
   model), the training wall time, the goop version and the command line;
 - ``<agent>_<algo>_curve.csv`` and ``_curve.png``: the learning curve, one row per evaluation
-  (``timesteps``, ``wall_time`` [s], ``mean_return``, ``goal_rate``, ``collision_rate``,
-  ``off_road_rate``, ``mean_length``, ``closest_to_goal`` [m], ``seeds``, ``final``), rewritten
+  (:data:`CURVE_FIELDS`: ``timesteps``, ``wall_time`` [s], ``mean_return``, ``success_rate``,
+  ``crash_rate``, ``progress``, ``goal_rate``, ``collision_rate``, ``off_road_rate``,
+  ``mean_length``, ``closest_to_goal`` [m], ``seeds``, ``final``), rewritten
   after every evaluation.
 """
 
@@ -52,7 +55,6 @@ from __future__ import annotations
 
 import copy
 import importlib.util
-import inspect
 import json
 import sys
 import tempfile
@@ -60,7 +62,7 @@ import time
 from dataclasses import dataclass, field, fields
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 from goop.configs import flag, replay_command
 from goop.evaluation import HELD_OUT_SEED
@@ -77,8 +79,8 @@ VALIDATION_SEED = HELD_OUT_SEED + 1000
 """First seed of the periodic evaluations during training: held out from training too, and a
 different block from the final evaluation's seeds ``HELD_OUT_SEED ..`` (so that watching the curve
 does not select on the published episodes)."""
-CURVE_FIELDS = ["timesteps", "wall_time", "mean_return", "goal_rate", "collision_rate", "off_road_rate",
-                "mean_length", "closest_to_goal", "seeds", "final"]
+CURVE_FIELDS = ["timesteps", "wall_time", "mean_return", "success_rate", "crash_rate", "progress", "goal_rate",
+                "collision_rate", "off_road_rate", "mean_length", "closest_to_goal", "seeds", "final"]
 
 
 @dataclass
@@ -200,9 +202,14 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=hyper.get("gamma", 0.99))
 
     def evaluate(seed: int, episodes: int) -> dict[str, Any]:
-        return evaluate_learner(model, venv.normalize_obs, scenario, config.agent, config.others, seed, episodes,
-                                observation=config.observation, learner_action=learner_action,
+        return evaluate_learner(model, _policy_config(), scenario, config.agent, config.others, seed, episodes,
                                 perturb=config.perturb)
+
+    def _policy_config() -> dict[str, Any]:
+        """What the saved model's JSON will say of how it acts (its current normalisation)."""
+        return {"algo": config.algo, "observation": config.observation, "scenario_spec": scenario.to_dict(),
+                "control_low": probe.low.tolist(), "control_high": probe.high.tolist(),
+                "obs_normalization": _normalization(venv)}
 
     history: list[dict[str, Any]] = []
     start = time.perf_counter()
@@ -213,7 +220,8 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         if not config.quiet:
             e = history[-1]
             _write(f"{'final (held-out)' if e.get('final') else 'eval'} at {e['timesteps']} steps: return "
-                   f"{e['mean_return']:.2f}, goal {e['goal_rate']:.2f}, collision {e['collision_rate']:.2f}, "
+                   f"{e['mean_return']:.2f}, success {e['success_rate']:.2f}, progress {e['progress']:.2f}, "
+                   f"collision {e['collision_rate']:.2f}, "
                    f"off road {e['off_road_rate']:.2f}, closest to goal {e['closest_to_goal']:.1f} m ({e['episodes']} episodes, "
                    f"seeds {e['seeds']})")
 
@@ -236,7 +244,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
             if self.num_timesteps >= self.next_eval:
                 self.next_eval += config.eval_freq
                 validate(int(self.num_timesteps))
-                for key in ("mean_return", "goal_rate", "collision_rate", "off_road_rate"):
+                for key in ("mean_return", "success_rate", "crash_rate", "progress", "goal_rate", "collision_rate"):
                     self.logger.record(f"eval/{key}", history[-1][key])
             return True
 
@@ -268,7 +276,6 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     save_learning_curve(history, curve_png, title=f"{config.agent} {config.algo} on {scenario.name}")
     checkpoints.cleanup()
 
-    obs_rms = venv.obs_rms
     space = probe.action_space
     data = {
         "scenario": config.scenario,
@@ -294,8 +301,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
                          {"shape": list(space.shape), "low": -1.0, "high": 1.0, "dtype": str(space.dtype)}),
         "control_low": probe.low.tolist(),
         "control_high": probe.high.tolist(),
-        "obs_normalization": {"mean": obs_rms.mean.tolist(), "var": obs_rms.var.tolist(),
-                              "clip": float(venv.clip_obs), "epsilon": float(venv.epsilon)},
+        "obs_normalization": _normalization(venv),
         "keep": config.keep,
         "selected_timesteps": selected,
         "evaluations": history,
@@ -311,53 +317,38 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     return model_path, data
 
 
-def evaluate_learner(model: Any, normalize: Callable[[Any], Any], scenario: Any, agent: str, others: str, seed: int,
-                     episodes: int, *, observation: str | None = None, learner_action: str | None = None,
-                     perturb: bool = True) -> dict[str, Any]:
-    """``episodes`` deterministic episodes of ``model`` as ``agent`` (observations through
-    ``normalize``), the others on policies ``others``, game ``i`` seeded ``seed + i`` (the
-    variation ``goop evaluate --seed SEED`` plays as its episode ``i``), all in one batched game
-    (:class:`goop_env.vector.GoopVectorEnv`): the mean environment return (no shaping), goal rate,
-    collision rate (any vehicle), off-road rate (the learner's centre left the drivable area) and
-    mean length, and the learner's closest distance to its goal [m] (mean over the episodes; the
-    distance at the steps, not between them)."""
-    import numpy as np
+def evaluate_learner(model: Any, policy_config: Mapping[str, Any], scenario: Any, agent: str, others: str, seed: int,
+                     episodes: int, *, perturb: bool = True) -> dict[str, Any]:
+    """``episodes`` deterministic episodes of ``model`` as ``agent`` (an
+    :class:`agents.learned.SB3Policy` with ``policy_config``: what the saved model's JSON holds,
+    its observation type, normalisation and control bounds), the others on policies ``others``,
+    episode ``i`` seeded ``seed + i`` (the variation ``goop evaluate --seed SEED`` plays as its
+    episode ``i``), through :func:`goop.episodes.play`: the learner's mean environment return (no
+    shaping), success rate, mean progress, the crash rate (a collision or a centre beyond the hard
+    limit, any vehicle), the collision rate (any vehicle), the off-road rate (the learner's centre
+    left the drivable area), the goal rate (its goal line crossed), the mean length and its closest
+    distance to its goal line [m] (mean over the episodes)."""
+    from agents.base import as_assignments, make_policies, parse_assignments
+    from agents.learned import SB3Policy
+    from goop.episodes import play
+    from goop_env.env import GoopEnv
 
-    from agents.base import batched_others_from
-    from goop_env.actions import OwnActions
-    from goop_env.vector import GoopVectorEnv
-
-    game = GoopVectorEnv(scenario, episodes, perturb=perturb, observation=observation, action="unit")
-    own = None if learner_action is None else OwnActions(learner_action, game)
-    drivers = batched_others_from(others, agent)
-    drivers = drivers(game) if getattr(drivers, "batched_builder", False) else drivers
-    observations, _ = game.reset(seed=seed)
-    reset = getattr(drivers, "reset", None)
-    if reset is not None:
-        everything = np.ones(episodes, dtype=bool)
-        reset(everything, seed + np.arange(episodes)) if _takes_seeds(reset) else reset(everything)
-    if own is not None:
-        own.reset(game, game.X)
-    live = np.ones(episodes, dtype=bool)
-    returns, lengths = np.zeros(episodes), np.zeros(episodes, dtype=int)
-    closest = np.full(episodes, np.inf)
-    goal, collision, off_road = (np.zeros(episodes, dtype=bool) for _ in range(3))
-    while live.any():
-        joint = dict(drivers(game))
-        action, _ = model.predict(normalize(observations[agent]), deterministic=True)
-        joint[agent] = action if own is None else own.to_game(game, agent, action, game.X)
-        observations, rewards, terminations, truncations, infos = game.step(joint)
-        returns += np.where(live, rewards[agent], 0.0)
-        lengths += live
-        goal |= live & infos[agent]["goal_reached"]
-        closest = np.where(live, np.minimum(closest, infos[agent]["goal_distance"]), closest)
-        collision |= live & np.any([infos[a]["collision"] for a in game.possible_agents], axis=0)
-        off_road |= live & infos[agent]["off_limits"]
-        live &= ~(terminations[agent] | truncations[agent])
-    return {"episodes": int(episodes), "seeds": f"{seed}-{seed + episodes - 1}", "mean_return": float(returns.mean()),
-            "goal_rate": float(goal.mean()), "collision_rate": float(collision.mean()),
-            "off_road_rate": float(off_road.mean()), "mean_length": float(lengths.mean()),
-            "closest_to_goal": float(closest.mean())}
+    env = GoopEnv(scenario, perturb=perturb, observation=policy_config.get("observation"))
+    rest = [a for a in env.possible_agents if a != agent]
+    policies = {**make_policies(env, parse_assignments(as_assignments(others), rest)),
+                agent: SB3Policy(env, agent, "(training)", model, dict(policy_config))}
+    played = list(play(env, policies, range(seed, seed + episodes), perturb=perturb))
+    n = max(len(played), 1)
+    return {"episodes": int(episodes), "seeds": f"{seed}-{seed + episodes - 1}",
+            "mean_return": sum(e.return_[agent] for e in played) / n,
+            "success_rate": sum(e.outcome[agent] == "success" for e in played) / n,
+            "progress": sum(e.progress[agent] for e in played) / n,
+            "crash_rate": sum(e.crashed for e in played) / n,
+            "goal_rate": sum(bool(e.record.goal_reached[agent]) for e in played) / n,
+            "collision_rate": sum(e.collision for e in played) / n,
+            "off_road_rate": sum(e.outcome[agent] == "off_road" for e in played) / n,
+            "mean_length": sum(e.steps for e in played) / n,
+            "closest_to_goal": sum(e.closest[agent] for e in played) / n}
 
 
 def save_learning_curve(history: list[dict[str, Any]], path: Path, title: str = "") -> Path:
@@ -442,15 +433,14 @@ def _merit(entry: dict[str, Any]) -> tuple[float, float]:
     return entry["goal_rate"] - entry["collision_rate"], entry["mean_return"]
 
 
+def _normalization(venv: Any) -> dict[str, Any]:
+    """A ``VecNormalize``'s observation statistics as a model's JSON records them."""
+    rms = venv.obs_rms
+    return {"mean": rms.mean.tolist(), "var": rms.var.tolist(), "clip": float(venv.clip_obs), "epsilon": float(venv.epsilon)}
+
+
 def _curve_rows(history: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [{**{k: e.get(k, "") for k in CURVE_FIELDS}, "final": int(bool(e.get("final")))} for e in history]
-
-
-def _takes_seeds(reset: Callable[..., Any]) -> bool:
-    try:
-        return len(inspect.signature(reset).parameters) >= 2
-    except (TypeError, ValueError):
-        return False
 
 
 def _trained_steps(timesteps: int, chunk: int) -> int:

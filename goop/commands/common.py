@@ -227,13 +227,15 @@ def summary_text(record: Any, wall_time: float | None = None, video_time: float 
         rows.append([
             agent,
             record.policies.get(agent, "?"),
+            (record.outcome or {}).get(agent, "-"),
+            f"{float((record.progress or {}).get(agent, float('nan'))):.2f}",
             "yes" if record.collision.get(agent) else "no",
             "yes" if record.goal_reached.get(agent) else "no",
             f"{float(record.min_goal_distance.get(agent, float('nan'))):.1f}",
             "\n".join(lines) or "-",
         ])
     text = head + "\n\n" + format_table(
-        ["agent", "policy", "collision", "goal reached", "min goal dist [m]", "violations by level: sum over steps (steps violated)"],
+        ["agent", "policy", "outcome", "progress", "collision", "goal reached", "min goal dist [m]", "violations by level: sum over steps (steps violated)"],
         rows,
     )
     planners = _planner_lines(record)
