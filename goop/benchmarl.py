@@ -10,7 +10,7 @@
                critic_model_config=MlpConfig.get_from_yaml(), seed=0, config=ExperimentConfig.get_from_yaml()).run()
 
 One task per scenario with a PettingZoo ID (``goop_env.REGISTERED_IDS``: ``HIGHWAY``, ``CITY``,
-``OVERTAKE``, ``OVERTAKE_K2``, ``HIGHWAY_TRAFFIC``). The environment is TorchRL's ``PettingZooWrapper`` around
+``OVERTAKE``, ``OVERTAKE_K2``, ``HIGHWAY_TRAFFIC``, ``HIGHWAY_WIDE``, ``HIGHWAY_DENSE``). The environment is TorchRL's ``PettingZooWrapper`` around
 :func:`goop_env.parallel_env` with all agents in one group ``agents`` (identical spaces, the role
 inside the observation) and the fixed-shape infos (:func:`goop_env.wrappers.fixed_shape_infos`:
 ``violations_padded``), the global state as ``state``. ``config`` holds
@@ -79,6 +79,8 @@ class GoopTask(Task):
     OVERTAKE = None
     OVERTAKE_K2 = None
     HIGHWAY_TRAFFIC = None
+    HIGHWAY_WIDE = None
+    HIGHWAY_DENSE = None
 
     @staticmethod
     def associated_class() -> type:

@@ -13,9 +13,11 @@ views) on import; ``goop_env.rendering`` (pygame, highway-env) on first
 
 Registered IDs (``pettingzoo.make("parallel", ID)``, pettingzoo 1.27 or later; older versions
 have no registry and the environment works without it): ``goop/Highway-v1``, ``goop/City-v1``,
-``goop/Overtake-v1``, ``goop/OvertakeK2-v1``, ``goop/HighwayTraffic-v1``. The Gymnasium IDs of the
-single-agent learner views (``goop/HighwayAmbulance-v1``, ...) are registered by ``import goop``
-(their other agents' policies are built by ``agents``, which this package does not import).
+``goop/Overtake-v1``, ``goop/OvertakeK2-v1``, ``goop/HighwayTraffic-v1``, ``goop/HighwayWide-v1``,
+``goop/HighwayDense-v1`` (the task levels of the highway family: ``goop_env.scenarios.LEVELS``).
+The Gymnasium IDs of the single-agent learner views (``goop/HighwayAmbulance-v1``, ...) are
+registered by ``import goop`` (their other agents' policies are built by ``agents``, which this
+package does not import).
 """
 
 from goop_env import (actions, dynamics, files, observations, policy, preferences, road, rollout,  # noqa: F401
@@ -32,6 +34,8 @@ REGISTERED_IDS = {
     "goop/Overtake-v1": "overtake",
     "goop/OvertakeK2-v1": "overtake-k2",
     "goop/HighwayTraffic-v1": "highway-traffic",
+    "goop/HighwayWide-v1": "highway-wide",
+    "goop/HighwayDense-v1": "highway-dense",
 }
 
 

@@ -12,8 +12,17 @@ perturbation of initial positions and speeds, and the environment's default ``ob
 
 Built-in scenarios (see :data:`SCENARIOS`): ``highway``, ``city`` (the paper's qualitative
 study: the same road and initial states, different preference orders), ``overtake`` (the
-efficiency study, K = 3), ``overtake-k2`` (K = 2) and ``highway-traffic`` (the ambulance of
-``highway`` among 6 cars in both directions, drawn by :class:`Traffic`).
+efficiency study, K = 3), ``overtake-k2`` (K = 2), ``highway-traffic`` (the ambulance of
+``highway`` among 6 cars in both directions, drawn by :class:`Traffic`), ``highway-wide`` (the
+paper's game on 3.0 m lanes) and ``highway-dense`` (the ambulance among 10 cars).
+
+Task levels (see :data:`LEVELS`): the paper's highway game family from easiest to hardest by
+design, ``highway-wide`` (the paper's three players on 3.0 m lanes and a 0.5 m verge),
+``highway`` (the paper's: 2.2 m lanes, 0.25 m verge), ``highway-traffic`` (3.5 m lanes, 6
+generated cars) and ``highway-dense`` (3.5 m lanes, 10 generated cars); all with the same
+ambulance, its goal line 200 m down the road, the same preferences, game length and Monte Carlo
+perturbation. Alone at its limits the ambulance of every built-in scenario crosses its goal line
+at least 3 s before the game ends, from any start of the perturbation.
 
 Traffic: a scenario's ``traffic`` field (a :class:`Traffic`: ``n_cars``, ``seed``, ``start``,
 ``gap`` (spacing), ``speed``, ``lanes``, the cars' ``preference``) generates its last players from
@@ -42,6 +51,7 @@ from goop_env.road import Road, RoadSpec
 
 __all__ = [
     "FIRST_PREDICTIONS",
+    "LEVELS",
     "Perturbation",
     "PlannerDefaults",
     "PlayerSpec",
@@ -706,6 +716,29 @@ SCENARIOS["highway-traffic"] = _traffic(
     Traffic(n_cars=6, seed=0, start=15.0, gap=(15.0, 35.0), speed=(6.0, 10.0), preference=Preference.of(*_HIGHWAY_CARS)),
     RoadSpec(layout="two_way", length=250.0, lane_width=3.5, n_lanes=2, verge=0.5),
 )
+
+SCENARIOS["highway-wide"] = _two_way(
+    "highway-wide",
+    "Two-way road, highway preferences, room to pass: the paper's game (its three players, preferences and start) on "
+    "a road of 3.0 m lanes and a 0.5 m verge.",
+    Preference.of("reach_goal", "stay_on_road"),
+    Preference.of(*_HIGHWAY_CARS),
+    road=RoadSpec(layout="two_way", length=250.0, lane_width=3.0, n_lanes=2, verge=0.5),
+)
+SCENARIOS["highway-dense"] = _traffic(
+    SCENARIOS["highway"], "highway-dense",
+    "Two-way road, highway preferences, the ambulance in dense traffic: 10 cars from the seeded traffic generator, "
+    "both directions, on a road of 3.5 m lanes.",
+    Traffic(n_cars=10, seed=0, start=15.0, gap=(15.0, 35.0), speed=(6.0, 10.0),
+            preference=Preference.of(*_HIGHWAY_CARS)),  # fits: the cars start at most 175 m down the road
+    RoadSpec(layout="two_way", length=250.0, lane_width=3.5, n_lanes=2, verge=0.5),
+)
+
+LEVELS: dict[str, tuple[str, ...]] = {
+    "highway": ("highway-wide", "highway", "highway-traffic", "highway-dense"),
+}
+"""Task levels: task family -> its built-in scenarios, in the order of their design (road width, then traffic;
+docs/tasks.md has which of them leave headroom)."""
 
 
 def get_scenario(name: str) -> Scenario:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from goop_env.preferences import colliding
-from goop_env.scenarios import SCENARIOS, get_scenario, load_scenario, scenario_from_dict
+from goop_env.scenarios import LEVELS, SCENARIOS, get_scenario, load_scenario, scenario_from_dict
 
 
 @pytest.mark.parametrize("name", sorted(SCENARIOS))
@@ -23,6 +23,53 @@ def test_states_the_game(name):
     assert s.dt > 0 and s.T_g >= 1 and s.collision_radius > 0
     assert 1 <= s.planner.T_l <= s.planner.T
     assert s.agents[0] == "ambulance" and all(p.goal for p in s.players)
+
+
+SPARE = 3.0  # [s] the ambulance alone at its limits crosses its goal line this long before the game ends
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+def test_the_ambulance_alone_reaches_its_goal_with_time_to_spare(name):
+    """From the worst start of the Monte Carlo variations (the farthest back and the slowest), the
+    ambulance alone at full throttle crosses its goal line (within reach_goal's tolerance) in the
+    game length less SPARE seconds."""
+    s = get_scenario(name)
+    model, road = s.make_model(), s.make_road()
+    i = s.agents.index("ambulance")
+    p = s.players[i]
+    direction = float(road.directions[p.lane])
+    low, high = s.initial_state_box(model)
+    back = low[i][0] if direction > 0 else high[i][0]  # the start farthest from the goal line
+    slowest = max(float(model.speed(s.initial_states(model)[i])) - s.perturbation.speed, 0.0)
+    to_drive = direction * (p.goal[0] - back) - p.preference.goal_tolerance
+    steps = s.T_g - round(SPARE / s.dt)
+    assert to_drive > 0 and steps > 0
+    assert model.full_throttle_travel(slowest, steps, p.max_speed) >= to_drive
+
+
+def test_levels_are_built_in_registered_and_ordered():
+    import goop_env
+
+    assert list(LEVELS["highway"]) == ["highway-wide", "highway", "highway-traffic", "highway-dense"]
+    registered = set(goop_env.REGISTERED_IDS.values())
+    for names in LEVELS.values():
+        assert len(names) >= 3 and len(set(names)) == len(names)
+        assert all(n in SCENARIOS and n in registered for n in names)
+    wide, paper, traffic, dense = (get_scenario(n) for n in LEVELS["highway"])
+    assert wide.road.lane_width == 3.0 and wide.road.verge == 0.5 and wide.agents == paper.agents
+
+    def start(s):  # the same start along the road, in the same lanes (their centres move with the width)
+        return [(q.position[0], q.velocity, q.goal[0], q.lane, q.preference, q.max_speed) for q in s.players]
+
+    assert start(wide) == start(paper) and (wide.planner, wide.perturbation) == (paper.planner, paper.perturbation)
+    assert dense.traffic.n_cars == 10 and dense.traffic.farthest(dense.road) <= dense.road.length
+    assert len(dense.players) > len(traffic.players) > len(paper.players)
+    for s in (wide, traffic, dense):  # the same ambulance, game length and perturbation
+        assert (s.player("ambulance"), s.T_g, s.perturbation) == \
+            (paper.player("ambulance"), paper.T_g, paper.perturbation)
+    for k, name in enumerate(LEVELS["highway"]):
+        if name not in ("highway", "highway-traffic"):  # the new levels say which they are
+            assert f"level {k + 1} of {len(LEVELS['highway'])}" in get_scenario(name).description
 
 
 def test_sampling_is_seeded_and_bounded():
