@@ -17,11 +17,12 @@ from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
 from goop_env.actions import ActionType, ContinuousAction, make_action
 from goop_env.observations import ObservationType, make_observation
-from goop_env.outcomes import episode_outcome, progress, remaining, success_rule, top_level_kept
+from goop_env.outcomes import (crash_penalty, episode_outcome, progress, remaining, success_bonus, success_rule,
+                               top_level_kept)
 from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario, get_scenario
 
-__all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state", "measured_state", "crash_penalty",
+__all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state", "measured_state",
            "seeded_rng"]
 
 
@@ -86,21 +87,22 @@ class GoopEnv(ParallelEnv):
       outcome is ``success``; what Gymnasium and SB3 read): :mod:`goop_env.outcomes` states
       each agent's success rule.
 
-    Reward: ``Preference.reward(violations)``, i.e. ``-sum_k 2^(K-k) h_k / (h_k + c_k)`` with
-    ``h_k = sqrt(v_k)`` the violation in the objective's unit and ``c_k`` its scale (in
-    ``(-(2^K - 1), 0]``); an agent that crashes (a collision, or its centre beyond the drivable
-    area) additionally gets ``-2^K * T_g`` (:func:`crash_penalty`), more than a whole episode of
-    steps could cost, so every episode with a crash returns less than every episode without.
-    Once the goal line is crossed ``reach_goal`` costs nothing, so a pass returns more than
-    stopping short of it. Everything in ``infos`` is deterministic.
+    Reward (:mod:`goop_env.outcomes` states it and why): ``Preference.reward(violations)``, i.e.
+    ``-sum_k 2^(K-k) h_k / (h_k + c_k)`` with ``h_k = sqrt(v_k)`` the violation in the objective's
+    unit and ``c_k`` its scale (in ``(-(2^K - 1), 0]``); the ambulance gets ``+2^K * T_g`` at the
+    step it crosses its goal line (:func:`~goop_env.outcomes.success_bonus`), an agent that crashes
+    (a collision, or its centre beyond the drivable area) ``-2^(K+1) * T_g``
+    (:func:`~goop_env.outcomes.crash_penalty`). So a pass returns more than stopping short, which
+    returns more than a crash, whatever happens in between. Everything in ``infos`` is
+    deterministic.
 
     Version history (the registered IDs, ``goop/Highway-v1``, ...; :mod:`goop_env`):
 
     - **v1**: the Result 1 game (kinematic bicycles on a two-way road of 2.2 m lanes for
       ``highway`` and ``city``) with reachable goals: a goal is a line across the road, the games
       last long enough for the ambulance alone to cross it with 3 s to spare (``highway`` and
-      ``city`` 18 s, ``overtake`` 12.5 s), every agent's episode has one outcome, a crash costs
-      ``2^K * T_g``.
+      ``city`` 18 s, ``overtake`` 12.5 s), every agent's episode has one outcome, the ambulance
+      gets ``2^K * T_g`` for crossing its goal line and a crash costs ``2^(K+1) * T_g``.
     - **v0**: the double integrator on 4 m lanes, 8 s, goals as points within 1 m, a crash
       costing ``2^K * (T_g - t + 1)``. (From commit e1638eb to the v1 change the Result 1 game
       was served under v0 too.)
@@ -249,7 +251,10 @@ class GoopEnv(ParallelEnv):
                 violations[a] = vs = padded[: len(v)]
             else:
                 violations[a] = vs = padded = np.array(v)
+            crossed = self._crossed[a]
             infos[a] = self._info(a, x, vs, collided[i], off_limits[i], padded, ending)
+            if not crossed and self._crossed[a] and self._rules[a] == "goal":
+                rewards[a] += success_bonus(pref.K, self.T_g)
         self.last_violations = violations
         observations = self.observation_type.observe_all(self)  # (self._observations())
         terminations = dict.fromkeys(self.agents, any_crash)
@@ -415,13 +420,6 @@ class GoopEnv(ParallelEnv):
             "outcome": outcome,
             "is_success": outcome == "success",
         }
-
-
-def crash_penalty(K: int, T_g: int) -> float:
-    """What a crash costs a player with K levels on top of the step's reward: ``2^K * T_g``,
-    more than a whole game of ``T_g`` steps could cost (a step costs less than ``2^K - 1``), so
-    an episode with a crash always returns less than one without."""
-    return float(1 << K) * T_g
 
 
 def joint_state(obs: np.ndarray, agent: str, agents: list[str], state_dim: int) -> np.ndarray:

@@ -16,6 +16,16 @@ last step), ``off_road`` (its centre beyond the drivable area, the hard limit), 
 rule above holds), ``timeout`` (the episode ended, at the game length or by another vehicle's
 crash, before it succeeded).
 
+**The reward** agrees with the outcomes. An agent with K preference levels gets at every step
+``Preference.reward``, ``-sum_k 2^(K-k) h_k / (h_k + c_k)`` in ``(-(2^K - 1), 0]`` (the levels'
+violations, level 1 weighted most); an agent whose rule is ``goal`` gets :func:`success_bonus`,
+``2^K T_g``, at the step it crosses its goal line; an agent that crashes gets
+:func:`crash_penalty`, ``-2^(K+1) T_g``, at that step. So for the ambulance every episode it
+succeeds in returns more than ``T_g``, every episode it neither succeeds in nor crashes in returns
+between ``-(2^K - 1) T_g`` and 0, and every episode it crashes in returns less than ``-2^K T_g``:
+a pass beats stopping short, which beats a crash, whatever the steps in between. For a car every
+episode without a crash returns more than every episode with one.
+
 **Progress** (0..1) is the distance an agent gained towards its goal line over what it alone would
 gain at its limits (full throttle, no steering, its top speed) from the same start in the same
 game length: 1 when it is already past the line at the start.
@@ -28,7 +38,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["OUTCOMES", "SUCCESS_RULES", "TOP_LEVEL_TOLERANCE", "episode_outcome", "success_rule", "remaining",
-           "progress", "top_level_kept"]
+           "progress", "top_level_kept", "success_bonus", "crash_penalty"]
 
 OUTCOMES = ("success", "collision", "off_road", "timeout")
 """An agent's episode ends in exactly one of these (module docstring)."""
@@ -77,3 +87,15 @@ def progress(now: Any, start: Any, ceiling: Any) -> Any:
         p = np.where(gain > 0.0, (np.asarray(start, dtype=float) - now) / np.where(gain > 0.0, gain, 1.0), 1.0)
     p = np.clip(p, 0.0, 1.0)
     return float(p) if p.ndim == 0 else p
+
+
+def success_bonus(K: int, T_g: int) -> float:
+    """What an agent of rule ``goal`` with K levels gets at the step it crosses its goal line:
+    ``2^K * T_g``, more than a whole game of ``T_g`` steps can cost (module docstring)."""
+    return float(1 << K) * T_g
+
+
+def crash_penalty(K: int, T_g: int) -> float:
+    """What a crash costs an agent with K levels on top of the step's reward: ``2^(K+1) * T_g``,
+    the success bonus and a whole game of steps together (module docstring)."""
+    return float(2 << K) * T_g
