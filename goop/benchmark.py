@@ -40,11 +40,13 @@ resumes: rows already present (keyed by K, method, L, variation) are not run aga
 
 from __future__ import annotations
 
+import functools
+
 import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any, Callable
 
 from goop.results import ResultsCSV
 
@@ -219,19 +221,18 @@ def run_study(config: StudyConfig, output: str | os.PathLike, *, workers: int = 
     flag, and the run it hit is run again on resume)."""
     from tqdm import tqdm
 
+    from goop.backends import check_backend, execute
     from goop.table1 import write_plot, write_table
 
-    if backend not in ("process", "ray"):
-        raise ValueError(f"backend must be 'process' or 'ray', got {backend!r}")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    check_backend(backend, workers)
     folder = Path(output)
     results = results_csv(folder)
     done = results.resume(keep=lambda row: not row.get("error"))
     todo = [r for r in plan_runs(config) if r.key not in done]
     bar = tqdm(total=len(todo), desc="table1 runs", unit="run", disable=not progress)
     with results.appender() as append:
-        for row in _execute(todo, config, workers, backend, ray_address):
+        for row in execute(functools.partial(run_one, config=config), todo, workers=workers, backend=backend,
+                           ray_address=ray_address):
             if stop is not None and stop():  # the run in flight saw the interrupt: not a result, run it again
                 raise KeyboardInterrupt
             append(row)
@@ -269,53 +270,3 @@ def _residual_columns(stages: list[dict[str, Any]]) -> dict[str, Any]:
 
 def _row_key(row: dict[str, Any]) -> tuple[int, str, int, int]:
     return (int(row["K"]), str(row["method"]), int(row["L"] or 0), int(row["variation"]))
-
-
-def _execute(todo: list[RunSpec], config: StudyConfig, workers: int, backend: str,
-             ray_address: str | None) -> Iterable[dict[str, Any]]:
-    """Yield the rows of ``todo`` as they finish (any order)."""
-    if not todo:
-        return
-    if backend == "ray":
-        yield from _execute_ray(todo, config, workers, ray_address)
-        return
-    if workers == 1:
-        for spec in todo:
-            yield run_one(spec, config)
-        return
-    import functools
-    import multiprocessing as mp
-
-    pool = mp.get_context("spawn").Pool(workers)
-    try:
-        yield from pool.imap_unordered(functools.partial(run_one, config=config), todo)
-        pool.close()
-    finally:  # an interrupted study stops its workers too
-        pool.terminate()
-        pool.join()
-
-
-def _execute_ray(todo: list[RunSpec], config: StudyConfig, workers: int, address: str | None) -> Iterable[dict[str, Any]]:
-    try:
-        import ray
-    except ImportError as err:
-        raise ValueError("--backend ray needs Ray: pip install -c constraints.txt 'goop[ray]'") from err
-    started = False
-    if not ray.is_initialized():
-        if address:
-            ray.init(address=address, log_to_driver=False)
-        else:
-            ray.init(num_cpus=workers, log_to_driver=False, include_dashboard=False)
-        started = True
-    try:
-        remote = ray.remote(num_cpus=1)(run_one)
-        pending = [remote.remote(spec, config) for spec in todo]
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            for ref in ready:
-                yield ray.get(ref)
-    finally:
-        if started:
-            ray.shutdown()
-
-

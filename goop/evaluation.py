@@ -162,14 +162,18 @@ def evaluate(
     progress: bool = True,
     policy_options: Mapping[str, Any] | None = None,
     scenario_label: str | None = None,
+    workers: int = 1,
+    backend: str = "process",
+    ray_address: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Play every team on seeds ``seed .. seed + episodes - 1`` (:func:`goop.episodes.play`),
-    appending a row per episode to ``folder/episodes.csv`` (skipping rows already there); return
-    this evaluation's rows."""
-    from agents.base import make_policies
-    from goop.episodes import play
-    from goop_env.env import GoopEnv
+    """Play every team on seeds ``seed .. seed + episodes - 1`` (:func:`goop.episodes.play`, on
+    ``workers`` workers of ``backend``, :mod:`goop.backends`), appending a row per episode to
+    ``folder/episodes.csv`` as it finishes (skipping rows already there); return this
+    evaluation's rows, episode by episode, team by team."""
+    from goop.backends import check_backend, execute
 
+    check_backend(backend, workers)
+    _BUILT.clear()  # (models and files may have changed since the last evaluation in this process)
     for team in teams:  # every model file exists, before any planner is compiled
         for spec in team.assignments.values():
             check_model_file(spec)
@@ -179,15 +183,12 @@ def evaluate(
     seeds = [seed + i for i in range(episodes)]
     options = {k: v for k, v in dict(policy_options or {}).items() if v is not None}
     spec = {team.name: team.spec + (" " + json.dumps(options, sort_keys=True) if options else "") for team in teams}
-    todo = [(i, s, team) for i, s in enumerate(seeds) for team in teams
-            if _key(team.name, spec[team.name], label, perturb, s) not in done]
+    todo = [_Work(scenario, team, label, perturb, i, s, options, spec[team.name]) for i, s in enumerate(seeds)
+            for team in teams if _key(team.name, spec[team.name], label, perturb, s) not in done]
     # every team's policies are resolved and built (models loaded, problems compiled) before the
     # first episode, so a bad policy or option costs nothing and writes nothing
-    built: dict[str, tuple[Any, dict[str, Any]]] = {}
-    for team in teams:
-        if any(t is team for _, _, t in todo):
-            env = GoopEnv(scenario, perturb=perturb)
-            built[team.name] = (env, make_policies(env, team.assignments, **options))
+    for work in {w.team.name: w for w in todo}.values():
+        _built(work)
     if overwrite and results.path.exists():
         results.path.unlink()
     bar = None
@@ -196,11 +197,7 @@ def evaluate(
 
         bar = tqdm(total=len(todo), desc="evaluate", unit="episode")
     with results.appender() as append:
-        for i, s, team in todo:
-            env, policies = built[team.name]
-            (episode,) = play(env, policies, [s], perturb=perturb, names=team.assignments)
-            row = _row(scenario, episode, team, label, perturb, i)
-            row["policies"] = spec[team.name]  # with the planner options, if any
+        for row in execute(_play_row, todo, workers=workers, backend=backend, ray_address=ray_address):
             append(row)
             done[_row_key(row)] = row
             if bar is not None:
@@ -322,6 +319,46 @@ def summary_csv(table: Sequence[Mapping[str, Any]]) -> str:
 
 
 # -- helpers --------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Work:
+    """One episode to play: the team on ``seed`` (episode ``index``), as :func:`evaluate` plays it."""
+
+    scenario: Any
+    team: Team
+    label: str
+    perturb: bool
+    index: int
+    seed: int
+    options: Mapping[str, Any]
+    spec: str  # the team's assignments with the planner options, as its rows record them
+
+
+_BUILT: dict[tuple[str, str], tuple[Any, dict[str, Any]]] = {}  # per process: (scenario, team) -> (env, policies)
+
+
+def _built(work: _Work) -> tuple[Any, dict[str, Any]]:
+    """The environment and the team's policies of ``work``, built once per process."""
+    from agents.base import make_policies
+    from goop_env.env import GoopEnv
+
+    key = (json.dumps(work.scenario.to_dict(), sort_keys=True), work.spec)
+    if key not in _BUILT:
+        env = GoopEnv(work.scenario, perturb=work.perturb)
+        _BUILT[key] = (env, make_policies(env, work.team.assignments, **work.options))
+    return _BUILT[key]
+
+
+def _play_row(work: _Work) -> dict[str, Any]:
+    """Play one episode of :func:`evaluate` and return its row."""
+    from goop.episodes import play
+
+    env, policies = _built(work)
+    (episode,) = play(env, policies, [work.seed], perturb=work.perturb, names=work.team.assignments)
+    row = _row(work.scenario, episode, work.team, work.label, work.perturb, work.index)
+    row["policies"] = work.spec  # with the planner options, if any
+    return row
 
 
 def _ambulance(scenario: Any) -> str | None:

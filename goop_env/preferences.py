@@ -190,6 +190,9 @@ class Objective:
     def scale(self) -> float:
         return OBJECTIVES[self.name].scale
 
+    def __reduce__(self) -> tuple[Any, ...]:  # pickles (process pools, Ray) as its name and parameters
+        return Objective, (self.name, dict(self.params))
+
     def residuals(self, ctx: Context, x: Any, u: Any) -> list[Any]:
         """Stage residuals (satisfied when ``<= 0``) of state ``x`` and control ``u``; numeric or
         CasADi. With numpy arrays of shape ``(n, T)`` each residual has shape ``(T,)``."""

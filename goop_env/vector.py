@@ -15,7 +15,11 @@ call with array operations, and its learner views.
   :class:`agents.scripted.BatchedScriptedDrivers`) or by per-game policies (:func:`per_env`,
   the slow path).
 - :func:`sb3_vec_env`: the learner view as a Stable-Baselines3 ``VecEnv``
-  (``PPO("MlpPolicy", sb3_vec_env(...))`` trains on it directly).
+  (``PPO("MlpPolicy", sb3_vec_env(...))`` trains on it directly); its per-env info dicts carry
+  the learner's ``violations`` ``(K,)``, ``progress``, ``outcome`` and ``is_success`` every step
+  (at a game's last step that step's, what ``EvalCallback`` and ``VecMonitor`` read), and
+  ``episode`` / ``terminal_observation`` / ``TimeLimit.truncated`` when the game ends.
+  :func:`sb3_shared_vec_env` is the same for :class:`GoopSharedVecEnv`, per learner entry.
 
 The learner views perturb by default (a Monte Carlo variation at every reset,
 :data:`~goop_env.wrappers.LEARNER_PERTURB`); :class:`GoopVectorEnv`, like ``GoopEnv``, plays the
@@ -25,7 +29,7 @@ Same game, exactly: the dynamics (``model.step`` on component-first arrays ``(n,
 player's clipping (``Context.clip_bounds``), the collision test (``preferences.colliding``), the
 drivable area (``Road.within_limits``), the objectives' residuals and per-level violations
 (``Preference.stage_violations``), the rewards (``Preference.reward`` and
-:func:`~goop_env.env.crash_penalty`), the goal rule (``preferences.goal_test``), the
+:func:`~goop_env.outcomes.success_bonus`, :func:`~goop_env.outcomes.crash_penalty`), the goal rule (``preferences.goal_test``), the
 observation and action types (their array paths) and the Monte Carlo variations
 (``Scenario.sample_shifts`` / ``varied_starts``) are the single env's own definitions, evaluated
 on arrays. On the same seeds and actions, B copies of ``GoopEnv`` give equal results (a test).
@@ -61,6 +65,7 @@ index of the first bad row) before anything changes.
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any, Callable, Mapping, Sequence
 
@@ -70,15 +75,16 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from goop_env.actions import ActionType, OwnActions, make_action
-from goop_env.env import GoopEnv, crash_penalty, seeded_rng
+from goop_env.env import GoopEnv, seeded_rng
 from goop_env.observations import ObservationType, make_observation
-from goop_env.outcomes import episode_outcome, progress, remaining, success_rule, top_level_kept
+from goop_env.outcomes import (crash_penalty, episode_outcome, progress, remaining, success_bonus, success_rule,
+                               top_level_kept)
 from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario
 from goop_env.wrappers import LEARNER_PERTURB
 
 __all__ = ["GoopVectorEnv", "GoopLearnerVecEnv", "GoopSharedVecEnv", "per_env", "sb3_vec_env", "sb3_shared_vec_env",
-           "BatchedOthers"]
+           "BatchedOthers", "SB3_INFO_KEYS"]
 
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
           "disabled": AutoresetMode.DISABLED}
@@ -247,7 +253,14 @@ class GoopVectorEnv:
             terminated, truncated = terminated & ~resetting, truncated & ~resetting
         done = terminated | truncated
         observations = self._observations()
+        crossed = self._crossed.copy()
         infos = self._infos(violations, collided, off_limits, done)
+        newly = self._crossed & ~crossed & self._goal_rule  # (N, B): the goal lines crossed at this step
+        if resetting is not None:
+            newly &= ~resetting
+        for i, a in enumerate(self.possible_agents):
+            if newly[i].any():
+                rewards[a] = rewards[a] + newly[i] * success_bonus(self._prefs[i].K, self.T_g)
         self.last_reset = resetting if resetting is not None else np.zeros(B, dtype=bool)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             if done.any():
@@ -523,23 +536,40 @@ class GoopLearnerVecEnv(VectorEnv):
 
 def sb3_vec_env(scenario: str | Scenario, agent: str, others: Any, num_envs: int = 1, **kwargs: Any):
     """The learner view as a Stable-Baselines3 ``VecEnv`` (same-step autoreset, as SB3 expects):
-    ``infos`` is a list of B dicts, empty except for the games that ended, which carry
-    ``terminal_observation``, ``TimeLimit.truncated`` and ``episode`` (return ``r``, length ``l``
-    and wall time ``t`` since construction, as SB3's ``Monitor`` records them; the reward as
-    given to the learner, shaping included). ``kwargs`` go to :class:`GoopLearnerVecEnv` (which
-    perturbs by default: ``perturb=False`` for the exact start)."""
+    ``infos`` is a list of B dicts, one per game, each with the learner's step keys
+    :data:`SB3_INFO_KEYS`: ``violations`` (its own ``(K,)`` array), ``progress`` (``float``, 0..1),
+    ``outcome`` (``str``, ``""`` but at the game's last step) and ``is_success`` (``bool``), at a
+    game's last step those of that step (before the same-step reset), so SB3's ``EvalCallback``
+    and ``VecMonitor(info_keywords=("is_success", "outcome", "progress"))`` read them. The games
+    that ended also carry ``terminal_observation``, ``TimeLimit.truncated`` and ``episode``
+    (return ``r``, length ``l`` and wall time ``t`` since construction, as SB3's ``Monitor``
+    records them; the reward as given to the learner, shaping included). ``kwargs`` go to
+    :class:`GoopLearnerVecEnv` (which perturbs by default: ``perturb=False`` for the exact
+    start)."""
     return _sb3_wrap(GoopLearnerVecEnv(scenario, agent, others, num_envs, autoreset_mode="same_step", **kwargs))
+
+
+SB3_INFO_KEYS = ("violations", "progress", "outcome", "is_success")
+"""The learner's step keys in every per-env info dict of the SB3 ``VecEnv`` views."""
 
 
 def _sb3_wrap(learner: Any) -> Any:
     """SB3's ``VecEnv`` over a learner view in same-step autoreset (:class:`GoopLearnerVecEnv` or
-    :class:`GoopSharedVecEnv`: ``step`` gives ``info["final_obs"]`` for the entries that ended)."""
+    :class:`GoopSharedVecEnv`: ``step`` gives ``info["final_obs"]`` and ``info["final_info"]``
+    for the entries that ended)."""
+    return _sb3_class()(learner)
+
+
+@functools.cache
+def _sb3_class() -> type:
+    """The SB3 ``VecEnv`` class of the learner views, built once (SB3 imported on first use), so
+    that every view is of one type (``EvalCallback`` compares the training and eval env's)."""
     from stable_baselines3.common.vec_env import VecEnv
 
     class GoopSB3VecEnv(VecEnv):
         """SB3's ``VecEnv`` over a goop learner view (see :func:`sb3_vec_env`)."""
 
-        def __init__(self) -> None:
+        def __init__(self, learner: Any) -> None:
             self.learner = learner
             super().__init__(learner.num_envs, learner.single_observation_space, learner.single_action_space)
             self._seed: int | None = None
@@ -561,10 +591,17 @@ def _sb3_wrap(learner: Any) -> Any:
             self._returns += rewards
             self._lengths += 1
             dones = terminations | truncations
-            infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+            # the learner's step keys per env (a copy of violations: its rows are not the env's arrays)
+            infos: list[dict[str, Any]] = [
+                {"violations": v, "progress": p, "outcome": o, "is_success": s} for v, p, o, s in
+                zip(info["violations"].copy(), info["progress"].tolist(), info["outcome"].tolist(),
+                    info["is_success"].tolist())]
             elapsed = round(time.time() - self._start, 6)
-            for g in np.flatnonzero(dones):
-                infos[g] = {"terminal_observation": info["final_obs"][g].copy(),
+            final = info.get("final_info")
+            for g in np.flatnonzero(dones):  # a game that ended: its last step's keys (before the reset)
+                infos[g] = {"violations": final["violations"][g].copy(), "progress": float(final["progress"][g]),
+                            "outcome": str(final["outcome"][g]), "is_success": bool(final["is_success"][g]),
+                            "terminal_observation": info["final_obs"][g].copy(),
                             "TimeLimit.truncated": bool(truncations[g] and not terminations[g]),
                             "episode": {"r": float(self._returns[g]), "l": int(self._lengths[g]), "t": elapsed}}
             self._returns[dones], self._lengths[dones] = 0.0, 0
@@ -596,7 +633,7 @@ def _sb3_wrap(learner: Any) -> Any:
                 return list(range(self.num_envs))
             return [indices] if isinstance(indices, int) else list(indices)
 
-    return GoopSB3VecEnv()
+    return GoopSB3VecEnv
 
 
 class GoopSharedVecEnv(VectorEnv):
@@ -697,8 +734,8 @@ def sb3_shared_vec_env(scenario: str | Scenario, agents: Sequence[str], others: 
                        **kwargs: Any):
     """The shared learner view :class:`GoopSharedVecEnv` as a Stable-Baselines3 ``VecEnv`` of
     ``num_envs * len(agents)`` entries (one policy acts for every learner of every game), as
-    :func:`sb3_vec_env` (same-step autoreset, ``episode`` records per entry: each learner's own
-    return)."""
+    :func:`sb3_vec_env` (same-step autoreset; per entry its learner's :data:`SB3_INFO_KEYS` every
+    step and, when its game ends, ``episode`` with that learner's own return)."""
     return _sb3_wrap(GoopSharedVecEnv(scenario, agents, others, num_envs, autoreset_mode="same_step", **kwargs))
 
 

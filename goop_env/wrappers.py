@@ -23,12 +23,18 @@ Spaces: the game's own (:class:`~goop_env.env.GoopEnv`), for the learner's agent
   finite bounds. No scaling happens here: training normalises observations with
   ``VecNormalize`` and ships its statistics beside the model (see ``goop train``).
 
-Reward: the learner's environment reward unchanged (:meth:`~goop_env.preferences.Preference.reward`):
-``-sum_k 2^(K-k) h_k / (h_k + c_k)`` per step, with ``h_k = sqrt(v_k)`` the size of its level-k
-violation in the objective's unit and ``c_k`` the objective's scale (highest priority weighted
-most), plus the environment's collision penalty ``-2^K * (T_g - t + 1)``. Termination and truncation are the game's: a
-collision terminates, the game length ``T_g`` truncates. ``info`` is the learner's ``infos``
-entry (per-level ``violations``, ``collision``, ``goal_distance``, ...).
+Reward: the learner's environment reward unchanged (:mod:`goop_env.outcomes` states it):
+``-sum_k 2^(K-k) h_k / (h_k + c_k)`` per step (:meth:`~goop_env.preferences.Preference.reward`),
+with ``h_k = sqrt(v_k)`` the size of its level-k violation in the objective's unit and ``c_k`` the
+objective's scale (highest priority weighted most), the ambulance's ``+2^K * T_g`` when it crosses
+its goal line and ``-2^(K+1) * T_g`` for a crash. Termination and truncation are the game's: a
+collision terminates, the game length ``T_g`` truncates. ``info`` (of ``reset`` and every
+``step``) is the learner's ``infos`` entry of :class:`~goop_env.env.GoopEnv`: per-level
+``violations`` (its ``(K,)`` array, level 1 first), ``violations_padded``, ``collision``,
+``goal_distance`` [m], ``goal_reached``, ``lane``, ``on_road``, ``off_limits``, ``progress``
+(0..1), ``outcome`` (``""`` but at the episode's last step: ``success``, ``collision``,
+``off_road`` or ``timeout``, :mod:`goop_env.outcomes`) and ``is_success`` (``bool``, False until
+a successful last step: Gymnasium's and SB3's convention).
 
 Optional progress shaping (``progress_shaping=c > 0``, off by default): the reward above is
 nearly flat far from the goal (``reach_goal``'s normalised violation is ~1 at 100 m and more),
@@ -63,7 +69,10 @@ drawn from the wrapper's own generator (seeded by ``s``), so a seeded reset repl
 
 :func:`shared_vec_env` is the parameter-sharing route: SuperSuit turns the parallel env into a
 vector env with one entry per agent (all agents share one policy; the role flag in the
-observation tells the ambulance from the cars, and the identical spaces need no padding).
+observation tells the ambulance from the cars, and the identical spaces need no padding). Each
+entry's info is its agent's ``infos`` entry; at an episode's last step it is that step's, with its
+``outcome`` and ``is_success`` (SuperSuit's autoreset would merge the next episode's reset infos
+over it), plus ``terminal_observation``.
 """
 
 from __future__ import annotations
@@ -255,10 +264,36 @@ def shared_vec_env(
         raise ValueError(f"n_envs must be a positive integer, got {n_envs!r}")
     import supersuit as ss
 
-    vec = ss.pettingzoo_env_to_vec_env_v1(GoopEnv(scenario, perturb=perturb, max_cycles=max_cycles))
+    vec = ss.pettingzoo_env_to_vec_env_v1(_final_step_infos(GoopEnv(scenario, perturb=perturb, max_cycles=max_cycles)))
     if base_class != "stable_baselines3":
         return ss.concat_vec_envs_v1(vec, n_envs, num_cpus=num_cpus, base_class=base_class)
     return _seedable_sb3(ss.concat_vec_envs_v1(vec, n_envs, num_cpus=num_cpus, base_class="gymnasium"))
+
+
+def _final_step_infos(env: Any) -> Any:
+    """The parallel env ``env`` whose reset right after an episode ended returns empty infos:
+    SuperSuit's autoreset merges the reset infos over the last step's, which then keep their
+    ``outcome`` and ``is_success``. Any other reset returns ``env``'s infos."""
+    from pettingzoo.utils import BaseParallelWrapper
+
+    class FinalStepInfos(BaseParallelWrapper):
+        _ended = False
+
+        def reset(self, seed: int | None = None, options: Mapping[str, Any] | None = None):
+            observations, infos = super().reset(seed=seed, options=options)
+            if self._ended:
+                infos, self._ended = {a: {} for a in infos}, False
+            return observations, infos
+
+        def step(self, actions: Mapping[str, Any]):
+            out = super().step(actions)
+            self._ended = not self.env.agents
+            return out
+
+        def state(self) -> np.ndarray:
+            return self.env.state()
+
+    return FinalStepInfos(env)
 
 
 def _seedable_sb3(venv: Any) -> Any:

@@ -312,3 +312,105 @@ def test_batched_scripted_drivers_take_one_behaviour_per_agent():
         act = np.full((2, 2), 0.4)
         a, b = fast.step(act)[0], slow.step(act)[0]
     np.testing.assert_allclose(a, b, atol=1e-9)
+
+
+def _near_goal_highway():
+    """The highway with the ambulance's goal line 30 m ahead and car_0 out of its way: reachable in 30 steps."""
+    from dataclasses import replace
+
+    from goop_env.scenarios import get_scenario
+
+    highway = get_scenario("highway")
+    return replace(highway, players=(replace(highway.players[0], goal=(30.0, 0.0)),
+                                     replace(highway.players[1], position=(45.0, 0.0)), *highway.players[2:]))
+
+
+def _assert_sb3_infos(infos, dones, info, entries):
+    """SB3's per-env infos carry the view's step keys: the final infos' for the entries that ended."""
+    from goop_env.outcomes import OUTCOMES
+
+    assert len(infos) == entries
+    for g, mine in enumerate(infos):
+        want = info["final_info"] if dones[g] else info
+        assert isinstance(mine["violations"], np.ndarray) and mine["violations"].shape == want["violations"][g].shape
+        np.testing.assert_array_equal(mine["violations"], want["violations"][g])
+        assert type(mine["progress"]) is float and mine["progress"] == want["progress"][g]
+        assert type(mine["outcome"]) is str and mine["outcome"] == want["outcome"][g]
+        assert type(mine["is_success"]) is bool and mine["is_success"] == (mine["outcome"] == "success")
+        assert (mine["outcome"] in OUTCOMES) if dones[g] else (mine["outcome"] == "" and "episode" not in mine)
+
+
+def test_sb3_infos_carry_violations_every_step_and_the_outcome_at_the_end():
+    """sb3_vec_env and sb3_shared_vec_env against their learner views in same-step autoreset (same
+    seeds, actions and drivers): per env the learner's violations, progress, outcome and is_success,
+    at a game's last step those of that step."""
+    from goop_env.vector import GoopSharedVecEnv, sb3_shared_vec_env
+
+    spec = "car_0=scripted:yield,car_1=scripted:lane"
+    near = _near_goal_highway()
+    sb3 = sb3_vec_env(near, "ambulance", batched_others_from(spec, "ambulance"), B, max_cycles=12)
+    ref = GoopLearnerVecEnv(near, "ambulance", batched_others_from(spec, "ambulance"), B, max_cycles=12,
+                            autoreset_mode="same_step")
+
+    def lane_ambulance(game):
+        return {"ambulance": np.zeros((game.num_envs, 2))}
+
+    shared = sb3_shared_vec_env("highway", ["car_0", "car_1"], lane_ambulance, B, max_cycles=5)
+    shared_ref = GoopSharedVecEnv("highway", ["car_0", "car_1"], lane_ambulance, B, max_cycles=5,
+                                  autoreset_mode="same_step")
+    assert type(sb3) is type(shared)  # one class: EvalCallback compares the training and eval env's types
+    rng, outcomes = np.random.default_rng(0), []
+    for venv, view in ((sb3, ref), (shared, shared_ref)):
+        venv.seed(3)
+        np.testing.assert_array_equal(venv.reset(), view.reset(seed=3)[0])
+        for _ in range(26):
+            action = rng.uniform(-1, 1, (venv.num_envs, 2)).astype(np.float32)
+            venv.step_async(action)
+            _, rewards, dones, infos = venv.step_wait()
+            _, want_rewards, terminated, truncated, info = view.step(action)
+            np.testing.assert_array_equal(dones, terminated | truncated)
+            _assert_sb3_infos(infos, dones, info, venv.num_envs)
+            outcomes += [i["outcome"] for i in infos if "episode" in i]
+    assert len(outcomes) >= 4 * B and "success" in outcomes and "timeout" in outcomes
+
+
+@pytest.mark.filterwarnings("ignore:The environment is already wrapped with a `Monitor`")
+def test_ppo_eval_callback_records_success_and_vec_monitor_the_outcomes(tmp_path):
+    """SB3 reads the outcome: EvalCallback's success rate (info["is_success"] when done) and
+    VecMonitor's info_keywords in its episode records, in training and evaluation."""
+    import warnings
+
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from goop_env.outcomes import OUTCOMES
+
+    others = "car_0=scripted:yield,car_1=scripted:lane"
+    near = _near_goal_highway()
+    keys = ("is_success", "outcome", "progress")
+    train = VecMonitor(sb3_vec_env(near, "ambulance", batched_others_from(others, "ambulance"), 4, max_cycles=30),
+                       info_keywords=keys)
+    evaluation = VecMonitor(sb3_vec_env(near, "ambulance", batched_others_from(others, "ambulance"), 4,
+                                        max_cycles=30), info_keywords=keys)
+    callback = EvalCallback(evaluation, n_eval_episodes=4, eval_freq=128, log_path=str(tmp_path), verbose=0)
+    model = PPO("MlpPolicy", train, n_steps=64, batch_size=128, n_epochs=1, seed=0, device="cpu")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # a tiny network: threads only contend (the machine may be busy)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", UserWarning)  # e.g. "Training and eval env are not of the same type"
+            warnings.filterwarnings("ignore", message="The environment is already wrapped with a `Monitor`")
+            model.learn(total_timesteps=2048, callback=callback)
+    finally:
+        torch.set_num_threads(threads)
+    assert len(callback.evaluations_successes) == 4  # an evaluation every 128 * 4 steps
+    rates = [float(np.mean(s)) for s in callback.evaluations_successes]
+    assert all(len(s) >= 4 for s in callback.evaluations_successes) and all(0.0 <= r <= 1.0 for r in rates)
+    episodes = list(model.ep_info_buffer)  # VecMonitor's records of the training episodes
+    assert len(episodes) >= 2048 // 30 - 4 and len(model.ep_success_buffer) == len(episodes)
+    assert np.load(tmp_path / "evaluations.npz")["successes"].shape == (4, 4)  # what EvalCallback writes
+    for episode in episodes:
+        assert episode["outcome"] in OUTCOMES and episode["is_success"] == (episode["outcome"] == "success")
+        assert 0.0 <= episode["progress"] <= 1.0 and episode["l"] <= 30

@@ -224,3 +224,73 @@ def test_learner_views_perturb_by_default_and_the_game_stays_exact():
     shared.seed(0)
     assert not np.allclose(shared.reset()[0], exact)
     shared.close()
+
+
+def _near_goal_highway():
+    """The highway with the ambulance's goal line 30 m ahead and car_0 out of its way: reachable in 30 steps."""
+    from dataclasses import replace
+
+    from goop_env.scenarios import get_scenario
+
+    highway = get_scenario("highway")
+    return replace(highway, players=(replace(highway.players[0], goal=(30.0, 0.0)),
+                                     replace(highway.players[1], position=(45.0, 0.0)), *highway.players[2:]))
+
+
+@pytest.mark.parametrize("shaping", [{}, {"progress_shaping": 0.1, "goal_bonus": 1.0}])
+def test_single_agent_infos_carry_violations_every_step_and_the_outcome_at_the_end(shaping):
+    """Every step's info is the game's own infos entry of the learner (a GoopEnv played in lockstep
+    with the same policies): violations each step, outcome "" and is_success False until the last
+    step, which has the game's outcome."""
+    near = _near_goal_highway()
+    for scenario, action, expected in ((near, [0.2, 0.0], "success"), (near, [-1.0, 0.0], "timeout"),
+                                       ("highway", [1.0, 0.0], "collision")):
+        env = SingleAgentEnv(scenario, "ambulance", others_from("scripted:lane", "ambulance"), perturb=False,
+                             max_cycles=30, **shaping)
+        game = GoopEnv(scenario, max_cycles=30, action="unit")  # the view's action type
+        policies = others_from("scripted:lane", "ambulance")(game)
+        _, info = env.reset(seed=0)
+        observations, infos = game.reset(seed=0)
+        for policy in policies.values():
+            policy.reset(0)
+        assert info["outcome"] == "" and info["is_success"] is False
+        a = np.array(action, dtype=np.float32)
+        done = False
+        while not done:
+            _, _, terminated, truncated, info = env.step(a)
+            observations, _, _, _, infos = game.step({"ambulance": a, **{o: p.act(observations[o])
+                                                                           for o, p in policies.items()}})
+            done = terminated or truncated
+            mine = infos["ambulance"]
+            assert set(mine) <= set(info)
+            for key, value in mine.items():
+                np.testing.assert_array_equal(info[key], value, err_msg=key)
+            assert info["violations"].shape == (env.game.scenario.player("ambulance").preference.K,)
+            np.testing.assert_array_equal(info["violations"], env.game.last_violations["ambulance"])
+            assert 0.0 <= info["progress"] <= 1.0
+            if not done:
+                assert info["outcome"] == "" and info["is_success"] is False
+        assert info["outcome"] == expected and info["is_success"] is (expected == "success")
+
+
+def test_shared_vec_env_entries_keep_their_last_steps_outcome():
+    """SuperSuit's autoreset merges the reset infos into the last step's: the outcome survives it."""
+    venv = shared_vec_env("highway", n_envs=2, perturb=False, max_cycles=5)
+    game = GoopEnv("highway", max_cycles=5)
+    venv.reset()
+    game.reset(seed=0)
+    zero = np.zeros((venv.num_envs, 2))
+    for step in range(5):
+        _, _, dones, infos = venv.step(zero)
+        _, _, _, _, ref = game.step({a: np.zeros(2) for a in game.possible_agents})
+        assert dones.all() == (step == 4)
+        for j, info in enumerate(infos):
+            want = ref[game.possible_agents[j % 3]]
+            np.testing.assert_array_equal(info["violations"], want["violations"])
+            assert info["outcome"] == want["outcome"] and info["is_success"] == want["is_success"]
+            assert info["progress"] == pytest.approx(want["progress"])
+    assert all(info["outcome"] in ("success", "timeout") and "terminal_observation" in info for info in infos)
+    assert {info["outcome"] for info in infos} == {want["outcome"] for want in ref.values()}
+    _, _, dones, infos = venv.step(zero)  # the next episode's first step
+    assert not dones.any() and all(info["outcome"] == "" for info in infos)
+    venv.close()

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import goop.benchmark as study
-from goop.commands.common import add_planner_flags, positive_int
+from goop.commands.common import add_backend_flags, add_planner_flags, positive_int
 
 __all__ = ["add_parser", "run", "config_from_args"]
 
@@ -42,10 +42,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="cap [s] on each baseline IPOPT call (a capped call counts as failed)")
     p.add_argument("--ibr-solver", choices=("ipopt", "fatrop"), default="ipopt",
                    help="NLP solver of IBR's levels (default: ipopt, the baseline's solver)")
-    p.add_argument("--workers", type=positive_int, default=1, help="parallel runs (local process pool, or Ray CPUs; default: 1)")
-    p.add_argument("--backend", choices=("process", "ray"), default="process",
-                   help="local process pool (the default), or a Ray cluster (pip install 'goop[ray]')")
-    p.add_argument("--ray-address", default=None, help="Ray cluster address (default: start a local Ray)")
+    add_backend_flags(p, "runs")
     p.add_argument("--output-folder", default="results/table1", help="where results.csv, table1.md, table1.png go (default: results/table1)")
     p.add_argument("--report-only", action="store_true",
                    help="run nothing: write table1.md and table1.png from the results.csv already there")

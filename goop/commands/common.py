@@ -144,6 +144,17 @@ def planner_argv(args: argparse.Namespace, names: Sequence[str]) -> list[str]:
     return out
 
 
+def add_backend_flags(parser: Any, what: str = "runs") -> None:
+    """``--workers``, ``--backend`` and ``--ray-address`` (:mod:`goop.backends`)."""
+    from goop.backends import BACKENDS
+
+    parser.add_argument("--workers", type=positive_int, default=1,
+                        help=f"parallel {what} (local process pool, or Ray CPUs; default: 1)")
+    parser.add_argument("--backend", choices=BACKENDS, default="process",
+                        help="local process pool (the default), or a Ray cluster (pip install 'goop[ray]')")
+    parser.add_argument("--ray-address", default=None, help="Ray cluster address (default: start a local Ray)")
+
+
 def add_render_flags(parser: Any) -> None:
     """``--video PATH`` and ``--plot PATH``, the outputs ``rollout`` and ``replay`` draw."""
     parser.add_argument("--video", metavar="PATH", help="video file, .mp4 (H.264) or .gif")

@@ -8,7 +8,8 @@ from pathlib import Path
 from typing import Any
 
 import goop.evaluation as evaluation
-from goop.commands.common import POLICY_PLANNER_FLAGS, add_planner_flags, planner_argv, positive_int
+from goop.commands.common import (POLICY_PLANNER_FLAGS, add_backend_flags, add_planner_flags, planner_argv,
+                                  positive_int)
 
 __all__ = ["add_parser", "run"]
 
@@ -40,6 +41,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--output-folder", default="out/eval", help="where episodes.csv, summary.{md,csv,png} go")
     p.add_argument("--overwrite", action="store_true", help="start afresh instead of resuming episodes.csv")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_backend_flags(p, "episodes")
     planner = p.add_argument_group("planner options (default: the scenario's / planner's)")
     add_planner_flags(planner, POLICY_PLANNER_FLAGS)
     p.set_defaults(run=run)
@@ -66,11 +68,12 @@ def run(args: argparse.Namespace) -> int:
     if any(spec.startswith("sb3") for t in teams for spec in t.assignments.values()):
         import torch
 
-        torch.set_num_threads(1)  # small policy networks; the machine is shared
+        torch.set_num_threads(1)  # small policy networks: one thread acts faster than several
     folder = Path(args.output_folder)
     rows = evaluation.evaluate(scenario, teams, episodes=args.episodes, seed=args.seed, perturb=args.perturb,
                                folder=folder, overwrite=args.overwrite, progress=not args.quiet,
-                               policy_options=options, scenario_label=args.scenario)
+                               policy_options=options, scenario_label=args.scenario, workers=args.workers,
+                               backend=args.backend, ray_address=args.ray_address)
     markdown, table = evaluation.summarize(rows, teams, scenario, command="goop evaluate " + shlex.join(_argv(args)))
     atomic_write_text(folder / "summary.md", markdown)
     atomic_write_text(folder / "summary.csv", evaluation.summary_csv(table))
