@@ -1,5 +1,5 @@
 """The ``goop`` command: ``goop scenarios``, ``goop rollout``, ``goop replay``, ``goop benchmark``,
-``goop train``, ``goop distill``, ``goop evaluate``.
+``goop train``, ``goop train-shared``, ``goop distill``, ``goop evaluate``, ``goop leaderboard``.
 
 Every subcommand lives in a module that provides ``add_parser(subparsers) -> ArgumentParser``;
 the parser it returns sets ``run=`` (a function ``run(args) -> int``) with ``set_defaults``. The
@@ -31,6 +31,7 @@ COMMANDS: dict[str, str] = {
     "train-shared": "goop.commands.train_shared",
     "distill": "goop.commands.distill",
     "evaluate": "goop.commands.evaluate",
+    "leaderboard": "goop.commands.leaderboard",
 }
 
 

@@ -36,8 +36,8 @@ import numpy as np
 from goop_env.files import atomic_output, check_suffix
 from goop_env.preferences import colliding
 
-__all__ = ["FIGURE_SUFFIXES", "trajectory_figure", "comparison_figure", "evaluation_figure", "draw_road_panel",
-           "save_figure", "save_trajectory_figure", "learning_curve_figure"]
+__all__ = ["FIGURE_SUFFIXES", "trajectory_figure", "comparison_figure", "evaluation_figure", "leaderboard_figure",
+           "draw_road_panel", "save_figure", "save_trajectory_figure", "learning_curve_figure"]
 
 FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
 MAX_PREDICTION_STAGES = 20  # predictions drawn per agent (evenly spread over the episode)
@@ -259,6 +259,35 @@ def learning_curve_figure(evaluations: Sequence[dict[str, Any]], title: str = ""
         ax.grid(alpha=0.3)
     if title:
         ax_return.set_title(title, fontsize=10)
+    return fig
+
+
+def leaderboard_figure(scores: dict[str, Sequence[dict[str, Any]]]):
+    """The leaderboard (:func:`goop.leaderboard.run_leaderboard`'s scores): one row of panels per
+    task, crash rate, ambulance success rate and progress, one bar per entry with its 95 %
+    interval. A ``matplotlib.figure.Figure``."""
+    from matplotlib.figure import Figure
+
+    if not scores:
+        raise ValueError("a leaderboard figure needs at least one task")
+    columns = (("crash_rate", "crash rate"), ("success_rate", "ambulance success"), ("progress", "ambulance progress"))
+    fig = Figure(figsize=(12.0, 2.6 * len(scores)), layout="constrained")
+    axes = fig.subplots(len(scores), len(columns), squeeze=False)
+    for row, (task, entries) in zip(axes, scores.items()):
+        names = [str(e["entry"]) for e in entries]
+        x = np.arange(len(names))
+        colors = [_TEAM_COLORS[k % len(_TEAM_COLORS)] for k in range(len(names))]
+        for ax, (key, label) in zip(row, columns):
+            value = np.array([e[key].value for e in entries], dtype=float)
+            low = np.array([e[key].low for e in entries], dtype=float)
+            high = np.array([e[key].high for e in entries], dtype=float)
+            ax.bar(x, np.nan_to_num(value), color=colors)
+            ax.errorbar(x, np.nan_to_num(value), yerr=[np.nan_to_num(value - low), np.nan_to_num(high - value)],
+                        fmt="none", ecolor="k", capsize=3, lw=1)
+            ax.set_ylim(0.0, 1.05)
+            ax.set_title(f"{task}: {label}", fontsize=9)
+            ax.set_xticks(x, names, rotation=30, ha="right", fontsize=8)
+            ax.grid(axis="y", alpha=0.3)
     return fig
 
 

@@ -163,7 +163,7 @@ class _Semantics:
             top = min(top, float(self.speed_bounds[1]))
         k = np.arange(steps)
         v = np.minimum(np.asarray(speed, dtype=float)[..., None] + k * (a * dt), top)  # the speed at each step's start
-        v[..., 0] = speed
+        v[..., :1] = np.asarray(speed, dtype=float)[..., None]  # (no step: nothing)
         travel = dt * v.sum(axis=-1) + steps * self._travel_per_step_at_full_throttle
         return float(travel) if np.ndim(travel) == 0 else travel
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import shlex
 import subprocess
 import sys
@@ -183,3 +184,23 @@ def test_the_submodules_users_reach_for_come_with_the_package():
 
     code = "import goop_env; goop_env.wrappers.SingleAgentEnv; goop_env.rollout.rollout; goop_env.scenarios.get_scenario"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_leaderboard_writes_its_page_records_provenance_and_resumes(tmp_path):
+    """goop leaderboard on one task, two entries, two episodes: the page (table, ranking, the
+    command), its figure and entries.json (command, commit, wall time); a rerun plays nothing."""
+    from goop.cli import main
+
+    argv = ["leaderboard", "--tasks", "highway", "--entries", "ceiling", "scripted", "--episodes", "2",
+            "--output-folder", str(tmp_path / "r"), "--page", str(tmp_path / "lb.md"), "--quiet"]
+    assert main(argv) == 0
+    page = (tmp_path / "lb.md").read_text()
+    assert "## highway" in page and "Ranking: **ceiling > scripted**" in page and "`goop leaderboard" in page
+    assert (tmp_path / "lb.png").stat().st_size > 0
+    recorded = json.loads((tmp_path / "r" / "entries.json").read_text())
+    assert set(recorded["highway/scripted"]) == {"command", "commit", "wall_time"}
+    rows = list(csv.DictReader(open(tmp_path / "r" / "highway" / "episodes.csv")))
+    assert len(rows) == 2 and all(r["ambulance_outcome"] == "timeout" for r in rows)  # it follows car_0
+    assert main(argv) == 0
+    assert len(list(csv.DictReader(open(tmp_path / "r" / "highway" / "episodes.csv")))) == 2
+    assert main(["leaderboard", "--entries", "nobody", "--output-folder", str(tmp_path / "x")]) == 2
