@@ -117,6 +117,9 @@ class TrainConfig:
                                  "learner's gamma: policy-invariant; see goop_env.wrappers)", float)
     goal_bonus: float = flag(0.0, "reward added once per episode when the learner first reaches its goal, "
                               "training only (0: off; see goop_env.wrappers)", float)
+    init: str | None = flag(None, "start from this goop train model (.zip, with its .json: its weights and "
+                             "observation statistics) instead of a fresh one: fine-tuning, e.g. a curriculum "
+                             "from an easier task; same algorithm, observation and action type")
     keep: str = flag("last", "which model to save: last (the end of training) or best (the periodic evaluation "
                       "with the highest goal rate minus collision rate, ties to the higher return; on the validation "
                       "seeds, never the held-out ones)")
@@ -253,8 +256,11 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         chunk = hyper.get("n_steps", 1) * n_envs if config.algo == "ppo" else n_envs
         callbacks.append(_progress_bar(_trained_steps(config.timesteps, chunk)))
     cls = getattr(stable_baselines3, ALGOS[config.algo])
-    model = cls("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, tensorboard_log=config.tensorboard,
-                **hyper)
+    if config.init is None:
+        model = cls("MlpPolicy", venv, seed=config.seed, device="cpu", verbose=0, tensorboard_log=config.tensorboard,
+                    **hyper)
+    else:
+        model = _fine_tuned(cls, config, venv, hyper)
     model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks),
                 tb_log_name=f"{config.agent}_{config.algo}")
     wall = time.perf_counter() - start
@@ -302,6 +308,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         "control_low": probe.low.tolist(),
         "control_high": probe.high.tolist(),
         "obs_normalization": _normalization(venv),
+        "init": config.init,
         "keep": config.keep,
         "selected_timesteps": selected,
         "evaluations": history,
@@ -385,6 +392,8 @@ def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
         raise ValueError(f"--shaping-gamma must be in (0, 1], got {config.shaping_gamma!r}")
     if not (config.goal_bonus >= 0.0 and config.goal_bonus < float("inf")):
         raise ValueError(f"--goal-bonus must be a finite number >= 0, got {config.goal_bonus!r}")
+    if config.init is not None:
+        _init_config(config)
     if config.vec not in VECS:
         raise ValueError(f"--vec must be one of {VECS}, got {config.vec!r}")
     if config.n_envs is not None and (isinstance(config.n_envs, bool) or config.n_envs < 1):
@@ -431,6 +440,38 @@ def _hyper(config: TrainConfig, n_envs: int) -> dict[str, Any]:
 def _merit(entry: dict[str, Any]) -> tuple[float, float]:
     """What ``--keep best`` maximises over the validation evaluations."""
     return entry["goal_rate"] - entry["collision_rate"], entry["mean_return"]
+
+
+def _fine_tuned(cls: Any, config: TrainConfig, venv: Any, hyper: dict[str, Any]) -> Any:
+    """The model ``config.init`` (a ``goop train`` model of the same algorithm, observation and
+    action type) on ``venv``, with this run's hyperparameters ``hyper`` (but its network's), its
+    observation statistics the model's."""
+    import numpy as np
+
+    norm = _init_config(config)["obs_normalization"]
+    # the spaces of this run's task (their shapes are the model's; their bounds follow the road)
+    run = {k: v for k, v in hyper.items() if k != "policy_kwargs"}
+    spaces = {"observation_space": venv.observation_space, "action_space": venv.action_space}
+    model = cls.load(str(config.init), env=venv, device="cpu", custom_objects={**run, **spaces})
+    model.set_random_seed(config.seed)
+    venv.obs_rms.mean, venv.obs_rms.var = np.asarray(norm["mean"]), np.asarray(norm["var"])
+    return model
+
+
+def _init_config(config: TrainConfig) -> dict[str, Any]:
+    """The JSON of the ``--init`` model, checked to fit this run (``ValueError`` naming it otherwise)."""
+    from agents.learned import config_path, model_file
+
+    path = config_path(model_file(config.init))
+    saved = json.loads(path.read_text()) if path.is_file() else {}
+    for key, want in (("algo", config.algo), ("observation", config.observation),
+                      ("action", _learner_action(config))):
+        if saved.get(key) != want:
+            raise ValueError(f"--init {config.init!r} was trained with {key} {saved.get(key)!r} (its {str(path)!r}); "
+                             f"this run uses {want!r}")
+    if "obs_normalization" not in saved:
+        raise ValueError(f"--init {config.init!r}: {str(path)!r} has no observation statistics (not a goop train model)")
+    return saved
 
 
 def _normalization(venv: Any) -> dict[str, Any]:

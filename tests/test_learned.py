@@ -340,3 +340,23 @@ def test_evaluate_defaults_to_50_held_out_variations_and_draws_the_bar_chart(tmp
     assert (out / "summary.png").read_bytes()[1:4] == b"PNG"
     assert f"--episodes 4 --seed {HELD_OUT_SEED}" in (out / "summary.md").read_text()
     assert sorted(p.name for p in out.iterdir()) == ["episodes.csv", "summary.csv", "summary.md", "summary.png"]
+
+
+def test_init_fine_tunes_a_saved_model_on_another_task(tiny_model, tmp_path):
+    """--init starts from a saved model's weights and observation statistics (a curriculum: here
+    from highway to highway-wide) and records it; a model of another algorithm is refused first."""
+    import stable_baselines3
+    import torch
+
+    from goop.training import TrainConfig, train
+
+    config = TrainConfig(scenario="highway-wide", others="scripted:yield", timesteps=256, n_envs=2, eval_freq=10_000,
+                         eval_episodes=1, final_episodes=1, init=str(tiny_model), output_folder=str(tmp_path),
+                         hyperparameters={"learning_rate": 0.0}, quiet=True)
+    path, data = train(config)
+    assert data["init"] == str(tiny_model) and data["scenario"] == "highway-wide"
+    before = stable_baselines3.PPO.load(str(tiny_model), device="cpu").policy.state_dict()
+    after = stable_baselines3.PPO.load(str(path), device="cpu").policy.state_dict()
+    assert all(torch.equal(before[k], after[k]) for k in before)  # learning rate 0: the weights it started from
+    with pytest.raises(ValueError, match="--init.*algo 'ppo'.*'dqn'"):
+        train(TrainConfig(algo="dqn", init=str(tiny_model), output_folder=str(tmp_path / "d")))
