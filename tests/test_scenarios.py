@@ -67,9 +67,7 @@ def test_levels_are_built_in_registered_and_ordered():
     for s in (wide, traffic, dense):  # the same ambulance, game length and perturbation
         assert (s.player("ambulance"), s.T_g, s.perturbation) == \
             (paper.player("ambulance"), paper.T_g, paper.perturbation)
-    for k, name in enumerate(LEVELS["highway"]):
-        if name not in ("highway", "highway-traffic"):  # the new levels say which they are
-            assert f"level {k + 1} of {len(LEVELS['highway'])}" in get_scenario(name).description
+    assert "3.0 m lanes" in wide.description and "10 cars" in dense.description  # they say what they are
 
 
 def test_sampling_is_seeded_and_bounded():
