@@ -38,7 +38,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-__all__ = ["Entry", "ENTRIES", "TASKS", "TEST_SEED", "TEST_EPISODES", "run_leaderboard", "entry_teams"]
+__all__ = ["Entry", "ENTRIES", "TASKS", "TEST_SEED", "TEST_EPISODES", "run_leaderboard", "entry_teams", "entry_scores",
+           "write_page", "task_table"]
 
 TEST_SEED = 10_000
 """The first held-out test seed (``goop.evaluation.HELD_OUT_SEED``): training never uses it."""
@@ -193,7 +194,11 @@ def write_page(scores: dict[str, list[dict[str, Any]]], page: Path, episodes: in
              "their models (training seeds) of the per-model rates, 95 % two-level bootstrap intervals; other "
              "entries: one team, intervals over the episodes. The cars are scripted (car_0 yields, the others keep "
              "their lane) unless the entry drives them.", "",
-             f"![leaderboard]({page.with_suffix('.png').name})", ""]
+             f"![leaderboard]({page.with_suffix('.png').name})", "", "## Tasks", ""]
+    lines += task_table({task: rows for task, rows in scores.items()})
+    lines += ["", "Success: the ambulance crosses its goal line within the game without a crash; a car does not "
+              "crash and keeps its top preference level throughout (`goop_env.outcomes`). Headroom: the planner "
+              "ambulance with the scripted cars below the ceiling (success under 1 or crashes).", ""]
     for task, rows in scores.items():
         ranking, decided = rank([{**r, "team": r["entry"]} for r in rows])
         lines += [f"## {task}", "", f"Ranking: **{ranking}** (decided by {decided.replace('_', ' ')}).", "",
@@ -212,6 +217,30 @@ def write_page(scores: dict[str, list[dict[str, Any]]], page: Path, episodes: in
         lines += ["", "Made by " + ", ".join(f"`{c}`" for c in commands) + ".", ""]
     atomic_write_text(page, "\n".join(lines))
     save_figure(leaderboard_figure(scores), page.with_suffix(".png"))
+
+
+def task_table(scores: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """The tasks' Markdown table: ID, road, players, game length, preference orders, the ceiling's
+    time to the goal line and whether the planner with scripted cars leaves headroom."""
+    from goop.scenarios import resolve_scenario
+    from goop_env import REGISTERED_IDS
+
+    ids = {v: k for k, v in REGISTERED_IDS.items()}
+    lines = ["| task | ID | road | players | game [s] | ambulance's order | cars' order | ceiling: time to goal [s] "
+             "| headroom |", "|---|---|---|---|---|---|---|---|---|"]
+    for task, rows in scores.items():
+        s = resolve_scenario(task)
+        cars = [p for p in s.players if p.role == "car"]
+        road = (f"{s.road.layout.replace('_', '-')}, {s.road.lane_width:g} m lanes, verge {s.road.verge:g} m"
+                + (f", pavement {s.road.pavement:g} m" if s.road.pavement else ""))
+        by = {r["entry"]: r for r in rows}
+        ceiling, planner = by.get("ceiling"), by.get("planner")
+        headroom = "–" if planner is None else (
+            "yes" if planner["success_rate"].value < 1.0 or planner["crash_rate"].value > 0.0 else "no")
+        lines.append(f"| {task} | `{ids.get(task, '–')}` | {road} | ambulance + {len(cars)} cars | {s.T_g * s.dt:g} | "
+                     f"{' > '.join(s.player('ambulance').preference.names)} | {' > '.join(cars[0].preference.names)} | "
+                     f"{_fmt(ceiling['time_to_goal']) if ceiling else '–'} | {headroom} |")
+    return lines
 
 
 # -- helpers --------------------------------------------------------------------------------
