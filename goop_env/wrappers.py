@@ -321,7 +321,9 @@ def fixed_shape_infos(env: Any) -> Any:
     stack all agents in one group (TorchRL's ``PettingZooWrapper`` with
     ``MarlGroupMapType.ALL_IN_ONE_GROUP``, BenchMARL): ``violations`` (length K, which differs
     between players) is left out, ``violations_padded`` (length K_max, zeros for the levels a
-    player does not have) carries the same numbers. Everything else is ``env``'s."""
+    player does not have) carries the same numbers, and the ``outcome`` (a string) is given as
+    ``outcome_index``, its index in :data:`goop_env.outcomes.OUTCOMES` (-1 while the episode
+    runs): every value a number or an array of one shape. Everything else is ``env``'s."""
     from pettingzoo.utils import BaseParallelWrapper
 
     class FixedShapeInfos(BaseParallelWrapper):
@@ -340,4 +342,11 @@ def fixed_shape_infos(env: Any) -> Any:
 
 
 def _fixed(infos: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
-    return {a: {k: v for k, v in info.items() if k != "violations"} for a, info in infos.items()}
+    from goop_env.outcomes import OUTCOMES
+
+    out = {}
+    for a, info in infos.items():
+        fixed = {k: v for k, v in info.items() if k not in ("violations", "outcome")}
+        fixed["outcome_index"] = OUTCOMES.index(info["outcome"]) if info["outcome"] else -1
+        out[a] = fixed
+    return out

@@ -43,7 +43,7 @@ def _responder(scenario, agent: str, T: int, n_others: int, tol: float = 1e-4) -
                                      n_others, scenario.collision_radius + RADIUS_MARGIN, rtol=tol, atol=tol)
 
 
-# K = 3 is a known failure (README, Table I section): the penalty formulation stalls with
+# K = 3 is a known failure (docs/research-history.md, Table I): the penalty formulation stalls with
 # inner-level complementarity products ~1e-4..1e-3, and at that point level 3 is not the
 # lexicographic one (comfort ~0 where the sequential solution has ~17: the relaxed inner
 # complementarity lets level 3 give up level 2's optimality); checked at 1e-3, not 1e-6

@@ -1,5 +1,5 @@
 """goop with other libraries: the Gymnasium IDs of the learner views (``import goop``), and every
-recipe of the README's "Use with" section run as written (those needing RLlib, TorchRL or
+recipe of the "Use with" section of docs/integrations.md run as written (those needing RLlib, TorchRL or
 BenchMARL only where installed)."""
 
 import importlib.util
@@ -91,11 +91,11 @@ def test_the_batched_view_refuses_built_policies():
                            others={"car_0": make_scripted(game, ["car_0"], "yield")["car_0"], "car_1": "scripted:lane"})
 
 
-# -- the README's recipes ---------------------------------------------------------------------
+# -- the recipes of docs/integrations.md ------------------------------------------------------
 
 
 def _recipes() -> list:
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "integrations.md").read_text()
     section = text.split("\n## Use with\n", 1)[1].split("\n## ", 1)[0]
     out = []
     for k, block in enumerate(re.findall(r"```python\n(.*?)```", section, flags=re.S)):
@@ -122,7 +122,7 @@ def test_readme_recipe_runs(code, modules, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        exec(compile(code, "README.md (Use with)", "exec"), {"__name__": "readme_recipe"})
+        exec(compile(code, "docs/integrations.md (Use with)", "exec"), {"__name__": "readme_recipe"})
 
 
 def test_fixed_shape_infos_keep_the_padded_violations_only():
@@ -146,6 +146,15 @@ def test_fixed_shape_infos_keep_the_padded_violations_only():
     for agent, info in reference.items():
         np.testing.assert_array_equal(infos[agent]["violations_padded"], info["violations_padded"])
     np.testing.assert_array_equal(env.state(), plain.state())
+    assert all(isinstance(v, (bool, int, float, np.ndarray, np.number, np.bool_)) for info in infos.values()
+               for v in info.values())  # numbers only: a tensor library stacks them
+    while env.agents:  # the outcome as its index in OUTCOMES at the last step, -1 before
+        assert all(info["outcome_index"] == -1 for info in infos.values())
+        *_, infos = env.step({a: np.array([-4.0, 0.0], dtype=np.float32) for a in env.agents})
+        *_, reference = plain.step({a: np.array([-4.0, 0.0], dtype=np.float32) for a in plain.agents})
+    from goop_env.outcomes import OUTCOMES
+
+    assert {a: OUTCOMES[i["outcome_index"]] for a, i in infos.items()} == {a: i["outcome"] for a, i in reference.items()}
 
 
 def test_the_benchmarl_tasks_are_the_registered_scenarios():

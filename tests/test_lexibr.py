@@ -291,7 +291,7 @@ def test_planner_plays_traffic_with_every_vehicle():
 
 def test_mixed_control_planner_ambulance_scripted_cars():
     # city: on highway seed 0 the planner ambulance, squeezed between the yielding car_0 and car_1
-    # (scripted, predicted at constant velocity), runs off the road at step 22 (README, Known limits)
+    # (scripted, predicted at constant velocity), runs off the road at step 22 (docs/research-history.md, Result 1)
     env = GoopEnv("city")
     policies = make_policies(env, {"ambulance": "lexibr", "car_0": "scripted:yield", "car_1": "scripted:lane"})
     record = rollout(env, policies, seed=0)

@@ -48,7 +48,7 @@ enter in one of three :data:`FORMULATIONS`:
   square system of equations ``F(w; mu) = 0``, solved by Levenberg-Marquardt
   (:meth:`CoupledGame.solve`) along ``mu -> 0``, every multiplier warm-started with the primal.
 
-Which converges how often, at what cost, is measured in the README's Table I section (``penalty``
+Which converges how often, at what cost, is measured in docs/research-history.md (Table I) (``penalty``
 is the default: the others did not do better).
 
 :meth:`CoupledGame.residuals` measures the exact (``eps = 0``) KKT residuals of a returned point

@@ -46,7 +46,7 @@ __all__ = ["FORMULATIONS", "BaselineConfig", "BaselinePlanner", "make_baseline"]
 class BaselineConfig(RecedingConfig):
     """Baseline settings. ``T`` horizon and ``T_l`` turn length [steps] (None: the scenario's
     defaults); ``formulation`` of the complementarities (:data:`agents.baseline.kkt.FORMULATIONS`;
-    ``"penalty"``, the one that converges most often, see the README's Table I section; ``"ks"``
+    ``"penalty"``, the one that converges most often, see docs/research-history.md (Table I); ``"ks"``
     Kanzow-Schwartz and ``"fb"`` smoothed Fischer-Burmeister with ``mu = eps``, measured there,
     want longer schedules, e.g. ``eps0=1e-2, kappa=1e-2, max_rounds=6`` for ``fb``); the schedule over
     rounds ``r = 0 .. max_rounds - 1``: relaxation ``eps0 * kappa**r`` and penalty weight
