@@ -161,11 +161,16 @@ class _Semantics:
         top = math.inf if top_speed is None else float(top_speed)
         if self.speed_index is not None:
             top = min(top, float(self.speed_bounds[1]))
-        k = np.arange(steps)
-        v = np.minimum(np.asarray(speed, dtype=float)[..., None] + k * (a * dt), top)  # the speed at each step's start
-        v[..., :1] = np.asarray(speed, dtype=float)[..., None]  # (no step: nothing)
-        travel = dt * v.sum(axis=-1) + steps * self._travel_per_step_at_full_throttle
-        return float(travel) if np.ndim(travel) == 0 else travel
+        if steps <= 0:
+            return 0.0 if np.ndim(speed) == 0 else np.zeros(np.shape(speed))
+        # the speed at the start of step k is speed (k = 0), then min(speed + k a dt, top): n of the
+        # steps accelerate (their speeds an arithmetic series), the others cruise at the top speed
+        v0 = np.asarray(speed, dtype=float)
+        climbing = np.ceil(np.maximum(top - v0, 0.0) / (a * dt)) if math.isfinite(top) else np.full(v0.shape, steps)
+        n = np.where(v0 >= top, 1.0, np.minimum(climbing, steps))
+        travel = dt * (n * v0 + a * dt * np.where(v0 >= top, 0.0, n * (n - 1) / 2) + (steps - n) * min(top, 1e300))
+        travel = travel + steps * self._travel_per_step_at_full_throttle
+        return float(travel) if travel.ndim == 0 else travel
 
     # the distance [m] a step adds on top of ``dt`` times the speed at its start, at full throttle
     _travel_per_step_at_full_throttle: float = 0.0

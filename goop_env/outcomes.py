@@ -82,11 +82,12 @@ def remaining(distance: Any, tolerance: Any) -> Any:
 def progress(now: Any, start: Any, ceiling: Any) -> Any:
     """Progress in [0, 1] from the remaining distances [m] ``now``, at the ``start`` and at the end
     of the ride at the limits (``ceiling``); 1 where the start leaves nothing to gain."""
+    if isinstance(now, float) and isinstance(start, float):  # one agent of one game: the env's step
+        gain = start - ceiling
+        return 1.0 if gain <= 0.0 else min(max((start - now) / gain, 0.0), 1.0)
     gain = np.asarray(start, dtype=float) - ceiling
-    with np.errstate(divide="ignore", invalid="ignore"):
-        p = np.where(gain > 0.0, (np.asarray(start, dtype=float) - now) / np.where(gain > 0.0, gain, 1.0), 1.0)
-    p = np.clip(p, 0.0, 1.0)
-    return float(p) if p.ndim == 0 else p
+    safe = np.where(gain > 0.0, gain, 1.0)
+    return np.clip(np.where(gain > 0.0, (np.asarray(start, dtype=float) - now) / safe, 1.0), 0.0, 1.0)
 
 
 def success_bonus(K: int, T_g: int) -> float:

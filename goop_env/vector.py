@@ -162,6 +162,8 @@ class GoopVectorEnv:
         self._crossed = np.zeros((N, B), dtype=bool)  # the episode's trackers (:mod:`goop_env.outcomes`)
         self._top_kept = np.ones((N, B), dtype=bool)
         self._span = np.zeros((2, N, B))  # the remaining distances [m] at the start and at the ceiling
+        self._running = np.full((N, B), "", dtype="<U9")  # the outcome of games that go on (read-only)
+        self._running.flags.writeable = False
         self._u_low = self.model.control_low.reshape(-1, 1, 1)
         self._u_high = self.model.control_high.reshape(-1, 1, 1)
         self._start = sc.initial_states(self.model).T[:, :, None]  # (n, N, 1)
@@ -359,11 +361,12 @@ class GoopVectorEnv:
         collided = no if collided is None else collided
         off_limits = no if off_limits is None else off_limits
         gained = progress(remaining(distance, self._goal_tol), self._span[0], self._span[1])
-        if ending is None or not ending.any():
-            outcome = np.full((self._N, B), "", dtype="<U9")
+        if ending is None or not ending.any():  # (the common case: no game ends at this step)
+            outcome, succeeded = self._running, no
         else:
             success = np.where(self._goal_rule, self._crossed, self._top_kept)
             outcome = np.where(ending, episode_outcome(collided, off_limits, success), "")
+            succeeded = outcome == "success"
         infos = {}
         for i, a in enumerate(self.possible_agents):
             v = violations[i]
@@ -372,7 +375,7 @@ class GoopVectorEnv:
             infos[a] = {"violations": v, "violations_padded": padded, "collision": collided[i],
                         "goal_distance": distance[i], "goal_reached": reached[i], "lane": lane[i],
                         "on_road": on_road[i], "off_limits": off_limits[i], "progress": gained[i],
-                        "outcome": outcome[i], "is_success": outcome[i] == "success"}
+                        "outcome": outcome[i], "is_success": succeeded[i]}
         return infos
 
 
