@@ -86,7 +86,8 @@ ENTRIES: tuple[Entry, ...] = (
 
 def entry_teams(entry: Entry, scenario: Any) -> list[Any]:
     """The teams (:class:`goop.evaluation.Team`) that play ``entry`` on ``scenario``: one per
-    model (named ``entry[model stem]``), or the one team of an entry without models."""
+    model (named ``entry[stem@hash]``, the hash of the model file's bytes: a retrained model is a
+    new team, not the old one's resumed episodes), or the one team of an entry without models."""
     from goop.evaluation import Team
 
     cars = [p.name for p in scenario.players if p.role != "ambulance"]
@@ -100,7 +101,7 @@ def entry_teams(entry: Entry, scenario: Any) -> list[Any]:
             car_specs = {c: "scripted:yield" if k == 0 else "scripted:lane" for k, c in enumerate(cars)}
         else:
             car_specs = {c: fill(entry.cars) for c in cars}
-        name = entry.name if model is None else f"{entry.name}[{Path(model).stem}]"
+        name = entry.name if model is None else f"{entry.name}[{Path(model).stem}@{_fingerprint(model)}]"
         teams.append(Team(name, {ambulance: fill(entry.ambulance), **car_specs}))
     return teams
 
@@ -270,6 +271,16 @@ def _ceiling(entry: Entry, scenario: Any, episodes: int) -> dict[str, Any]:
     return {"entry": entry.name, "note": entry.note, "models": 0, "episodes": episodes, "zero_shot": False,
             "crash_rate": zero, "success_rate": one, "progress": one, "cars_success": Estimate(*(float("nan"),) * 3),
             "time_to_goal": float(np.mean(times))}
+
+
+def _fingerprint(model: str) -> str:
+    """The first 8 hex digits of the SHA-1 of the model file (``.zip`` may be left out)."""
+    import hashlib
+
+    from agents.learned import model_file
+
+    path = Path(model) if model.endswith(".pt") else model_file(model)
+    return hashlib.sha1(path.read_bytes()).hexdigest()[:8]
 
 
 def _rows_of(path: Path, teams: Sequence[Any]) -> int:
