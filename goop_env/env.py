@@ -392,7 +392,7 @@ class GoopEnv(ParallelEnv):
         padded: np.ndarray | None = None, ending: bool = False,
     ) -> dict[str, Any]:
         """The info of one agent at state ``x`` (``ending``: the episode's last step, which
-        decides its outcome)."""
+        decides its outcome); it also marks the agent's goal line crossed once it is."""
         px, py = x[0], x[1]
         goal_x, direction, tolerance, pad, _ = self._info_constants[agent]
         distance, reached = goal_test(px, goal_x, direction, tolerance)

@@ -352,7 +352,8 @@ class GoopVectorEnv:
     def _infos(self, violations: list[np.ndarray], collided: np.ndarray | None, off_limits: np.ndarray | None,
                ending: np.ndarray | None = None) -> dict[str, dict[str, np.ndarray]]:
         """Every agent's infos ``(B, ...)`` at the current states; None flags: all False
-        (``ending``: the games whose episode ends at this step, which decide their outcomes)."""
+        (``ending``: the games whose episode ends at this step, which decide their outcomes); it
+        also marks the goal lines crossed once they are."""
         X, B = self.X, self.num_envs
         distance, reached = goal_test(X[0], self._goal_x, self._direction, self._goal_tol)
         self._crossed |= reached
