@@ -31,27 +31,25 @@ from __future__ import annotations
 
 import json
 import subprocess
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
 
+from goop.evaluation import HELD_OUT_SEED
+
 __all__ = ["Entry", "ENTRIES", "TASKS", "TEST_SEED", "TEST_EPISODES", "run_leaderboard", "entry_teams", "entry_scores",
            "write_page", "task_table"]
 
-TEST_SEED = 10_000
-"""The first held-out test seed (``goop.evaluation.HELD_OUT_SEED``): training never uses it."""
+TEST_SEED = HELD_OUT_SEED
+"""The first held-out test seed: training never uses it."""
 
 TEST_EPISODES = 100
 """Held-out variations per task and team."""
 
 TASKS = ("highway", "city", "highway-wide", "highway-traffic", "highway-dense")
 """The leaderboard's tasks, the paper's first."""
-
-PAPER_TASKS = ("highway", "city")
-
 
 @dataclass(frozen=True)
 class Entry:
@@ -252,8 +250,9 @@ def _ceiling(entry: Entry, scenario: Any, episodes: int) -> dict[str, Any]:
     """The ceiling's row: no crash, success and progress 1 by construction (every built-in task's
     goal is reachable, ``tests/test_scenarios.py``); its time to the goal line on each variation."""
     from goop.scores import Estimate
-    from goop_env.preferences import goal_test
     from goop_env.env import seeded_rng
+    from goop_env.outcomes import remaining
+    from goop_env.preferences import goal_test
 
     model = scenario.make_model()
     road = scenario.make_road()
@@ -263,8 +262,8 @@ def _ceiling(entry: Entry, scenario: Any, episodes: int) -> dict[str, Any]:
     for seed in range(TEST_SEED, TEST_SEED + episodes):
         varied = scenario.sample(seeded_rng(seed)).player("ambulance")
         start = model.state_from_velocity(*varied.position, *varied.velocity)
-        distance = goal_test(float(start[0]), p.goal[0], direction, p.preference.goal_tolerance)[0]
-        need = max(distance - p.preference.goal_tolerance, 0.0)
+        tolerance = p.preference.goal_tolerance
+        need = remaining(goal_test(float(start[0]), p.goal[0], direction, tolerance)[0], tolerance)
         steps = next(k for k in range(scenario.T_g + 1)
                      if model.full_throttle_travel(float(model.speed(start)), k, p.max_speed) >= need)
         times.append(steps * scenario.dt)

@@ -17,8 +17,8 @@ from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
 from goop_env.actions import ActionType, ContinuousAction, make_action
 from goop_env.observations import ObservationType, make_observation
-from goop_env.outcomes import (crash_penalty, episode_outcome, progress, remaining, success_bonus, success_rule,
-                               top_level_kept)
+from goop_env.outcomes import (crash_penalty, episode_outcome, progress, progress_span, remaining, success_bonus,
+                               success_rule, top_level_kept)
 from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario, get_scenario
 
@@ -384,8 +384,9 @@ class GoopEnv(ParallelEnv):
         for a, (goal_x, direction, tolerance, _, top_speed) in self._info_constants.items():
             x = xs[self._index[a]]
             distance = goal_test(x[0], goal_x, direction, tolerance)[0]
-            travel = self.model.full_throttle_travel(float(self.model.speed(np.asarray(x))), self.T_g, top_speed)
-            self._progress_span[a] = (remaining(distance, tolerance), remaining(max(distance - travel, 0.0), tolerance))
+            speed = float(self.model.speed(np.asarray(x)))
+            start, ceiling = progress_span(self.model, distance, speed, tolerance, self.T_g, top_speed)
+            self._progress_span[a] = (start, float(ceiling))
 
     def _info(
         self, agent: str, x: list[float], violations: np.ndarray, collision: bool, off_limits: bool = False,

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["OUTCOMES", "SUCCESS_RULES", "TOP_LEVEL_TOLERANCE", "episode_outcome", "success_rule", "remaining",
-           "progress", "top_level_kept", "success_bonus", "crash_penalty"]
+           "progress", "progress_span", "top_level_kept", "success_bonus", "crash_penalty"]
 
 OUTCOMES = ("success", "collision", "off_road", "timeout")
 """An agent's episode ends in exactly one of these (module docstring)."""
@@ -77,6 +77,15 @@ def remaining(distance: Any, tolerance: Any) -> Any:
     of :func:`~goop_env.preferences.goal_test` (0: reached)."""
     return np.maximum(np.asarray(distance, dtype=float) - tolerance, 0.0) if not isinstance(distance, float) \
         else max(distance - tolerance, 0.0)
+
+
+def progress_span(model: Any, distance: Any, speed: Any, tolerance: Any, steps: int,
+                  top_speed: float | None) -> tuple[Any, Any]:
+    """The remaining distances [m] that :func:`progress` compares with: at the start (from the
+    goal-line ``distance`` [m]) and at the end of the ride at the limits from ``speed`` [m/s] for
+    ``steps`` steps (``model.full_throttle_travel``, at most ``top_speed``). Floats or arrays."""
+    travel = model.full_throttle_travel(speed, steps, top_speed)
+    return remaining(distance, tolerance), remaining(np.maximum(distance - travel, 0.0), tolerance)
 
 
 def progress(now: Any, start: Any, ceiling: Any) -> Any:

@@ -77,8 +77,8 @@ from gymnasium.vector.utils import batch_space
 from goop_env.actions import ActionType, OwnActions, make_action
 from goop_env.env import GoopEnv, seeded_rng
 from goop_env.observations import ObservationType, make_observation
-from goop_env.outcomes import (crash_penalty, episode_outcome, progress, remaining, success_bonus, success_rule,
-                               top_level_kept)
+from goop_env.outcomes import (crash_penalty, episode_outcome, progress, progress_span, remaining, success_bonus,
+                               success_rule, top_level_kept)
 from goop_env.preferences import colliding, goal_test
 from goop_env.scenarios import Scenario
 from goop_env.wrappers import LEARNER_PERTURB
@@ -337,10 +337,7 @@ class GoopVectorEnv:
         distance = goal_test(self.X[0][:, games], self._goal_x, self._direction, self._goal_tol)[0]  # (N, k)
         speed = self.model.speed(self.X[:, :, games])
         for i, top in enumerate(self._top_speeds):
-            travel = self.model.full_throttle_travel(speed[i], self.T_g, top)
-            tol = self._goal_tol[i]
-            self._span[0, i, games] = remaining(distance[i], tol)
-            self._span[1, i, games] = remaining(np.maximum(distance[i] - travel, 0.0), tol)
+            self._span[:, i, games] = progress_span(self.model, distance[i], speed[i], self._goal_tol[i], self.T_g, top)
 
     def _observations(self) -> dict[str, np.ndarray]:
         out = self.observation_type.observe_batch(self, self.X, self.t)
