@@ -90,14 +90,16 @@ class PlannerPolicy:
 @dataclass(frozen=True)
 class RecedingConfig:
     """Settings every receding-horizon planner has: horizon ``T`` and turn length ``T_l``
-    [steps] (None: the scenario's defaults), ``collision_margin`` [m] kept beyond the scenario's
-    collision radius (so a plan on the constraint's boundary is no collision for the
-    environment) and ``solver_options`` (extra CasADi options). Subclasses add their own fields
+    [steps] (None: the scenario's defaults), ``collision_margin`` and ``lateral_margin`` [m] kept
+    beyond the scenario's collision ellipse along and across the road (so a plan on the
+    constraint's boundary is no collision for the environment; ``lateral_margin`` None: the same
+    as along) and ``solver_options`` (extra CasADi options). Subclasses add their own fields
     and checks (``_check``); ``to_dict`` is JSON-serialisable."""
 
     T: int | None = None
     T_l: int | None = None
     collision_margin: float = 0.2
+    lateral_margin: float | None = None
     solver_options: Mapping[str, Any] | None = None
 
     label: ClassVar[str] = "planner config"  # how errors name the config
@@ -108,6 +110,8 @@ class RecedingConfig:
         if self.T is not None and self.T_l is not None and self.T_l > self.T:
             raise ValueError(f"{self.label} 'T_l' must be <= T = {self.T}, got {self.T_l!r}")
         self._nonnegative("collision_margin")
+        if self.lateral_margin is not None:
+            self._nonnegative("lateral_margin")
         self._check()
 
     def _check(self) -> None:
@@ -130,6 +134,10 @@ class RecedingConfig:
         value = getattr(self, name)
         if value not in choices:
             raise ValueError(f"{self.label} {name!r} must be one of {tuple(choices)}, got {value!r}")
+
+    def _one_of_each(self, name: str, value: Any, choices: Sequence[Any]) -> None:
+        if value not in choices:
+            raise ValueError(f"{self.label} {name!r} entries must be among {tuple(choices)}, got {value!r}")
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -194,7 +202,7 @@ class RecedingHorizonPlanner:
             raise ValueError(f"{self.label} T_l = {self.T_l} must be <= T = {self.T}")
         self.model = scenario.make_model()
         self.clip_bounds = {a: ctx.clip_bounds() for a, ctx in scenario.contexts(self.model).items()}
-        self.radius, self.width = scenario.collision_shape(config.collision_margin)
+        self.radius, self.width = scenario.collision_shape(config.collision_margin, config.lateral_margin)
         self._index = {a: i for i, a in enumerate(self.agents)}
         self._null = self.model.clip_control(np.zeros(self.model.control_dim))
         self._policies = {a: PlannerPolicy(self, a) for a in self.controlled}

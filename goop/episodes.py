@@ -142,7 +142,8 @@ class _Timed:
 
 
 def _fallbacks(policy_stats: Mapping[str, Any]) -> int:
-    """Planner fallbacks of the episode, counting a planner shared by several agents once."""
+    """Planner stages of the episode with a fallback (one however many of its players fell back),
+    counting a planner shared by several agents once."""
     seen, total = set(), 0
     for stats in policy_stats.values():
         if not isinstance(stats, Mapping) or "stages" not in stats:
@@ -151,5 +152,5 @@ def _fallbacks(policy_stats: Mapping[str, Any]) -> int:
         if text in seen:
             continue
         seen.add(text)
-        total += sum(len(stage.get("fallbacks") or []) for stage in stats["stages"])
+        total += sum(1 for stage in stats["stages"] if stage.get("fallbacks"))
     return total

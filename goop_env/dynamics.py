@@ -174,6 +174,31 @@ class _Semantics:
 
     # the distance [m] a step adds on top of ``dt`` times the speed at its start, at full throttle
     _travel_per_step_at_full_throttle: float = 0.0
+    # [m/s] added to the speed in :meth:`braking_travel` so that the smooth formula bounds the
+    # stepped travel from above (the bicycle's Euler step moves at the speed of the step's start)
+    _braking_lead: float = 0.0
+
+    def braking_travel(self, speed: Any, t: Any) -> Any:
+        """The distance [m] covered in ``t`` [s] from ``speed`` [m/s] braking at ``accel_max``
+        until standstill: ``v t - a t^2 / 2 + a / 2 max(0, t - v / a)^2`` (``v^2 / 2a`` once
+        stopped), with ``v`` the speed plus the model's lead, so that it bounds the environment's
+        stepped travel from above (within ``a dt^2 / 8``). C^1 in both; numeric (broadcasting) or
+        symbolic."""
+        a = self.accel_max
+        v = speed + self._braking_lead
+        stop = t - v / a
+        late = _casadi().fmax(stop, 0.0) if is_symbolic(speed, t) else np.maximum(stop, 0.0)
+        return v * t - 0.5 * a * t * t + 0.5 * a * late * late
+
+    def contingency_position(self, x: Any, t: Any, brake: bool = True) -> tuple[Any, Any]:
+        """The position ``(px, py)`` [m] at ``t`` [s] after the state ``x`` of the *contingency*
+        manoeuvre: braking at ``accel_max`` along the road until standstill, the lateral position
+        held (the safety manoeuvre a planner keeps clear after its horizon); ``brake=False``: the
+        speed kept instead. Numeric (``t`` an array: arrays) or symbolic."""
+        raise NotImplementedError
+
+    def _travel(self, speed: Any, t: Any, brake: bool) -> Any:
+        return self.braking_travel(speed, t) if brake else speed * t
 
     def roll_out(self, x0: Any, U: Any, bounds: tuple[np.ndarray, np.ndarray] | None = None
                  ) -> tuple[np.ndarray, np.ndarray]:
@@ -303,6 +328,14 @@ class DoubleIntegrator(_Semantics):
         out_low, out_high = v_low.copy(), v_high.copy()
         out_low[:2], out_high[:2] = low[:2] - reach, high[:2] + reach
         return out_low, out_high
+
+    def contingency_position(self, x: Any, t: Any, brake: bool = True) -> tuple[Any, Any]:
+        """See :meth:`_Semantics.contingency_position`: ``vx`` braked at ``accel_max`` (exact for
+        this model, whose step is exact), the sideways motion stopped at ``lateral_stop`` (its end
+        point, held from the start: the two axes brake independently)."""
+        speed = (x[2] * x[2] + 1e-6) ** 0.5
+        along = x[2] / speed * self._travel(speed, t, brake)
+        return x[0] + along, self.lateral_stop(x) + 0.0 * along
 
     def lateral_stop(self, x: Any) -> Any:
         """The lateral position ``py`` [m] at which the vehicle's sideways motion can be stopped
@@ -436,6 +469,17 @@ class KinematicBicycle(_Semantics):
         out_low[:3] = low[:3] - [reach, reach, turn]
         out_high[:3] = high[:3] + [reach, reach, turn]
         return out_low, out_high
+
+    @property
+    def _braking_lead(self) -> float:
+        return 0.5 * self.accel_max * self.dt
+
+    def contingency_position(self, x: Any, t: Any, brake: bool = True) -> tuple[Any, Any]:
+        """See :meth:`_Semantics.contingency_position`: the travel along the heading's x
+        component, ``py`` held (the bicycle turns its heading back to the road's within a
+        fraction of a step: at 14 m/s and full steer, 0.08 rad in 0.03 s)."""
+        along = _cos(x[2]) * self._travel(x[3], t, brake)
+        return x[0] + along, x[1] + 0.0 * along
 
     def lateral_stop(self, x: Any) -> Any:
         """None: the bicycle's sideways motion is its heading's, stopped by steering, not by a

@@ -135,18 +135,26 @@ class PlayerSpec:
 FIRST_PREDICTIONS = ("null", "solo")
 
 
+# [s] after the planner's horizon: where its braking contingency is checked (every 0.5 s until
+# the ambulance stops from its top speed, 14 m/s at 4 m/s^2)
+CONTINGENCY = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5)
+
+
 @dataclass(frozen=True)
 class PlannerDefaults:
     """The planner settings a scenario's users start from: horizon ``T`` and turn length ``T_l``
     (both in steps, ``1 <= T_l <= T``), the IBR update ``order`` (the players, each once, in
     the order they best-respond; None: the players' order) and ``first_prediction`` (one of
     :data:`FIRST_PREDICTIONS`). The order and the first prediction decide which equilibrium IBR
-    over time finds when several exist."""
+    over time finds when several exist. ``contingency``: the times [s] after the horizon at which
+    a plan's braking contingency is kept clear of the vehicles the planner does not control
+    (empty: none; see ``agents.lexibr.ibr``)."""
 
     T: int = 15
     T_l: int = 5
     order: tuple[str, ...] | None = None
     first_prediction: str = "null"
+    contingency: tuple[float, ...] = CONTINGENCY
 
     def __post_init__(self) -> None:
         _int("planner.T", self.T, 1)
@@ -160,6 +168,11 @@ class PlannerDefaults:
         if self.first_prediction not in FIRST_PREDICTIONS:
             raise ValueError(f"scenario field 'planner.first_prediction' must be one of {FIRST_PREDICTIONS}, "
                              f"got {self.first_prediction!r}")
+        if isinstance(self.contingency, (str, bytes)) or not all(
+                isinstance(t, (int, float)) and not isinstance(t, bool) and 0 < t < 60 for t in self.contingency):
+            raise ValueError(f"scenario field 'planner.contingency' must be a list of times in (0, 60) s, "
+                             f"got {self.contingency!r}")
+        object.__setattr__(self, "contingency", tuple(float(t) for t in self.contingency))
 
 
 @dataclass(frozen=True)
@@ -406,11 +419,14 @@ class Scenario:
                 return p
         raise ValueError(f"unknown agent {name!r}; scenario {self.name!r} has {self.agents}")
 
-    def collision_shape(self, margin: float = 0.0) -> tuple[float, float | None]:
+    def collision_shape(self, margin: float = 0.0, lateral_margin: float | None = None) -> tuple[float, float | None]:
         """The collision ellipse's semi-axes ``(radius, width)`` [m] (``width`` None: a disc),
-        both widened by ``margin`` [m] (what a planner keeps beyond the environment's test)."""
-        width = None if self.collision_width is None else self.collision_width + margin
-        return self.collision_radius + margin, width
+        widened by ``margin`` along the road and ``lateral_margin`` across it [m] (None: ``margin``;
+        what a planner keeps beyond the environment's test). A disc stays a disc: ``margin``."""
+        if self.collision_width is None:
+            return self.collision_radius + margin, None
+        across = margin if lateral_margin is None else lateral_margin
+        return self.collision_radius + margin, self.collision_width + across
 
     def make_model(self) -> Model:
         return make_model(self.dynamics, dt=self.dt, **self.dynamics_params)
@@ -498,7 +514,9 @@ class Scenario:
             "planner": {"T": self.planner.T, "T_l": self.planner.T_l,
                         **({} if self.planner.order is None else {"order": list(self.planner.order)}),
                         **({} if self.planner.first_prediction == "null"
-                           else {"first_prediction": self.planner.first_prediction})},
+                           else {"first_prediction": self.planner.first_prediction}),
+                        **({} if self.planner.contingency == CONTINGENCY
+                           else {"contingency": list(self.planner.contingency)})},
             "perturbation": {"position": list(self.perturbation.position), "speed": self.perturbation.speed},
             # the interface defaults, written only when not the environment's defaults
             **({} if self.observation == "full" else {"observation": self.observation}),
@@ -568,7 +586,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     if "dynamics_params" in data:
         kwargs["dynamics_params"] = _table("dynamics_params", data["dynamics_params"], set(data["dynamics_params"]))
     if "planner" in data:
-        kwargs["planner"] = PlannerDefaults(**_table("planner", data["planner"], {"T", "T_l", "order", "first_prediction"}))
+        kwargs["planner"] = PlannerDefaults(**_table("planner", data["planner"], {"T", "T_l", "order", "first_prediction",
+                                                                                  "contingency"}))
     if "perturbation" in data:
         pert = _table("perturbation", data["perturbation"], {"position", "speed"})
         if "position" in pert:
@@ -616,7 +635,8 @@ _CITY_STREET = replace(_TWO_WAY, verge=0.0, pavement=2.0)
 _TWO_LANES = RoadSpec(layout="same_direction", length=250.0, lane_width=4.0, n_lanes=2)
 
 
-def _two_way(name: str, description: str, ambulance: Preference, cars: Preference, road: RoadSpec = _TWO_WAY) -> Scenario:
+def _two_way(name: str, description: str, ambulance: Preference, cars: Preference, road: RoadSpec = _TWO_WAY,
+             contingency: tuple[float, ...] = CONTINGENCY) -> Scenario:
     """The paper's qualitative road: the ambulance behind ``car_0`` in lane 0 (driving +x),
     ``car_1`` coming the other way in lane 1, all three kinematic bicycles (a car can only move
     sideways by driving forwards). ``car_1`` starts 60 m ahead so that it meets the ambulance
@@ -642,7 +662,8 @@ def _two_way(name: str, description: str, ambulance: Preference, cars: Preferenc
         collision_width=2.3,
         dynamics="kinematic_bicycle",
         dynamics_params={"accel_max": 4.0},
-        planner=PlannerDefaults(T=18, T_l=5, order=("car_0", "car_1", "ambulance"), first_prediction="solo"),
+        planner=PlannerDefaults(T=18, T_l=5, order=("car_0", "car_1", "ambulance"), first_prediction="solo",
+                                contingency=contingency),
         perturbation=Perturbation(position=(2.0, 0.25), speed=1.0),
     )
 
@@ -695,6 +716,7 @@ SCENARIOS: dict[str, Scenario] = {
         Preference.of("stay_on_road", "reach_goal"),
         Preference.of(*_CITY_CARS),
         road=_CITY_STREET,
+        contingency=(),
     ),
     "overtake": _overtake(
         "overtake",

@@ -302,14 +302,16 @@ def test_mixed_control_planner_ambulance_scripted_cars():
 
 
 def test_infeasible_start_falls_back_and_reports():
-    """Two vehicles on top of each other: no feasible response. With restoration the planner
-    executes the least-colliding trajectory; without it, it brakes (first stage), then executes
-    its shifted previous plan. Reported every time, never raised."""
+    """Two vehicles on top of each other: no feasible response, and no candidate verifies. With
+    restoration the planner executes the least-colliding trajectory; without it, it brakes (first
+    stage), then executes its shifted previous plan (each the least violating). Reported every
+    time, never raised."""
     sc = get_scenario("highway")
     x0 = sc.initial_states()
     x0[0, :2] = x0[1, :2]  # the ambulance on car_0
-    for restore, expected in ((True, [["ambulance: least-colliding trajectory"]] * 2),
-                              (False, [["ambulance: braking"], ["ambulance: shifted previous plan"]])):
+    for restore, expected in ((True, [["ambulance: least-colliding trajectory (not verified)"]] * 2),
+                              (False, [["ambulance: braking (not verified)"],
+                                       ["ambulance: shifted previous plan (not verified)"]])):
         planner = LexIBRPlanner(sc, ["ambulance"], PlannerConfig(T=6, T_l=3, restore=restore))
         plans = planner.plan(x0, 0)
         assert np.all(np.isfinite(plans["ambulance"]))
@@ -320,7 +322,7 @@ def test_infeasible_start_falls_back_and_reports():
         assert [s["fallbacks"] for s in stages] == expected
         assert stages[0]["status"]["ambulance"][0].startswith("failed")
     # the least-colliding trajectory separates the two vehicles as fast as the model allows
-    car_0_end = x0[1, :2] + 6 * 0.1 * x0[1, 2:4]  # car_0 is predicted at constant velocity
+    car_0_end = x0[1, :2] + 6 * 0.1 * np.array(sc.make_model().velocity(x0[1]))  # predicted at constant velocity
     assert np.linalg.norm(restored[-1, :2] - car_0_end) > np.linalg.norm(plans["ambulance"][-1, :2] - car_0_end)
 
 

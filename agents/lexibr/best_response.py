@@ -34,7 +34,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from enum import Enum
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import casadi as ca
 import numpy as np
@@ -42,10 +42,30 @@ import numpy as np
 from goop_env.dynamics import Model
 from goop_env.preferences import Context, Preference, collision_residual
 
-from agents.nlp import NumericFunction
+from agents.nlp import NumericFunction, merge_options
 from agents.lexibr.problem import FEASIBILITY_TOL, LevelProblem, LevelResult, SafetyProblem, player_pieces
 
-__all__ = ["BestResponse", "LexicographicBestResponse", "LevelOutcome", "LevelStatus"]
+__all__ = ["BestResponse", "LexicographicBestResponse", "LevelOutcome", "LevelStatus", "contingency_collision"]
+
+
+def contingency_collision(model: Model, X: np.ndarray, others: np.ndarray, tail_times: np.ndarray, radius: float,
+                          width: float | None, tail_others: np.ndarray | None = None) -> np.ndarray:
+    """The collision residuals ``(n_others, T + len(tail_times))`` (``<= 0`` is safe) of the states
+    ``X`` ``(T + 1, n)`` at steps ``1 .. T`` and of their contingency from ``X[T]``
+    (``model.contingency_position`` at ``tail_times`` [s]) against the others' positions
+    ``(n_others, T + len(tail_times), 2)`` [m], for the ellipse of semi-axes ``radius``, ``width``;
+    the contingency only against the others ``tail_others`` (indices, None: all; ``-inf`` for the rest)."""
+    T = X.shape[0] - 1
+    main = collision_residual((X[None, 1:, 0], X[None, 1:, 1]), (others[:, :T, 0], others[:, :T, 1]), radius, width)
+    if not len(tail_times):
+        return main
+    px, py = model.contingency_position(X[T], tail_times)
+    tail = collision_residual((px[None], py[None]), (others[:, T:, 0], others[:, T:, 1]), radius, width)
+    if tail_others is not None:
+        keep = np.zeros(others.shape[0], bool)
+        keep[tail_others] = True
+        tail[~keep] = -np.inf
+    return np.concatenate([main, tail], axis=1)
 
 
 class LevelStatus(Enum):
@@ -149,8 +169,21 @@ class LexicographicBestResponse:
 
     Args:
         model, ctx, preference: the player's dynamics, objective context and preference order.
-        T: horizon [steps]; n_others: number of other players; radius, width: the collision
-            ellipse's semi-axes along and across the road [m] (width None: a disc of radius).
+        T: horizon [steps]; n_others: number of the others' tracks (a player predicted by several
+            hypotheses has one track each); radius, width: the collision ellipse's semi-axes along
+            and across the road [m] (width None: a disc of radius).
+        tail_times: [s] after the horizon at which the plan's contingency (braking at the limit
+            from ``x_T``, ``model.contingency_position``) must be clear of the others (empty: no
+            contingency). It is a hard constraint beside the collisions, above every preference
+            level: a plan whose contingency collides is no plan (see :mod:`agents.lexibr.problem`).
+        tail_others: the others (indices) the contingency is checked against (None: all).
+        restore_first: a first level whose guess is infeasible goes straight to the restoration
+            (a level solved from an infeasible start mostly fails, fatrop having no restoration
+            phase of its own).
+        restore_iterations: the restoration's iteration cap (None: the solver's default, 200).
+        comfort_iterations: the iteration cap of a ``comfort`` level (the control effort, the cars'
+            last level: a tie-break whose feasible iterate is accepted when it improves on its
+            start; None: the solver's default).
         solver: ``"ipopt"``, ``"fatrop"`` or ``"sqp"``; options: extra CasADi/solver options.
         rtol, atol: tolerance of the earlier levels' bounds (relative, absolute [violation units]).
         skip_satisfied: skip a level whose optimum is known to be 0 (see the module docstring).
@@ -183,20 +216,33 @@ class LexicographicBestResponse:
         backup_solver: str | None = None,
         restore: bool = True,
         name: str = "",
+        tail_times: Sequence[float] = (),
+        tail_others: Sequence[int] | None = None,
+        restore_first: bool = False,
+        restore_iterations: int | None = None,
+        comfort_iterations: int | None = None,
     ):
         t0 = time.perf_counter()
         self.model, self.preference, self.T, self.name = model, preference, T, name
         self.rtol, self.atol, self.skip_satisfied, self.zero_tol = rtol, atol, skip_satisfied, zero_tol
         self.warm_duals = warm_duals
-        self.pieces = player_pieces(model, ctx, preference, T, n_others, radius, name=name, width=width)
+        self.pieces = player_pieces(model, ctx, preference, T, n_others, radius, name=name, width=width,
+                                    tail_times=tail_times, tail_others=tail_others)
+        self.tail_times = np.asarray(self.pieces.tail_times, float)
+        self.tail_others = np.asarray(self.pieces.tail_others, int)
         self._clip_bounds = ctx.clip_bounds()  # what the environment clips this player's state to
         if warm_duals and solver == "ipopt":  # IPOPT reads the given multipliers only with these
             options = {"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-4,
                        "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6, **(options or {})}
-        self.levels = [LevelProblem(self.pieces, k, solver, options, warm=True) for k in range(preference.K)]
+        self.levels = [LevelProblem(self.pieces, k, solver, merge_options(
+            options, _iteration_cap(solver, comfort_iterations) if objective.name == "comfort" else None), warm=True)
+            for k, objective in enumerate(preference.objectives)]
         self.backup = [LevelProblem(self.pieces, k, backup_solver) for k in range(preference.K)] \
             if backup_solver is not None and backup_solver != solver else []
-        self.safety = SafetyProblem(self.pieces, backup_solver or solver) if restore and n_others else None
+        self.restore_first = restore_first
+        safety_solver = backup_solver or solver
+        self.safety = SafetyProblem(self.pieces, safety_solver, _iteration_cap(safety_solver, restore_iterations)) \
+            if restore and n_others else None
         pieces = self.pieces
         stages = [ca.vertcat(*[pieces.residuals[j][t] for j in range(preference.K)]) for t in range(T)]
         self._residual_fn = ca.Function("residuals", [ca.vertcat(*pieces.x[:T]), ca.vertcat(*pieces.u)],
@@ -245,10 +291,12 @@ class LexicographicBestResponse:
 
     def evaluate(self, X: np.ndarray, U: np.ndarray, others: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
         """Numeric evaluation of a trajectory ``X`` ``(T + 1, n)``, ``U`` ``(T, m)`` against the
-        others' positions ``(n_others, T, 2)``: the K level values (squared hinges, exactly the
+        others' positions ``(n_others, C, 2)`` (``C = pieces.columns``: the horizon's steps, then
+        the contingency's times): the K level values (squared hinges, exactly the
         environment's), the largest hard-constraint violation (``<= 0`` is feasible: the
         collision residual ``radius^2 - d^2`` [m^2], the state bounds' excess, e.g. beyond the
-        drivable area [m], and the terminal condition's) and the stage residuals ``(T, sum_k R_k)``."""
+        drivable area [m], and the terminal condition's; the contingency's collisions too) and the
+        stage residuals ``(T, sum_k R_k)``."""
         return self._assess(X, others, self._residuals(X[:-1], U)[0].reshape(self.T, -1))
 
     def _assess(self, X: np.ndarray, others: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, float, np.ndarray]:
@@ -265,16 +313,17 @@ class LexicographicBestResponse:
         return values, max(collision, excess), R
 
     def _collision(self, X: np.ndarray, others: np.ndarray) -> np.ndarray:
-        """The collision residuals ``(n_others, T)`` of the states ``X`` ``(T + 1, n)`` against the
-        others' positions ``(n_others, T, 2)`` (``<= 0`` is safe; ``collision_residual``)."""
-        return collision_residual((X[None, 1:, 0], X[None, 1:, 1]), (others[..., 0], others[..., 1]),
-                                  self.pieces.radius, self.pieces.width)
+        """The collision residuals ``(n_others, C)`` of the states ``X`` ``(T + 1, n)`` and their
+        contingency against the others' positions ``(n_others, C, 2)`` (``<= 0`` is safe;
+        ``collision_residual``)."""
+        return contingency_collision(self.model, X, others, self.tail_times, self.pieces.radius, self.pieces.width,
+                                     self.tail_others)
 
     def respond(self, x0: np.ndarray, others: np.ndarray, U_guess: np.ndarray,
                 X_guess: np.ndarray | None = None, start: tuple[np.ndarray, np.ndarray] | None = None
                 ) -> BestResponse:
         """Best response from the measured state ``x0`` ``(n,)`` to the others' positions
-        ``others`` ``(n_others, T, 2)`` [m] at steps ``1 .. T``, starting from the controls
+        ``others`` ``(n_others, C, 2)`` [m] at steps ``1 .. T`` and the contingency's times, starting from the controls
         ``U_guess`` ``(T, m)`` (rolled out from ``x0``). ``X_guess``: their roll-out from ``x0``
         (``model.roll_out(x0, U_guess, clip bounds)``), if the caller has it: not recomputed.
 
@@ -298,7 +347,10 @@ class LexicographicBestResponse:
             close = bool(k) and first is not current and self._better_start(k, first, current, optima)
             if close:
                 current = first
-            outcome, solved = self._solve_level(k, x0, others, current, optima, close)
+            if k == 0 and restorable and self.restore_first and not current.feasible:  # known infeasible
+                outcome, solved = LevelOutcome(LevelStatus.FAILED, "infeasible start", False), current
+            else:
+                outcome, solved = self._solve_level(k, x0, others, current, optima, close)
             if outcome.status is LevelStatus.FAILED and restorable:  # from the guess, not the failed point
                 outcome, solved = self._restore_and_resolve(k, x0, others, current, optima, outcome)
                 restorable = False
@@ -401,6 +453,17 @@ class LexicographicBestResponse:
             U = self.model.clip_control(U)
         values, collision, residuals = self.evaluate(X, U, others)
         return _Plan(X, U, values, collision, residuals)
+
+
+def _iteration_cap(solver: str, iterations: int | None) -> dict[str, Any] | None:
+    """The solver options that cap its iterations at ``iterations`` (None: no options)."""
+    if iterations is None:
+        return None
+    if solver == "ipopt":
+        return {"ipopt.max_iter": int(iterations)}
+    if solver == "fatrop":
+        return {"fatrop": {"max_iter": int(iterations)}}
+    return {"max_iter": int(iterations)}
 
 
 @dataclass

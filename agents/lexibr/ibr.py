@@ -19,7 +19,21 @@ change of an iteration is the largest over players. ``l1_next`` (the paper's Tab
 is the same distance over the joint trajectory between the returned iterate and one more
 iteration, computed only when asked (``extra_iteration``) and not returned.
 
-Players that are not planned (scripted or learned agents) keep their predicted trajectory.
+Players that are not planned (scripted or learned agents) are never best-responded for; a
+planned player keeps clear of each of their *hypotheses* (:data:`HYPOTHESES`), one track each:
+``"keep"`` their prediction (the observed or null action; after the horizon its speed kept along
+the road, the lateral position held), ``"brake"`` braking at the
+model's limit with the lateral position held (``model.contingency_position`` from the measured
+state). A planned teammate is one track: its latest trajectory.
+
+With ``tail_times`` every plan also ends in a *contingency*: from its last state ``x_T``, braking at
+the limit with the lateral position held, clear of every track at those times [s] after the
+horizon. A hypothesis continues then, except that the contingency is not checked against a
+vehicle whose duty it is to avoid the collision (one following the planned one, or one driving
+against its lane's direction: RSS's rules of responsibility); nor against a teammate (IBR coordinates
+them; with every player planned there is no contingency, and the game is the paper's). If every plan
+keeps this, the next stage has a feasible plan when the others stay within their hypotheses: the
+contingency itself, shifted (recursive feasibility).
 """
 
 from __future__ import annotations
@@ -33,12 +47,13 @@ import numpy as np
 
 from goop_env.scenarios import Scenario
 
-from agents.lexibr.best_response import BestResponse, LexicographicBestResponse
+from agents.lexibr.best_response import BestResponse, LexicographicBestResponse, contingency_collision
 from agents.receding import PADDINGS, shift_and_pad
 
-__all__ = ["IBRResult", "LexIBR", "shift_and_pad", "PADDINGS"]
+__all__ = ["IBRResult", "LexIBR", "shift_and_pad", "PADDINGS", "HYPOTHESES"]
 
 _FAR = 1.0e3  # [m] beside the road: where the others are put for a solo plan
+HYPOTHESES = ("keep", "brake")  # what a vehicle the planner does not control may do (see the module doc)
 
 
 @dataclass
@@ -75,8 +90,14 @@ class LexIBR:
         planned: the players that best-respond (others keep their predictions).
         order: the Gauss-Seidel update order (default: ``planned``).
         parallel: Jacobi updates, run concurrently in threads.
-        collision_margin: kept beyond the scenario's collision radius [m], so that a plan on the
-            constraint's boundary is not a collision for the environment.
+        collision_margin, lateral_margin: kept beyond the scenario's collision ellipse along and
+            across the road [m], so that a plan on the constraint's boundary is not a collision
+            for the environment (``Scenario.collision_shape``).
+        hypotheses: the tracks of each player not planned (a subset of :data:`HYPOTHESES`).
+        tail_times: [s] after the horizon at which every plan's contingency is checked (see the
+            module docstring; empty: no contingency).
+        restore_first, restore_iterations, zero_tol, comfort_iterations: see
+            :class:`~agents.lexibr.best_response.LexicographicBestResponse`.
         solver, options, rtol, atol, skip_satisfied, warm_duals, backup_solver, restore: see
             :class:`~agents.lexibr.best_response.LexicographicBestResponse`.
     """
@@ -96,8 +117,15 @@ class LexIBR:
         skip_satisfied: bool = True,
         warm_duals: bool = False,
         collision_margin: float = 0.2,
+        lateral_margin: float | None = None,
         backup_solver: str | None = None,
         restore: bool = True,
+        hypotheses: Sequence[str] = ("keep",),
+        tail_times: Sequence[float] = (),
+        restore_first: bool = False,
+        restore_iterations: int | None = None,
+        zero_tol: float = 1e-10,
+        comfort_iterations: int | None = None,
     ):
         t0 = time.perf_counter()
         self.scenario, self.T = scenario, int(T)
@@ -113,12 +141,39 @@ class LexIBR:
         self.model = scenario.make_model()
         contexts = scenario.contexts(self.model)
         self._clip_bounds = {a: ctx.clip_bounds() for a, ctx in contexts.items()}
-        radius, width = scenario.collision_shape(collision_margin)
+        for h in hypotheses:
+            if h not in HYPOTHESES:
+                raise ValueError(f"unknown hypothesis {h!r}; expected some of {HYPOTHESES}")
+        if not hypotheses:
+            raise ValueError(f"at least one hypothesis of {HYPOTHESES} is needed for the players not planned")
+        self.hypotheses = tuple(hypotheses)
+        self.tail_times = np.asarray(sorted(float(t) for t in tail_times), float)
+        if np.any(self.tail_times <= 0):
+            raise ValueError(f"contingency times must be positive [s], got {list(tail_times)}")
+        dt = self.model.dt
+        self._tail_steps = np.rint(self.tail_times / dt).astype(int)
+        if np.any(np.abs(self._tail_steps * dt - self.tail_times) > 1e-9):
+            raise ValueError(f"contingency times must be multiples of the step {dt} s, got {list(tail_times)}")
+        # every planned player's tracks: (other, hypothesis or None for a planned teammate)
+        self.tracks = {a: [(o, h) for o in self.agents if o != a
+                           for h in ((None,) if o in self.planned else self.hypotheses)] for a in self.planned}
+        if all(a in self.planned for a in self.agents):  # nobody to keep a contingency from
+            self.tail_times, self._tail_steps = self.tail_times[:0], self._tail_steps[:0]
+        self._hypothesis: dict[tuple[str, str], np.ndarray] = {}
+        self._follower_tail: dict[str, np.ndarray] = {}  # "keep" to step T, then not checked
+        self._followers: dict[str, set[str]] = {a: set() for a in self.planned}
+        self._road = scenario.make_road()
+        self._limits = self._road.lateral_limits()
+        radius, width = scenario.collision_shape(collision_margin, lateral_margin)
         self.responders = {
             p.name: LexicographicBestResponse(
-                self.model, contexts[p.name], p.preference, self.T, len(self.agents) - 1, radius, width=width,
+                self.model, contexts[p.name], p.preference, self.T, len(self.tracks[p.name]), radius, width=width,
                 solver=solver, options=options, rtol=rtol, atol=atol, skip_satisfied=skip_satisfied,
-                warm_duals=warm_duals, backup_solver=backup_solver, restore=restore, name=p.name)
+                warm_duals=warm_duals, backup_solver=backup_solver, restore=restore, name=p.name,
+                tail_times=self.tail_times,
+                tail_others=[j for j, (_, h) in enumerate(self.tracks[p.name]) if h is not None],
+                restore_first=restore_first, restore_iterations=restore_iterations, zero_tol=zero_tol,
+                comfort_iterations=comfort_iterations)
             for p in scenario.players if p.name in self.planned
         }
         self._pool = ThreadPoolExecutor(max_workers=len(self.planned)) if self.parallel and len(self.planned) > 1 else None
@@ -133,15 +188,80 @@ class LexIBR:
         on a road without the others (they are placed far beside the road), from ``U_guess``:
         its intention. ``U_guess`` when no feasible response is found."""
         r = self.responders[agent]
-        far = np.zeros((len(self.agents) - 1, self.T, 2))
+        far = np.zeros((len(self.tracks[agent]), r.pieces.columns, 2))
         far[..., 0] = float(x0[0])
         far[..., 1] = float(x0[1]) + _FAR
         br = r.respond(x0, far, U_guess)
         return br.U if br.feasible else np.asarray(U_guess, float)
 
     def others_positions(self, X: Mapping[str, np.ndarray], agent: str) -> np.ndarray:
-        """The positions of every player but ``agent`` at steps ``1 .. T``, ``(N - 1, T, 2)`` [m]."""
-        return np.stack([X[a][1:, :2] for a in self.agents if a != agent])
+        """The positions ``(tracks, C, 2)`` [m] of ``agent``'s tracks (``self.tracks[agent]``) at
+        steps ``1 .. T`` and the contingency's times (``C = T + len(tail_times)``): a teammate's
+        latest trajectory and its contingency, a hypothesis of a player not planned."""
+        rows = []
+        for other, hypothesis in self.tracks[agent]:
+            if hypothesis is None:  # a teammate: no contingency is checked against it (the tail unused)
+                Xo = X[other]
+                rows.append(np.vstack([Xo[1:, :2], np.tile(Xo[-1, :2], (len(self.tail_times), 1))]))
+            elif hypothesis == "keep" and other in self._followers[agent] and len(self.tail_times):
+                rows.append(np.vstack([self._hypothesis[other, hypothesis][:self.T], self._follower_tail[other]]))
+            else:
+                rows.append(self._hypothesis[other, hypothesis])
+        return np.stack(rows)
+
+    def _responsible(self, x_other: np.ndarray, x_me: np.ndarray) -> bool:
+        """Whether the contingency of the planned vehicle in the state ``x_other`` need not be
+        clear of the one in ``x_other``, not planned: the duty to avoid the collision is that
+        one's, as in RSS's rules of responsibility, when it follows (it travels the same way along
+        the road, behind) or drives against its lane's direction (it is overtaking in the
+        opposite lane)."""
+        v_other, v_me = float(self.model.velocity(x_other)[0]), float(self.model.velocity(x_me)[0])
+        direction = 1.0 if v_me >= 0 else -1.0
+        follows = v_other * direction > 0 and (x_other[0] - x_me[0]) * direction < 0
+        lane = int(self._road.lane_at(float(x_other[0]), float(x_other[1])))
+        wrong_way = v_other * float(self._road.directions[lane]) < 0
+        return bool(follows or wrong_way)
+
+    def verify(self, agent: str, X: np.ndarray, tracks: np.ndarray) -> tuple[int | None, float]:
+        """Check ``agent``'s trajectory ``X`` ``(T + 1, n)`` and its contingency in the
+        environment's own model: its collision ellipse (no planner margin) against the tracks
+        ``(tracks, C, 2)`` (:meth:`others_positions`) and the drivable area's hard limits. Returns
+        the first column (0-based step ``1 .. T``, then the contingency's times) with a violation,
+        None if there is none, and the largest violation (collision [m^2] or excess [m]; ``<= 0``
+        is verified)."""
+        radius, width = self.scenario.collision_shape()
+        bad = contingency_collision(self.model, X, tracks, self.tail_times, radius, width,
+                                    self.responders[agent].tail_others).max(axis=0) \
+            if tracks.shape[0] else np.full(self.T + len(self.tail_times), -np.inf)
+        low, high = self._limits
+        py = np.concatenate([X[1:, 1], self.model.contingency_position(X[-1], self.tail_times)[1]])
+        bad = np.maximum(bad, np.maximum(low - py, py - high))
+        over = np.flatnonzero(bad > 0.0)
+        return (int(over[0]) if over.size else None), float(bad.max())
+
+    def _predict_hypotheses(self, x0: np.ndarray, U_pred: Mapping[str, np.ndarray]) -> None:
+        """Every hypothesis's positions ``(C, 2)`` of every player not planned, from the joint
+        state ``x0`` and its predicted controls (``"keep"``: continued with its last row)."""
+        T, dt = self.T, self.model.dt
+        S = int(self._tail_steps.max()) if self._tail_steps.size else 0
+        steps = np.concatenate([np.arange(1, T + 1), T + self._tail_steps])
+        self._hypothesis, self._follower_tail = {}, {}
+
+        index = {a: i for i, a in enumerate(self.agents)}
+        self._followers = {a: {o for o in self.agents if o not in self.planned and self._responsible(x0[index[o]], x0[index[a]])}
+                           for a in self.planned}
+        for i, a in enumerate(self.agents):
+            if a in self.planned:
+                continue
+            for h in self.hypotheses:
+                if h == "keep":
+                    Xa, _ = self.model.roll_out(x0[i], U_pred[a], self._clip_bounds[a])
+                    px, py = self.model.contingency_position(Xa[T], self.tail_times, brake=False)
+                    self._hypothesis[a, h] = np.vstack([Xa[1:, :2], np.stack([px, py], axis=1)])
+                    self._follower_tail[a] = np.stack([px, py + _FAR], axis=1)  # beside the road: not checked
+                else:
+                    px, py = self.model.contingency_position(x0[i], steps * dt)
+                    self._hypothesis[a, h] = np.stack([px, py], axis=1)
 
     def solve(
         self,
@@ -158,6 +278,7 @@ class LexIBR:
         X, U = {}, {}
         for i, a in enumerate(self.agents):
             X[a], U[a] = self.model.roll_out(x0[i], U_pred[a], self._clip_bounds[a])
+        self._predict_hypotheses(x0, U_pred)
         predicted = dict(X)
         start = {a: (X[a], U[a]) for a in self.planned}  # each level's second start (see respond)
         index = {a: i for i, a in enumerate(self.agents)}

@@ -30,8 +30,9 @@ import numpy as np
 
 from goop_env.scenarios import Scenario
 
-from agents.lexibr.ibr import LexIBR
-from agents.receding import FIRST_PREDICTIONS, PADDINGS, SOLVERS, RecedingConfig, RecedingHorizonPlanner, StagePlan
+from agents.lexibr.ibr import HYPOTHESES, LexIBR
+from agents.receding import (FIRST_PREDICTIONS, PADDINGS, SOLVERS, RecedingConfig, RecedingHorizonPlanner, StagePlan,
+                             braking_controls)
 
 __all__ = ["PlannerConfig", "LexIBRPlanner", "make_lexibr", "FIRST_PREDICTIONS"]
 
@@ -54,7 +55,21 @@ class PlannerConfig(RecedingConfig):
     solve a player's least-collision problem when level 1 finds no feasible point (see
     :class:`~agents.lexibr.best_response.LexicographicBestResponse`); ``first_prediction`` how a
     controlled player is predicted at the first stage, before it has a plan (see
-    :data:`FIRST_PREDICTIONS`; None: the scenario's ``planner.first_prediction``)."""
+    :data:`FIRST_PREDICTIONS`; None: the scenario's ``planner.first_prediction``); ``hypotheses``
+    what the agents it does not control may do, each kept clear of (see
+    :data:`agents.lexibr.ibr.HYPOTHESES`); ``contingency`` the times [s] after the horizon at which
+    every plan's braking contingency is checked against the agents it does not control (empty:
+    none; None: the scenario's ``planner.contingency``; see :mod:`agents.lexibr.ibr`); for speed
+    (see :class:`~agents.lexibr.best_response.LexicographicBestResponse`): ``restore_first`` a first
+    level started infeasible goes straight to the restoration, ``restore_iterations`` caps the
+    restoration, ``skip_tol`` a level whose start is feasible and violates it by at most this much
+    is not solved (its optimum is within the tolerance ``atol`` of it), ``comfort_iterations``
+    caps a ``comfort`` level (the cars' last, a tie-break). Measured on the 20 tuning variations
+    (seeds 0-19) of the all-planner team and the planner with scripted cars: ``restore_first``
+    saves CPU on ``highway`` but raises the all-planner ``city``'s fallbacks from 48 to 79 of 2160
+    player-stages (off by default); a restoration capped at 30 iterations crashes in 3 of 10
+    all-planner ``highway`` variations (no cap by default); capping the ambulance's last level
+    (``stay_on_road``) crashes in 2 of 20 with scripted cars (only ``comfort`` is capped)."""
 
     L: int = 1
     epsilon: float = 1e-3
@@ -70,10 +85,19 @@ class PlannerConfig(RecedingConfig):
     backup_solver: str | None = None
     restore: bool = True
     first_prediction: str | None = None
+    hypotheses: tuple[str, ...] = ("keep",)
+    contingency: tuple[float, ...] | None = None
+    restore_first: bool = False
+    restore_iterations: int | None = None
+    skip_tol: float = 1e-3
+    comfort_iterations: int | None = 10
 
     def _check(self) -> None:
         self._positive_int("L")
-        for name in ("epsilon", "rtol", "atol"):
+        for name in ("restore_iterations", "comfort_iterations"):
+            if getattr(self, name) is not None:
+                self._positive_int(name)
+        for name in ("epsilon", "rtol", "atol", "skip_tol"):
             self._nonnegative(name)
         self._one_of("padding", PADDINGS)
         self._one_of("solver", SOLVERS)
@@ -81,6 +105,16 @@ class PlannerConfig(RecedingConfig):
         self._one_of("first_prediction", (*FIRST_PREDICTIONS, None))
         if self.order is not None:
             object.__setattr__(self, "order", tuple(self.order))
+        object.__setattr__(self, "hypotheses", tuple(self.hypotheses))
+        for h in self.hypotheses:
+            self._one_of_each("hypotheses", h, HYPOTHESES)
+        if not self.hypotheses:
+            raise ValueError(f"{self.label} 'hypotheses' must name at least one of {HYPOTHESES}, got ()")
+        if self.contingency is not None:
+            object.__setattr__(self, "contingency", tuple(self.contingency))
+        for t in self.contingency or ():
+            if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 < t < 60:
+                raise ValueError(f"{self.label} 'contingency' must be times in (0, 60) s, got {self.contingency!r}")
 
 
 class LexIBRPlanner(RecedingHorizonPlanner):
@@ -109,7 +143,11 @@ class LexIBRPlanner(RecedingHorizonPlanner):
             self.scenario, self.controlled, self.T, order=self.order, parallel=config.parallel,
             solver=config.solver, options=config.solver_options, rtol=config.rtol, atol=config.atol,
             skip_satisfied=config.skip_satisfied, warm_duals=config.warm_duals,
-            collision_margin=config.collision_margin, backup_solver=config.backup_solver, restore=config.restore)
+            collision_margin=config.collision_margin, lateral_margin=config.lateral_margin,
+            backup_solver=config.backup_solver, restore=config.restore, hypotheses=config.hypotheses,
+            tail_times=self.scenario.planner.contingency if config.contingency is None else config.contingency,
+            restore_first=config.restore_first, restore_iterations=config.restore_iterations, zero_tol=config.skip_tol,
+            comfort_iterations=config.comfort_iterations)
         self.build_time = self.ibr.build_time
         self.reset()
 
@@ -130,22 +168,49 @@ class LexIBRPlanner(RecedingHorizonPlanner):
         cfg = self.config
         U_pred = self._predictions(t, observed, x0)
         result = self.ibr.solve(x0, U_pred, cfg.L, cfg.epsilon, cfg.extra_iteration)
-        failed, notes = [], []
+        X, U, notes = dict(result.X), dict(result.U), []
         for a in self.controlled:
-            if result.feasible.get(a, False):
-                continue
-            if result.least_violation.get(a, False):
-                notes.append(f"{a}: least-colliding trajectory")  # what the others responded to
-            else:
-                failed.append(a)
-        planned = [a for a in self.controlled if a not in failed]
+            if not result.feasible.get(a, False):
+                X[a], U[a], how = self._verified_fallback(a, x0, t, X, U, result.least_violation.get(a, False))
+                notes.append(f"{a}: {how}")
         predictions = {a: result.predicted[a][:, :2].tolist() for a in self.agents}  # rolled out in IBR
         return StagePlan(
-            X={a: result.X[a] for a in planned}, U={a: result.U[a] for a in planned}, failed=failed, notes=notes,
+            X={a: X[a] for a in self.controlled}, U={a: U[a] for a in self.controlled}, notes=notes,
             predictions=predictions,
             stats=dict(iterations=result.iterations, converged=result.converged, change=result.change,
                        l1_next=result.l1_next, level_times=result.level_times, status=result.status,
                        values=result.values, skipped=result.skipped))
+
+    def _verified_fallback(self, agent: str, x0: np.ndarray, t: int, X: dict, U: dict, least_violation: bool
+                           ) -> tuple[np.ndarray, np.ndarray, str]:
+        """What ``agent`` executes when its stage has no feasible response. The candidates, in
+        order: the least-colliding trajectory of its restoration when ``least_violation`` (what its
+        teammates responded to in IBR), its previous plan shifted, braking. Each is checked with its
+        contingency in the environment's own collision and limit model
+        (:meth:`~agents.lexibr.ibr.LexIBR.verify`) against the others' final tracks. With
+        teammates, the least-colliding trajectory is kept when it is verified over the ``T_l`` steps executed
+        before the next stage re-plans (they responded to it: on the 20 tuning variations of
+        ``city``, one more crash and the Result 1 rates of ``highway`` drop from 0.9 to 0.5
+        otherwise); else the first verified candidate, else the one whose first violation comes
+        latest (then the smallest). Returns ``(X, U, what was executed and how it was verified)``."""
+        i, bounds = self._index[agent], self.clip_bounds[agent]
+        candidates = [("least-colliding trajectory", X[agent], U[agent])] if least_violation else []
+        shifted = self._shifted(agent, t)
+        if shifted is not None:
+            candidates.append(("shifted previous plan", *self.model.roll_out(x0[i], shifted, bounds)))
+        candidates.append(("braking", *self.model.roll_out(x0[i], braking_controls(self.model, x0[i], self.T, bounds),
+                                                          bounds)))
+        tracks = self.ibr.others_positions(X, agent)
+        checked = []
+        for k, (how, Xc, Uc) in enumerate(candidates):
+            first, worst = self.ibr.verify(agent, Xc, tracks)
+            if first is None:
+                return Xc, Uc, f"{how} (verified)"
+            if least_violation and k == 0 and len(self.controlled) > 1 and first >= self.T_l:
+                return Xc, Uc, f"{how} (verified for the {self.T_l} steps executed)"
+            checked.append((-first, worst, how, Xc, Uc))
+        _, _, how, Xc, Uc = min(checked, key=lambda c: c[:2])
+        return Xc, Uc, f"{how} (not verified)"
 
     def _predictions(self, t: int, observed: np.ndarray, x0: np.ndarray) -> dict[str, np.ndarray]:
         """Every player's predicted controls ``(T, m)`` for the stage at step ``t``: a

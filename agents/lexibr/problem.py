@@ -86,14 +86,20 @@ class PlayerPieces:
         x: ``T + 1`` state columns ``(n, 1)``; ``x[0]`` is the initial state.
         u: ``T`` control columns ``(m, 1)``.
         x0: parameter ``(n, 1)``: the measured initial state.
-        others: ``(2 * n_others, T)``: column ``t`` holds the others' positions at step ``t + 1``
-            as ``[px_1, py_1, px_2, py_2, ...]`` [m] (a parameter unless given).
+        others: ``(2 * n_others, T + len(tail_times))``: column ``t < T`` holds the others'
+            positions at step ``t + 1`` as ``[px_1, py_1, px_2, py_2, ...]`` [m], column ``T + k``
+            their positions ``tail_times[k]`` after step ``T`` (a parameter unless given).
         next_states: ``T`` columns ``f(x_t, u_t)`` (the state reached by stage ``t``).
         defects: ``T`` columns ``x_{t+1} - f(x_t, u_t)`` (zero on a dynamically feasible trajectory).
         collision: ``T`` columns ``(n_others, 1)``: ``radius^2 - |p(f(x_t,u_t)) - q_{t+1}|^2``
             (``<= 0`` is safe).
         residuals: ``residuals[k][t]``: column ``(R_k, 1)`` of level ``k``'s residuals at stage
             ``t``, evaluated at ``(f(x_t, u_t), u_t)`` (``<= 0`` is satisfied).
+        tail_times: [s] after the horizon at which the contingency is checked (empty: none).
+        tail: column ``(len(tail_others) * len(tail_times), 1)`` (time-major): the collision
+            residuals of the contingency from ``f(x_{T-1}, u_{T-1}) = x_T``
+            (``model.contingency_position``) against the tail positions of the others
+            ``tail_others`` (indices; ``<= 0`` is safe).
         state_low, state_high: ``(n,)`` the player's hard state bounds (``ctx.state_bounds()``).
     """
 
@@ -114,6 +120,14 @@ class PlayerPieces:
     residuals: list[list[Any]]
     state_low: np.ndarray
     state_high: np.ndarray
+    tail_times: tuple[float, ...] = ()
+    tail: Any = None
+    tail_others: tuple[int, ...] = ()
+
+    @property
+    def columns(self) -> int:
+        """Columns of ``others``: the horizon's steps and the contingency's times."""
+        return self.T + len(self.tail_times)
 
     @property
     def K(self) -> int:
@@ -135,22 +149,28 @@ def player_pieces(
     others: Any | None = None,
     name: str = "",
     width: float | None = None,
+    tail_times: Sequence[float] = (),
+    tail_others: Sequence[int] | None = None,
 ) -> PlayerPieces:
     """Symbolic pieces of one player's problem (see :class:`PlayerPieces`).
 
     ``radius`` and ``width`` [m] are the semi-axes (along and across the road) of the collision
     ellipse the player keeps every other player's centre out of (a disc when ``width`` is None,
     see :func:`goop_env.preferences.collision_residual`); ``others``
-    (``(2 * n_others, T)`` SX) replaces the others' position parameter, e.g. by another
-    player's own position expressions in a coupled formulation."""
+    (``(2 * n_others, T + len(tail_times))`` SX) replaces the others' position parameter, e.g. by
+    another player's own position expressions in a coupled formulation. ``tail_times`` [s]: when
+    the contingency (``model.contingency_position`` from ``x_T``) is checked against the others'
+    positions then (see :class:`PlayerPieces`), against the others ``tail_others`` (indices; None:
+    all of them)."""
     if T < 1:
         raise ValueError(f"horizon T must be >= 1, got {T!r}")
     n, m = model.state_dim, model.control_dim
     x = [ca.SX.sym(f"{name}x{t}", n) for t in range(T + 1)]
     u = [ca.SX.sym(f"{name}u{t}", m) for t in range(T)]
     x0 = ca.SX.sym(f"{name}x0p", n)
+    tail_times = tuple(float(t) for t in tail_times)
     if others is None:
-        others = ca.SX.sym(f"{name}others", 2 * n_others, T)
+        others = ca.SX.sym(f"{name}others", 2 * n_others, T + len(tail_times))
     # one stage written once with the scenario's model and objectives, as CasADi Functions, then
     # applied to every stage's symbols (one call per stage instead of one per operation: fast builds).
     # The collision and level residuals are functions of the next state: the stage's step
@@ -173,9 +193,22 @@ def player_pieces(
         for k, fn in enumerate(res_fns):
             residuals[k].append(fn(xn, u[t]))
     state_low, state_high = ctx.state_bounds(LIMIT_MARGIN)
+    tail = None
+    tail_others = tuple(range(n_others)) if tail_others is None else tuple(tail_others)
+    if not tail_others:
+        tail_times = ()
+    if tail_times:
+        xT = next_states[T - 1]
+        rows = []
+        for k, t in enumerate(tail_times):
+            p = model.contingency_position(xT, t)
+            rows += [collision_residual(p, (others[2 * j, T + k], others[2 * j + 1, T + k]), radius, width)
+                     for j in tail_others]
+        tail = ca.vertcat(*rows)
     return PlayerPieces(model, ctx, preference, T, n_others, float(radius), None if width is None else float(width),
                         x, u, x0, others,
-                        next_states, defects, collision, residuals, state_low, state_high)
+                        next_states, defects, collision, residuals, state_low, state_high, tail_times, tail,
+                        tail_others if tail_times else ())
 
 
 # -- one level's NLP ---------------------------------------------------------------------------
@@ -248,6 +281,8 @@ class LevelProblem:
             res = ca.vertcat(*[pieces.residuals[j][t] for j in range(k + 1)])
             nlp.constraint(s[t] - res, 0.0, np.inf, stage=t)
             nlp.constraint(-pieces.collision[t], 0.0, np.inf, stage=t)
+            if t == T - 1 and pieces.tail is not None:  # the contingency from x_T = f(x_{T-1}, u_{T-1})
+                nlp.constraint(-pieces.tail, 0.0, np.inf, stage=t)
             f += ca.sumsqr(s[t][self._slice(k)])
         nlp.state("x", pieces.x[T], pieces.state_low, pieces.state_high, stage=T)
         nlp.state("c", c[T], stage=T)
@@ -388,8 +423,10 @@ class SafetyProblem:
     i.e. the collision constraints of :class:`LevelProblem` in slack form and no preference at
     all. Its optimum is 0 exactly when a collision-free trajectory exists; a lexicographic best
     response restarts from it when level 1 finds no feasible point. Same parameters
-    ``[x0, others]`` (no scales); built once. Variable layout: for ``t = 0 .. T-1`` the block
-    ``[x_t (n), u_t (m), s_t (n_others)]``, then ``x_T (n)``."""
+    ``[x0, others]`` (no scales); built once. The contingency's collision residuals
+    (``pieces.tail``) have their slacks ``st`` too, in the last stage. Variable layout: for
+    ``t = 0 .. T-1`` the block ``[x_t (n), u_t (m), s_t (n_others)]`` (the last with ``st``), then
+    ``x_T (n)``."""
 
     def __init__(self, pieces: PlayerPieces, solver: str = "ipopt", options: Mapping[str, Any] | None = None):
         t0 = time.perf_counter()
@@ -403,20 +440,31 @@ class SafetyProblem:
             nlp.control("s", s[t], stage=t)
             nlp.constraint(s[t] - pieces.collision[t], 0.0, np.inf, stage=t)
             f += ca.sumsqr(s[t])
+            if t == T - 1 and pieces.tail is not None:
+                st = ca.SX.sym("st", pieces.tail.shape[0])
+                nlp.control("st", st, stage=t)
+                nlp.constraint(st - pieces.tail, 0.0, np.inf, stage=t)
+                f += ca.sumsqr(st)
         nlp.state("x", pieces.x[T], pieces.state_low, pieces.state_high, stage=T)
         _terminal_stage(nlp, pieces)
         p = ca.vertcat(pieces.x0, ca.vec(pieces.others))
         self.nlp = nlp.build("safety", solver, f, p, options)
         self.solver, self.nw = self.nlp.solver, self.nlp.nw
         self.ix, self.iu, self.is_ = self.nlp.index["x"], self.nlp.index["u"], self.nlp.index["s"]
+        self.ist = self.nlp.index.get("st")
         self.build_time = time.perf_counter() - t0
 
     def solve(self, x0: np.ndarray, others: np.ndarray, X: np.ndarray, U: np.ndarray, collision: np.ndarray
               ) -> LevelResult:
-        """From the guess ``(X, U)`` whose collision residuals are ``collision`` ``(T, n_others)``."""
+        """From the guess ``(X, U)`` whose collision residuals are ``collision``
+        ``(pieces.columns, n_others)`` (the horizon's steps, then the contingency's times)."""
         p = _state_and_others(self.pieces, x0, others)
         w0 = np.zeros(self.nw)
-        w0[self.ix], w0[self.iu], w0[self.is_] = X, U, np.maximum(collision, 0.0)
+        T = self.pieces.T
+        w0[self.ix], w0[self.iu], w0[self.is_] = X, U, np.maximum(collision[:T], 0.0)
+        if self.ist is not None:
+            tail = collision[T:][:, list(self.pieces.tail_others)]  # (times, tail others), time-major as the rows
+            w0[self.ist] = np.maximum(tail, 0.0).reshape(self.ist.shape)
         call = self.nlp.call(w0, p)
         if call.sol is None:
             return LevelResult(X, U, np.inf, False, call.status, 0, call.time)
@@ -447,7 +495,8 @@ def _terminal_stage(nlp: StageNLP, pieces: PlayerPieces) -> None:
 
 
 def _state_and_others(pieces: PlayerPieces, x0: np.ndarray, others: np.ndarray) -> np.ndarray:
-    """The parameters ``[x0 (n), vec(others) (2 n_others T)]`` from ``x0`` ``(n,)`` and the others'
-    positions ``(n_others, T, 2)`` [m] (column ``t`` of the symbol: every other's position at ``t + 1``)."""
-    o = np.asarray(others, float).reshape(pieces.n_others, pieces.T, 2)
+    """The parameters ``[x0 (n), vec(others) (2 n_others C)]`` from ``x0`` ``(n,)`` and the others'
+    positions ``(n_others, C, 2)`` [m], ``C = pieces.columns`` (column ``t`` of the symbol: every
+    other's position at step ``t + 1``, then at the contingency's times)."""
+    o = np.asarray(others, float).reshape(pieces.n_others, pieces.columns, 2)
     return np.concatenate([np.asarray(x0, float), o.transpose(1, 0, 2).reshape(-1)])

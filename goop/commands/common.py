@@ -273,13 +273,21 @@ def _planner_lines(record: Any) -> list[str]:
         times = [float(s.get("time", float("nan"))) for s in stages]
         iterations = [s.get("iterations") for s in stages if s.get("iterations") is not None]
         converged = sum(1 for s in stages if s.get("converged"))
-        fallbacks = sum(len(s.get("fallbacks") or []) for s in stages)
+        fallen = sum(1 for s in stages if s.get("fallbacks"))
+        player_fallbacks = sum(len(s.get("fallbacks") or []) for s in stages)
+        L = (stats.get("config") or {}).get("L")
         policy = record.policies.get(agents[0], "?")
         line = f"  {policy} ({', '.join(agents)}): {len(stages)} stages, mean {statistics.fmean(times):.3f} s, " \
                f"median {statistics.median(times):.3f} s, max {max(times):.3f} s, total {sum(times):.2f} s"
         if iterations:
             line += f"; iterations mean {statistics.fmean(iterations):.2f}"
-        line += f"; converged {converged}/{len(stages)}; fallbacks {fallbacks}"
+        if L is not None and L >= 2:  # at L = 1 one response is compared with the prediction: no convergence test
+            line += f"; converged {converged}/{len(stages)}"
+        else:
+            changes = [float(s["change"]) for s in stages if s.get("change") is not None and math.isfinite(s["change"])]
+            if changes:
+                line += f"; change (prediction to plan) mean {statistics.fmean(changes):.3g}"
+        line += f"; fallbacks in {fallen}/{len(stages)} stages ({player_fallbacks} player-stages)"
         if stats.get("build_time") is not None:
             line += f"; build (compile) {float(stats['build_time']):.2f} s"
         lines.append(line)
