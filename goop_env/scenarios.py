@@ -625,7 +625,7 @@ def load_scenario(path: str | Path) -> Scenario:
 
 # -- built-in scenarios ----------------------------------------------------------------------
 
-# The paper's qualitative road (Result 1; docs/result1/README.md has the six research rounds that
+# The paper's qualitative road (Result 1; docs/research-history.md has the six research rounds that
 # chose it): a narrow two-way rural road, lanes narrower than a car plus its clearance, so that where
 # the ambulance overtakes, three vehicles abreast only just fit between the hard limits and a car
 # must choose between leaving its lane (or the road) and braking.

@@ -54,7 +54,7 @@ def _stage_stats(record) -> tuple[int, int, list[float]]:
     return players, fallen, cpu
 
 
-def run(out: Path, label: str, episodes: int, options: dict) -> None:
+def run(out: Path, label: str, episodes: int, options: dict, first_seed: int = FIRST_SEED) -> None:
     from agents.base import make_policies, parse_assignments
     from goop.episodes import play
     from goop_env.env import GoopEnv
@@ -70,7 +70,7 @@ def run(out: Path, label: str, episodes: int, options: dict) -> None:
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     for team, (assignments, tasks) in TEAMS.items():
         for task in tasks:
-            seeds = [s for s in range(FIRST_SEED, FIRST_SEED + episodes) if (label, team, task, s) not in done]
+            seeds = [s for s in range(first_seed, first_seed + episodes) if (label, team, task, s) not in done]
             if not seeds:
                 continue
             env = GoopEnv(task, perturb=True)
@@ -115,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--label", default="current")
+    parser.add_argument("--first-seed", type=int, default=FIRST_SEED,
+                        help=f"the first variation (default {FIRST_SEED}, the held-out ones; 0 ..: the tuning ones)")
     parser.add_argument("--planner-options", default="{}", help="JSON: the planners' options (PlannerConfig fields)")
     parser.add_argument("--out", default="results/planner_safety.jsonl")
     parser.add_argument("--doc", default="docs/planner-safety-table.md")
@@ -130,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.quick:
         out = out.with_name(out.stem + "_quick.jsonl")
     out.parent.mkdir(parents=True, exist_ok=True)
-    run(out, args.label, 5 if args.quick else args.episodes, options)
+    run(out, args.label, 5 if args.quick else args.episodes, options, args.first_seed)
     text = table(out)
     print(text)
     if not args.quick:

@@ -21,12 +21,13 @@ def test_parallel_api(name):
     parallel_api_test(goop_env.parallel_env(name), num_cycles=60)
 
 
-_DOCS = Path(__file__).resolve().parents[1] / "docs"
-SCENARIO_FILES = sorted(str(p.relative_to(_DOCS)) for p in _DOCS.rglob("*.toml"))  # the shipped research scenarios
+_DOCS = Path(__file__).resolve().parent / "data" / "scenarios"
+# scenario files of the Result 1 research (docs/research-history.md), kept as fixtures
+SCENARIO_FILES = sorted(str(p.relative_to(_DOCS)) for p in _DOCS.rglob("*.toml"))
 
 
 def test_the_shipped_scenario_files_are_found():
-    assert "result1/round5/c1-highway.toml" in SCENARIO_FILES and len(SCENARIO_FILES) >= 10
+    assert "c1-highway.toml" in SCENARIO_FILES and len(SCENARIO_FILES) >= 4
 
 
 @pytest.mark.parametrize("path", SCENARIO_FILES)

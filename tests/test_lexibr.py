@@ -390,7 +390,7 @@ def test_result1_study_reads_scenario_files_and_rejects_a_bad_entry_before_playi
 
 
 # The seeds of the Monte Carlo check: the first ten of seeds 50-99, which were held out when the
-# built-in design was chosen (on seeds 0-49, docs/result1/README.md, round 6) and fixed before they
+# built-in design was chosen (on seeds 0-49, docs/research-history.md, Result 1, round 6) and fixed before they
 # were played.
 RESULT1_SEEDS = list(range(50, 60))
 

@@ -1,8 +1,0 @@
-import sys, itertools; from pathlib import Path; sys.path.insert(0, str(Path(__file__).resolve().parents[4] / 'scripts')); sys.path.insert(0, str(Path(__file__).resolve().parent))
-from result1_round3 import grid
-from mk import mk
-vs=[]
-for T, shape, x1 in itertools.product((15,25),((5.0,2.3),(6.0,2.3),(4.5,2.3)),(60.0,65.0,70.0)):
-    d = mk(w=2.75, verge=1.5, lm=0.5, shape=shape, T=T, x0=14.0, x1=x1, amb_top=14.0, opts={"order":["car_0","car_1","ambulance"],"first_prediction":"solo"})
-    vs.append((f"siren w2.75 lm0.5 v1.5 s{shape} x0=14 T{T} x1={x1}", d))
-grid(vs, list(range(6)), sys.argv[1])
