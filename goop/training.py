@@ -62,7 +62,7 @@ import time
 from dataclasses import dataclass, field, fields
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Mapping
 
 from goop.configs import flag, replay_command
 from goop.evaluation import HELD_OUT_SEED

@@ -15,7 +15,6 @@ from goop_env.rollout import rollout
 from goop_env.scenarios import get_scenario, scenario_from_dict
 
 from agents.base import make_policies
-from goop.result1 import criteria
 from agents.lexibr import (LexIBR, LexIBRPlanner, LexicographicBestResponse, PlannerConfig, make_lexibr,
                            shift_and_pad)
 from agents.lexibr.problem import LevelProblem, player_pieces

@@ -243,7 +243,6 @@ class LexIBR:
         """Every hypothesis's positions ``(C, 2)`` of every player not planned, from the joint
         state ``x0`` and its predicted controls (``"keep"``: continued with its last row)."""
         T, dt = self.T, self.model.dt
-        S = int(self._tail_steps.max()) if self._tail_steps.size else 0
         steps = np.concatenate([np.arange(1, T + 1), T + self._tail_steps])
         self._hypothesis, self._follower_tail = {}, {}
 
