@@ -69,7 +69,9 @@ class PlannerConfig(RecedingConfig):
     saves CPU on ``highway`` but raises the all-planner ``city``'s fallbacks from 48 to 79 of 2160
     player-stages (off by default); a restoration capped at 30 iterations crashes in 3 of 10
     all-planner ``highway`` variations (no cap by default); capping the ambulance's last level
-    (``stay_on_road``) crashes in 2 of 20 with scripted cars (only ``comfort`` is capped)."""
+    (``stay_on_road``) crashes in 2 of 20 with scripted cars (``comfort_iterations`` caps only
+    ``comfort``), and capping ``comfort`` at 10 iterations leaves 29 of the 36 stages of the
+    all-planner ``highway`` seed 0 with a fallback (3 uncapped or at 30): off by default."""
 
     L: int = 1
     epsilon: float = 1e-3
@@ -90,7 +92,7 @@ class PlannerConfig(RecedingConfig):
     restore_first: bool = False
     restore_iterations: int | None = None
     skip_tol: float = 1e-3
-    comfort_iterations: int | None = 10
+    comfort_iterations: int | None = None
 
     def _check(self) -> None:
         self._positive_int("L")
