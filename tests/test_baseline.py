@@ -143,6 +143,7 @@ def test_rollout_with_policy_kind_baseline_reports_stats():
     assert set(overlays["plans"]) == set(env.possible_agents)
 
 
+@pytest.mark.slow
 def test_baseline_plays_traffic():
     from agents.base import make_policies
 

@@ -115,6 +115,7 @@ def test_bad_study_values_are_one_line_and_exit_2_before_anything_is_written(tmp
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_an_interrupted_study_resumes_without_redoing_or_losing_a_row(tmp_path):
     import os
     import signal

@@ -26,6 +26,7 @@ def tiny_model(tmp_path_factory):
     return folder / "m.pt"
 
 
+@pytest.mark.slow
 def test_distill_writes_model_config_and_checkpoints(tiny_model):
     config = json.loads(tiny_model.with_suffix(".json").read_text())
     assert config["scenario_spec"] == get_scenario("highway").to_dict()

@@ -439,6 +439,7 @@ def test_result1_city_seed_0_nobody_leaves_the_road_and_the_ambulance_overtakes_
     assert record.steps == env.T_g and not any(record.collision.values())
 
 
+@pytest.mark.slow
 def test_result1_holds_on_at_least_8_of_10_variations_in_both_scenarios():
     """Robust, not tuned: every Result 1 criterion of both scenarios (goop.result1.criteria) on
     seed 0 unperturbed and in at least 8 of the 10 Monte Carlo variations of RESULT1_SEEDS."""
