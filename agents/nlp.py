@@ -103,11 +103,9 @@ def first_level_solver_options(solver: str) -> dict[str, Any] | None:
     :func:`default_solver_options`). fatrop: its own barrier start (``mu_init`` 0.1,
     ``bound_push`` 0.01). The first level is solved from the shifted plan of the previous stage,
     not from an earlier level's optimum, and it decides the behaviour (pass or stay behind): a
-    barrier restarted small keeps the solve near that plan. On the 100 held-out ``highway``
-    variations of ``scripts/planner_goal_rate.py`` the all-planner team's ambulance reaches
-    its goal in 87 with the small start at every level, in 97 with this start at the first level,
-    as with fatrop's own start at every level. The later levels keep the small start; there the
-    first level's optimum bounds the solve."""
+    barrier restarted small keeps the solve near that plan (measured with
+    ``scripts/planner_goal_rate.py``: docs/research-history.md). The later levels keep the small
+    start; there the first level's optimum bounds the solve."""
     if solver == "fatrop":
         return {"fatrop": {"mu_init": 0.1, "bound_push": 0.01}}
     return None

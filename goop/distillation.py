@@ -93,7 +93,7 @@ class DistillConfig:
     learning_rate: float = _flag(1e-3, "Adam learning rate", float)
     hidden: str = _flag("128,128", "hidden layer sizes, comma-separated")
     n_slots: int = _flag(5, "other-vehicle slots of the kinematics features", int)
-    threads: int = _flag(1, "torch threads (the machine is shared)", int, replay=False)
+    threads: int = _flag(1, "torch threads (1: leave the other cores to the environments and other jobs)", int, replay=False)
     overwrite: bool = _flag(False, "replace an existing model (and config, and checkpoints)", replay=False)
     quiet: bool = _flag(False, "no progress bar or round lines", replay=False)
 

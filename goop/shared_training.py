@@ -72,7 +72,7 @@ class SharedTrainConfig:
     n_epochs: int = flag(10, "PPO epochs per rollout", int)
     final_episodes: int = flag(50, "held-out variations the saved model plays at the end (seeds "
                                "goop.evaluation.HELD_OUT_SEED..; 0: none)", int)
-    threads: int = flag(1, "torch threads (the machine is shared)", int, replay=False)
+    threads: int = flag(1, "torch threads (1: leave the other cores to the environments and other jobs)", int, replay=False)
     overwrite: bool = flag(False, "replace an existing model (and its .json)", replay=False)
     quiet: bool = flag(False, "no progress lines", replay=False)
     hyperparameters: dict[str, Any] = field(default_factory=dict)

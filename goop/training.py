@@ -125,7 +125,7 @@ class TrainConfig:
                       "seeds, never the held-out ones)")
     tensorboard: str | None = flag(None, "also log to this TensorBoard folder (needs the tensorboard package)",
                                     replay=False)
-    threads: int = flag(1, "torch threads (the machine is shared)", int, replay=False)
+    threads: int = flag(1, "torch threads (1: leave the other cores to the environments and other jobs)", int, replay=False)
     overwrite: bool = flag(False, "replace an existing <agent>_<algo>.zip (and .json, _curve.*) in the output "
                             "folder", replay=False)
     quiet: bool = flag(False, "no progress bar or evaluation lines", replay=False)

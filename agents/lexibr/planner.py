@@ -64,14 +64,8 @@ class PlannerConfig(RecedingConfig):
     level started infeasible goes straight to the restoration, ``restore_iterations`` caps the
     restoration, ``skip_tol`` a level whose start is feasible and violates it by at most this much
     is not solved (its optimum is within the tolerance ``atol`` of it), ``comfort_iterations``
-    caps a ``comfort`` level (the cars' last, a tie-break). Measured on the 20 tuning variations
-    (seeds 0-19) of the all-planner team and the planner with scripted cars: ``restore_first``
-    saves CPU on ``highway`` but raises the all-planner ``city``'s fallbacks from 48 to 79 of 2160
-    player-stages (off by default); a restoration capped at 30 iterations crashes in 3 of 10
-    all-planner ``highway`` variations (no cap by default); capping the ambulance's last level
-    (``stay_on_road``) crashes in 2 of 20 with scripted cars (``comfort_iterations`` caps only
-    ``comfort``), and capping ``comfort`` at 10 iterations leaves 29 of the 36 stages of the
-    all-planner ``highway`` seed 0 with a fallback (3 uncapped or at 30): off by default."""
+    caps a ``comfort`` level (the cars' last, a tie-break); all but ``skip_tol`` off by default,
+    each for a measured reason (docs/planner-safety.md, "Speed")."""
 
     L: int = 1
     epsilon: float = 1e-3
@@ -191,10 +185,9 @@ class LexIBRPlanner(RecedingHorizonPlanner):
         contingency in the environment's own collision and limit model
         (:meth:`~agents.lexibr.ibr.LexIBR.verify`) against the others' final tracks. With
         teammates, the least-colliding trajectory is kept when it is verified over the ``T_l`` steps executed
-        before the next stage re-plans (they responded to it: on the 20 tuning variations of
-        ``city``, one more crash and the Result 1 rates of ``highway`` drop from 0.9 to 0.5
-        otherwise); else the first verified candidate, else the one whose first violation comes
-        latest (then the smallest). Returns ``(X, U, what was executed and how it was verified)``."""
+        before the next stage re-plans (they responded to it; any other choice breaks Result 1,
+        docs/planner-safety.md); else the first verified candidate, else the one whose first
+        violation comes latest (then the smallest). Returns ``(X, U, what was executed and how it was verified)``."""
         i, bounds = self._index[agent], self.clip_bounds[agent]
         candidates = [("least-colliding trajectory", X[agent], U[agent])] if least_violation else []
         shifted = self._shifted(agent, t)
