@@ -515,12 +515,6 @@ def _write(line: str) -> None:
     tqdm.write(line)
 
 
-def _mean(values: Any) -> float:
-    import numpy as np
-
-    return float(np.mean(values))
-
-
 def _version() -> str:
     try:
         return metadata.version("goop")

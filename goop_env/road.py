@@ -137,11 +137,6 @@ class Road:
     def length(self) -> float:
         return float(self.spec.length)
 
-    def check_lane(self, lane: int) -> int:
-        if not (isinstance(lane, (int, np.integer)) and 0 <= lane < self.n_lanes):
-            raise ValueError(f"lane must be an integer in [0, {self.n_lanes - 1}], got {lane!r}")
-        return int(lane)
-
     def lateral_offset(self, px: Any, py: Any, lane: int) -> Any:
         """Signed offset [m] of ``(px, py)`` from the centre of ``lane``, positive to the lane's
         left in its direction of travel (highway-env's lateral coordinate). Numeric or symbolic."""
