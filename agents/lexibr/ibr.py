@@ -160,8 +160,8 @@ class LexIBR:
         if all(a in self.planned for a in self.agents):  # nobody to keep a contingency from
             self.tail_times, self._tail_steps = self.tail_times[:0], self._tail_steps[:0]
         self._hypothesis: dict[tuple[str, str], np.ndarray] = {}
-        self._follower_tail: dict[str, np.ndarray] = {}  # "keep" to step T, then not checked
-        self._followers: dict[str, set[str]] = {a: set() for a in self.planned}
+        # per planned player, the players not planned whose duty it is to avoid it (_responsible)
+        self._their_duty: dict[str, set[str]] = {a: set() for a in self.planned}
         self._road = scenario.make_road()
         self._limits = self._road.lateral_limits()
         radius, width = scenario.collision_shape(collision_margin, lateral_margin)
@@ -203,14 +203,16 @@ class LexIBR:
             if hypothesis is None:  # a teammate: no contingency is checked against it (the tail unused)
                 Xo = X[other]
                 rows.append(np.vstack([Xo[1:, :2], np.tile(Xo[-1, :2], (len(self.tail_times), 1))]))
-            elif hypothesis == "keep" and other in self._followers[agent] and len(self.tail_times):
-                rows.append(np.vstack([self._hypothesis[other, hypothesis][:self.T], self._follower_tail[other]]))
+            elif hypothesis == "keep" and other in self._their_duty[agent] and len(self.tail_times):
+                track = self._hypothesis[other, hypothesis].copy()
+                track[self.T:, 1] += _FAR  # its tail beside the road: not checked
+                rows.append(track)
             else:
                 rows.append(self._hypothesis[other, hypothesis])
         return np.stack(rows)
 
     def _responsible(self, x_other: np.ndarray, x_me: np.ndarray) -> bool:
-        """Whether the contingency of the planned vehicle in the state ``x_other`` need not be
+        """Whether the contingency of the planned vehicle in the state ``x_me`` need not be
         clear of the one in ``x_other``, not planned: the duty to avoid the collision is that
         one's, as in RSS's rules of responsibility, when it follows (it travels the same way along
         the road, behind) or drives against its lane's direction (it is overtaking in the
@@ -239,27 +241,26 @@ class LexIBR:
         over = np.flatnonzero(bad > 0.0)
         return (int(over[0]) if over.size else None), float(bad.max())
 
-    def _predict_hypotheses(self, x0: np.ndarray, U_pred: Mapping[str, np.ndarray]) -> None:
+    def _predict_hypotheses(self, x0: np.ndarray, predicted: Mapping[str, np.ndarray]) -> None:
         """Every hypothesis's positions ``(C, 2)`` of every player not planned, from the joint
-        state ``x0`` and its predicted controls (``"keep"``: continued with its last row)."""
-        T, dt = self.T, self.model.dt
-        steps = np.concatenate([np.arange(1, T + 1), T + self._tail_steps])
-        self._hypothesis, self._follower_tail = {}, {}
-
+        state ``x0`` and every player's predicted states ``(T + 1, n)`` (``"keep"``: its speed
+        kept after them), and whose duty it is to avoid each planned player."""
+        T = self.T
+        times = np.concatenate([np.arange(1, T + 1), T + self._tail_steps]) * self.model.dt
         index = {a: i for i, a in enumerate(self.agents)}
-        self._followers = {a: {o for o in self.agents if o not in self.planned and self._responsible(x0[index[o]], x0[index[a]])}
-                           for a in self.planned}
+        self._hypothesis = {}
+        self._their_duty = {a: {o for o in self.agents if o not in self.planned
+                                and self._responsible(x0[index[o]], x0[index[a]])} for a in self.planned}
         for i, a in enumerate(self.agents):
             if a in self.planned:
                 continue
             for h in self.hypotheses:
                 if h == "keep":
-                    Xa, _ = self.model.roll_out(x0[i], U_pred[a], self._clip_bounds[a])
+                    Xa = predicted[a]
                     px, py = self.model.contingency_position(Xa[T], self.tail_times, brake=False)
                     self._hypothesis[a, h] = np.vstack([Xa[1:, :2], np.stack([px, py], axis=1)])
-                    self._follower_tail[a] = np.stack([px, py + _FAR], axis=1)  # beside the road: not checked
                 else:
-                    px, py = self.model.contingency_position(x0[i], steps * dt)
+                    px, py = self.model.contingency_position(x0[i], times)
                     self._hypothesis[a, h] = np.stack([px, py], axis=1)
 
     def solve(
@@ -277,7 +278,7 @@ class LexIBR:
         X, U = {}, {}
         for i, a in enumerate(self.agents):
             X[a], U[a] = self.model.roll_out(x0[i], U_pred[a], self._clip_bounds[a])
-        self._predict_hypotheses(x0, U_pred)
+        self._predict_hypotheses(x0, X)
         predicted = dict(X)
         start = {a: (X[a], U[a]) for a in self.planned}  # each level's second start (see respond)
         index = {a: i for i, a in enumerate(self.agents)}
