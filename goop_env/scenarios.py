@@ -140,6 +140,15 @@ FIRST_PREDICTIONS = ("null", "solo")
 CONTINGENCY = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5)
 
 
+def contingency_times(what: str, times: Any) -> tuple[float, ...]:
+    """``times`` as a tuple of floats, each in (0, 60) s (a planner's contingency); a
+    ``ValueError`` naming ``what`` and the value otherwise."""
+    if isinstance(times, (str, bytes)) or not all(
+            isinstance(t, (int, float)) and not isinstance(t, bool) and 0 < t < 60 for t in times):
+        raise ValueError(f"{what} must be a list of times in (0, 60) s, got {times!r}")
+    return tuple(float(t) for t in times)
+
+
 @dataclass(frozen=True)
 class PlannerDefaults:
     """The planner settings a scenario's users start from: horizon ``T`` and turn length ``T_l``
@@ -168,11 +177,8 @@ class PlannerDefaults:
         if self.first_prediction not in FIRST_PREDICTIONS:
             raise ValueError(f"scenario field 'planner.first_prediction' must be one of {FIRST_PREDICTIONS}, "
                              f"got {self.first_prediction!r}")
-        if isinstance(self.contingency, (str, bytes)) or not all(
-                isinstance(t, (int, float)) and not isinstance(t, bool) and 0 < t < 60 for t in self.contingency):
-            raise ValueError(f"scenario field 'planner.contingency' must be a list of times in (0, 60) s, "
-                             f"got {self.contingency!r}")
-        object.__setattr__(self, "contingency", tuple(float(t) for t in self.contingency))
+        object.__setattr__(self, "contingency", contingency_times("scenario field 'planner.contingency'",
+                                                                 self.contingency))
 
 
 @dataclass(frozen=True)

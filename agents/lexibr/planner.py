@@ -28,7 +28,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from goop_env.scenarios import Scenario
+from goop_env.scenarios import Scenario, contingency_times
 
 from agents.lexibr.ibr import HYPOTHESES, LexIBR
 from agents.receding import (FIRST_PREDICTIONS, PADDINGS, SOLVERS, RecedingConfig, RecedingHorizonPlanner, StagePlan,
@@ -107,10 +107,7 @@ class PlannerConfig(RecedingConfig):
         if not self.hypotheses:
             raise ValueError(f"{self.label} 'hypotheses' must name at least one of {HYPOTHESES}, got ()")
         if self.contingency is not None:
-            object.__setattr__(self, "contingency", tuple(self.contingency))
-        for t in self.contingency or ():
-            if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0 < t < 60:
-                raise ValueError(f"{self.label} 'contingency' must be times in (0, 60) s, got {self.contingency!r}")
+            object.__setattr__(self, "contingency", contingency_times(f"{self.label} 'contingency'", self.contingency))
 
 
 class LexIBRPlanner(RecedingHorizonPlanner):
