@@ -26,51 +26,41 @@ def test_a_linear_complementarity_problem():
     assert r.solved and np.allclose(r.w, [2.0, 0.0], atol=1e-8)
 
 
-def _kojima_shindo(x):
-    x1, x2, x3, x4 = x
-    return np.array([3 * x1**2 + 2 * x1 * x2 + 2 * x2**2 + x3 + 3 * x4 - 6,
-                     2 * x1**2 + x1 + x2**2 + 10 * x3 + 2 * x4 - 2,
-                     3 * x1**2 + x1 * x2 + 2 * x2**2 + 2 * x3 + 9 * x4 - 9,
-                     x1**2 + 3 * x2**2 + 2 * x3 + 3 * x4 - 3])
+def _four_variable_ncp(c2: float, c3: float, d3: float):
+    """Kojima-Shindo's NCP (``c2, c3, d3 = 10, 9, 9``) or Josephy's (``3, 3, 1``): the same
+    quadratic map but for ``x3``'s coefficient in ``F_2``, ``x4``'s in ``F_3`` and ``F_3``'s constant;
+    ``(F, J)``."""
+    def F(x):
+        x1, x2, x3, x4 = x
+        return np.array([3 * x1**2 + 2 * x1 * x2 + 2 * x2**2 + x3 + 3 * x4 - 6,
+                         2 * x1**2 + x1 + x2**2 + c2 * x3 + 2 * x4 - 2,
+                         3 * x1**2 + x1 * x2 + 2 * x2**2 + 2 * x3 + c3 * x4 - d3,
+                         x1**2 + 3 * x2**2 + 2 * x3 + 3 * x4 - 3])
 
-
-def _kojima_shindo_jacobian(x):
-    x1, x2, x3, x4 = x
-    return sp.csc_matrix([[6 * x1 + 2 * x2, 2 * x1 + 4 * x2, 1, 3],
-                          [4 * x1 + 1, 2 * x2, 10, 2],
-                          [6 * x1 + x2, x1 + 4 * x2, 2, 9],
-                          [2 * x1, 6 * x2, 2, 3]])
+    def J(x):
+        x1, x2, x3, x4 = x
+        return sp.csc_matrix([[6 * x1 + 2 * x2, 2 * x1 + 4 * x2, 1, 3],
+                              [4 * x1 + 1, 2 * x2, c2, 2],
+                              [6 * x1 + x2, x1 + 4 * x2, 2, c3],
+                              [2 * x1, 6 * x2, 2, 3]])
+    return F, J
 
 
 def test_kojima_shindo_reaches_one_of_its_two_solutions_one_degenerate():
     """Two solutions: (sqrt(6)/2, 0, 0, 1/2), degenerate (x2 = F_2 = 0), and (1, 0, 3, 0)."""
     known = [np.array([np.sqrt(6) / 2, 0, 0, 0.5]), np.array([1.0, 0, 3, 0])]
+    F, J = _four_variable_ncp(10.0, 9.0, 9.0)
     for start in (np.zeros(4), np.ones(4), np.array([1.0, 0, 0, 1])):
-        r = solve_mcp(_kojima_shindo, _kojima_shindo_jacobian, start, np.zeros(4), tol=1e-9)
+        r = solve_mcp(F, J, start, np.zeros(4), tol=1e-9)
         assert r.solved, (start, r.status, r.residual)
         assert min(np.abs(r.w - s).max() for s in known) < 1e-6, r.w
 
 
-def _josephy(x):
-    x1, x2, x3, x4 = x
-    return np.array([3 * x1**2 + 2 * x1 * x2 + 2 * x2**2 + x3 + 3 * x4 - 6,
-                     2 * x1**2 + x1 + x2**2 + 3 * x3 + 2 * x4 - 2,
-                     3 * x1**2 + x1 * x2 + 2 * x2**2 + 2 * x3 + 3 * x4 - 1,
-                     x1**2 + 3 * x2**2 + 2 * x3 + 3 * x4 - 3])
-
-
-def _josephy_jacobian(x):
-    x1, x2, x3, x4 = x
-    return sp.csc_matrix([[6 * x1 + 2 * x2, 2 * x1 + 4 * x2, 1, 3],
-                          [4 * x1 + 1, 2 * x2, 3, 2],
-                          [6 * x1 + x2, x1 + 4 * x2, 2, 3],
-                          [2 * x1, 6 * x2, 2, 3]])
-
-
 def test_josephy():
     """Its solution (sqrt(6)/2, 0, 0, 1/2), from MCPLIB's starts."""
+    F, J = _four_variable_ncp(3.0, 3.0, 1.0)
     for start in (np.zeros(4), np.ones(4)):
-        r = solve_mcp(_josephy, _josephy_jacobian, start, np.zeros(4), tol=1e-9)
+        r = solve_mcp(F, J, start, np.zeros(4), tol=1e-9)
         assert r.solved and np.allclose(r.w, [np.sqrt(6) / 2, 0.0, 0.0, 0.5], atol=1e-6), (start, r)
 
 
