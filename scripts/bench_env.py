@@ -1,17 +1,22 @@
-"""Environment speed: parallel-API steps per second of ``goop/Highway-v1`` with random actions,
-next to highway-env's own ``two-way-v0`` (policy and simulation frequency 10 Hz), and the batched
-env (:mod:`goop_env.vector`) at B = 1, 64, 256, 1024 games, in one run.
+"""Environment speed: parallel-API steps per second of ``goop/Highway-v1`` next to highway-env's own
+``two-way-v0`` (policy and simulation frequency 10 Hz), and the batched env
+(:mod:`goop_env.vector`) at B = 1, 64, 256, 1024 games, in one run.
 
-    python scripts/bench_env.py            # 20,000 goop steps, 2,000 highway-env steps, 3 repeats
-    python scripts/bench_env.py --quick    # a few seconds
+    PYTHONPATH=. python scripts/bench_env.py            # 20,000 goop steps, 2,000 highway-env steps, 3 repeats
+    PYTHONPATH=. python scripts/bench_env.py --quick    # a few seconds
 
-For the batched env a "joint step" is one game's step (B per call): its rate is B times the
-calls per second, with pre-drawn random actions (autoreset inside the timed loop).
+(``PYTHONPATH=.`` from a checkout's root measures that checkout's ``goop_env``, not the installed one.)
 
-A "step" is one call of ``step`` (all three agents advance by dt = 0.1 s in goop; the ego
-vehicle and the traffic advance by 0.1 s in highway-env). Random actions are drawn before the
-timed loop; resets are inside it (an episode ends every T_g = 80 steps). The best of the repeats
-is reported for each env, and their ratio.
+goop's actions: random acceleration (uniform in the control box) and zero steering, drawn before
+the timed loop (random steering leaves the 2.2 m lanes of ``highway`` within about ten steps, so
+the episodes would be all resets). highway-env's: random meta-actions from its action space.
+
+A "step" is one call of ``step`` (all three agents advance by dt = 0.1 s in goop; the ego vehicle
+and the traffic advance by 0.1 s in highway-env); resets are inside the timed loop (a goop
+episode ends at a crash or after T_g = 180 steps). For the batched env a "joint step" is one
+game's step (B per call): its rate is B times the calls per second (autoreset inside the timed
+loop). Each repeat times goop and highway-env in turn; the best of the repeats is reported for
+each env, and their ratio.
 """
 
 from __future__ import annotations
@@ -22,13 +27,21 @@ import time
 import numpy as np
 
 
+def random_controls(model, rng: np.random.Generator, size: tuple[int, ...]) -> np.ndarray:
+    """Controls ``(*size, m)``: uniform in the control box, the steering (if any) zero."""
+    u = rng.uniform(model.control_low, model.control_high, size + (model.control_dim,))
+    if "steer" in model.control_names:
+        u[..., model.control_names.index("steer")] = 0.0
+    return u
+
+
 def goop_rate(steps: int) -> float:
     from goop_env import parallel_env
 
     env = parallel_env("highway")
     rng = np.random.default_rng(0)
-    low, high = env.model.control_low, env.model.control_high
-    actions = [{a: rng.uniform(low, high) for a in env.possible_agents} for _ in range(steps)]
+    controls = random_controls(env.model, rng, (steps, len(env.possible_agents)))
+    actions = [dict(zip(env.possible_agents, row)) for row in controls]
     env.reset(seed=0)
     t0 = time.perf_counter()
     for act in actions:
@@ -43,10 +56,8 @@ def batched_rate(B: int, joint_steps: int) -> float:
 
     env = GoopVectorEnv("highway", B)
     rng = np.random.default_rng(0)
-    low, high = env.model.control_low, env.model.control_high
     calls = max(joint_steps // B, 20)
-    actions = [{a: rng.uniform(low, high, (B, env.model.control_dim)) for a in env.possible_agents}
-               for _ in range(min(calls, 64))]
+    actions = [{a: random_controls(env.model, rng, (B,)) for a in env.possible_agents} for _ in range(min(calls, 64))]
     env.reset(seed=0)
     t0 = time.perf_counter()
     for k in range(calls):
@@ -77,8 +88,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     goop_steps, he_steps = (5000, 500) if args.quick else (20000, 2000)
     repeats = args.repeats or (2 if args.quick else 3)
-    goop = max(goop_rate(goop_steps) for _ in range(repeats))
-    he = max(highway_env_rate(he_steps) for _ in range(repeats))
+    goop = he = 0.0
+    for _ in range(repeats):  # in turn, so that both see the machine in the same state
+        goop, he = max(goop, goop_rate(goop_steps)), max(he, highway_env_rate(he_steps))
     batched = {B: max(batched_rate(B, 50 * goop_steps if B > 1 else goop_steps // 4) for _ in range(repeats))
                for B in (1, 64, 256, 1024)}
     print(f"goop/Highway-v1 (3 agents, parallel API): {goop:12,.0f} steps/s")
