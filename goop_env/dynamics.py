@@ -422,6 +422,18 @@ class KinematicBicycle(_Semantics):
         ]
         return _stack(items, symbolic, x)
 
+    def _numeric_step(self, x: list[float], u: list[float]) -> list[float]:
+        """:meth:`step` on lists of floats, the same arithmetic and numpy's functions (so the values
+        are those of :meth:`step` on arrays), the result a list of floats."""
+        beta = float(np.arctan(self.lr / (self.lf + self.lr) * float(np.tan(u[1]))))
+        dt = self.dt
+        return [
+            x[0] + dt * x[3] * float(np.cos(x[2] + beta)),
+            x[1] + dt * x[3] * float(np.sin(x[2] + beta)),
+            x[2] + dt * x[3] / self.lr * float(np.sin(beta)),
+            x[3] + dt * u[0],
+        ]
+
     def position(self, x: Any) -> tuple[Any, Any]:
         return x[0], x[1]
 

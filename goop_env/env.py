@@ -17,9 +17,7 @@ from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
 from goop_env.actions import ActionType, ContinuousAction, make_action
 from goop_env.observations import ObservationType, make_observation
-from goop_env.outcomes import (crash_penalty, episode_outcome, progress, progress_span, remaining, success_bonus,
-                               success_rule, top_level_kept)
-from goop_env.preferences import colliding, goal_test
+from goop_env.referee import Referee, Trackers
 from goop_env.scenarios import Scenario, get_scenario
 
 __all__ = ["GoopEnv", "env", "parallel_env", "raw_env", "joint_state", "measured_state",
@@ -177,16 +175,26 @@ class GoopEnv(ParallelEnv):
         self._state_low = np.append(np.tile(v_low, N), 0.0).astype(np.float32)
         self._state_high = np.append(np.tile(v_high, N), self.T_g * self.base_scenario.dt).astype(np.float32)
         self.state_space = spaces.Box(self._state_low, self._state_high, dtype=np.float32)
-        self._K_max = max(p.preference.K for p in players)
+        # the rules of the step after the dynamics, shared with the batched env (goop_env.referee)
+        self._referee = referee = Referee(self.base_scenario, self.model, self.road, self.T_g)
+        # per player, the components its clip_bounds bound: (index, low, high), the step's fast path
+        self._clips = []
+        for ctx in referee.contexts:
+            low, high = ctx.clip_bounds()
+            self._clips.append([(k, float(low[k]), float(high[k])) for k in range(n)
+                                if np.isfinite(low[k]) or np.isfinite(high[k])])
+        self._vehicle_step = self.model._numeric_step  # model.step on lists of floats
+        self._no_flags = [False] * N  # no collision, no vehicle off limits (a reset)
         self._low_list, self._high_list = self.model.control_low.tolist(), self.model.control_high.tolist()
         self._continuous = type(self.action_type) is ContinuousAction  # _validated_actions' fast path
         self._zero_control = [0.0] * m  # (never mutated: a shared row)
         self._rng = np.random.default_rng()
         self._renderer = None
         self.overlays: dict[str, dict[str, np.ndarray]] = {}
-        self._set_scenario(self.base_scenario)
         self.x = self.scenario.initial_states(self.model)
         self.t = 0
+        # an episode's start: (scenario, initial states, the trackers' start and ceiling), set by reset
+        self._start: tuple[Any, ...] = (None,)
 
     # -- PettingZoo API ----------------------------------------------------------------------
 
@@ -203,63 +211,47 @@ class GoopEnv(ParallelEnv):
             self._rng = seeded_rng(seed)
         options = dict(options or {})  # other keys are ignored, as PettingZoo's API test expects
         perturb = bool(options.get("perturb", self.perturb))
-        self._set_scenario(self.base_scenario.sample(self._rng) if perturb else self.base_scenario)
-        self.x = self.scenario.initial_states(self.model)
+        self.scenario = self.base_scenario.sample(self._rng) if perturb else self.base_scenario
+        if self.scenario is not self._start[0]:  # a variation: its own start (the exact start: the last one)
+            x = self.scenario.initial_states(self.model)
+            spans = [self._referee.span(i, x_i) for i, x_i in enumerate(x)]
+            self._start = (self.scenario, x, [float(s) for s, _ in spans], [float(c) for _, c in spans])
+        _, x, start, ceiling = self._start
+        self.x = x.copy()
         self.t = 0
         self.agents = list(self.possible_agents)
         self.overlays = {}
         self.last_actions = np.zeros((self._N, self._m))
-        self.last_violations = {a: np.zeros(self._K[a]) for a in self.agents}
         self.action_type.reset(self)
-        xs = self.x.tolist()
-        self._start_progress(xs)
-        infos = {a: self._info(a, xs[self._index[a]], np.zeros(self._K[a]), False) for a in self.agents}
-        return self._observations(), infos
+        self._trackers = Trackers(crossed=[False] * self._N, kept=[True] * self._N, start=start.copy(),
+                                  ceiling=ceiling.copy())
+        referee = self._referee
+        zeros = [[0.0] * K for K in referee.K]
+        infos = referee.report(self.x.tolist(), zeros, self._no_flags, self._no_flags, False, self._trackers)
+        self.last_violations = {a: info["violations"] for a, info in zip(self.agents, infos)}
+        return self._observations(), dict(zip(self.agents, infos))
 
     def step(self, actions: Mapping[str, Any]):
         us = self._validated_actions(actions)
-        model, rows = self.model, self.x.tolist()
-        xs = [model.step(rows[i], us[i]) for i in range(self._N)]  # python floats: fast for N small
+        step, rows = self._vehicle_step, self.x.tolist()
+        xs = [step(rows[i], us[i]) for i in range(self._N)]  # python floats: fast for N small
         for x, clips in zip(xs, self._clips):  # each player's clip_bounds (top speed, no reversing)
             for k, lo, hi in clips:
                 x[k] = lo if x[k] < lo else hi if x[k] > hi else x[k]
         self.x = np.array(xs)
         self.last_actions = np.array(us)
         self.t += 1
-        collided = colliding(xs, self.scenario.collision_radius, self.scenario.collision_width)
-        road = self.road
-        within = road.within_limits
-        off_limits = [not within(x[1]) for x in xs]  # the centre left the drivable area
-        crashed = [c or o for c, o in zip(collided, off_limits)]
-        any_crash = any(crashed)
+        referee, trackers, agents = self._referee, self._trackers, self.agents  # (every agent is live)
+        collided, off_limits, violations, rewards = referee.judge(xs, us, trackers)
+        crash = any(collided) or any(off_limits)  # a collision, or a centre beyond the drivable area
         truncate = self.t >= self.T_g
-        ending = any_crash or truncate
-        rewards, infos, violations = {}, {}, {}
-        constants, kept = self._constants, self._top_kept
-        for a in self.agents:
-            i, pref, ctx, pad = constants[a]
-            x = xs[i]
-            v = pref.stage_violations(ctx, x, us[i])
-            reward = pref.reward(v)
-            if crashed[i]:
-                reward -= crash_penalty(pref.K, self.T_g)
-            rewards[a] = reward
-            if kept[a] and not top_level_kept(v[0]):
-                kept[a] = False
-            if pad:  # one array: violations is a view of its first K entries
-                padded = np.array(v + pad)
-                violations[a] = vs = padded[: len(v)]
-            else:
-                violations[a] = vs = padded = np.array(v)
-            crossed = self._crossed[a]
-            infos[a] = self._info(a, x, vs, collided[i], off_limits[i], padded, ending)
-            if not crossed and self._crossed[a] and self._rules[a] == "goal":
-                rewards[a] += success_bonus(pref.K, self.T_g)
-        self.last_violations = violations
+        infos = referee.report(xs, violations, collided, off_limits, crash or truncate, trackers, rewards)
+        self.last_violations = {a: info["violations"] for a, info in zip(agents, infos)}
         observations = self.observation_type.observe_all(self)  # (self._observations())
-        terminations = dict.fromkeys(self.agents, any_crash)
-        truncations = dict.fromkeys(self.agents, truncate)
-        if any_crash or truncate:
+        terminations = dict.fromkeys(agents, crash)
+        truncations = dict.fromkeys(agents, truncate)
+        rewards, infos = dict(zip(agents, rewards)), dict(zip(agents, infos))
+        if crash or truncate:
             self.agents = []
         if self.render_mode == "human":
             self.render()
@@ -310,27 +302,6 @@ class GoopEnv(ParallelEnv):
 
     # -- helpers ----------------------------------------------------------------------------
 
-    def _set_scenario(self, scenario: Scenario) -> None:
-        if scenario is self.__dict__.get("scenario") and hasattr(self, "_constants"):
-            return  # the same scenario (frozen): the same per-player constants
-        self.scenario = scenario
-        self._contexts = scenario.contexts(self.model, self.road)
-        # per player, the components its clip_bounds bound: (index, low, high), the step's fast path
-        self._clips = []
-        for p in scenario.players:
-            low, high = self._contexts[p.name].clip_bounds()
-            self._clips.append([(k, float(low[k]), float(high[k])) for k in range(self._n)
-                                if np.isfinite(low[k]) or np.isfinite(high[k])])
-        self._prefs = {p.name: p.preference for p in scenario.players}
-        self._K = {a: pref.K for a, pref in self._prefs.items()}
-        self._pads = {a: [0.0] * (self._K_max - K) for a, K in self._K.items()}  # violations_padded's zeros
-        self._rules = {p.name: success_rule(p.role) for p in scenario.players}
-        # per agent, what the step reads: (index, preference, context, violations_padded's zeros)
-        self._constants = {a: (self._index[a], self._prefs[a], self._contexts[a], self._pads[a]) for a in self._prefs}
-        # per agent, what its info reads: (goal line x [m], lane direction, goal tolerance [m], padding, top speed)
-        self._info_constants = {p.name: (p.goal[0], float(self.road.directions[p.lane]), p.preference.goal_tolerance,
-                                         self._pads[p.name], p.max_speed) for p in scenario.players}
-
     def _check_known(self, agent: Any) -> None:
         if agent not in self._index:
             raise ValueError(f"unknown agent {agent!r}; expected one of {self.possible_agents}")
@@ -373,54 +344,6 @@ class GoopEnv(ParallelEnv):
 
     def _observations(self) -> dict[str, np.ndarray]:
         return self.observation_type.observe_all(self)
-
-    def _start_progress(self, xs: list[list[float]]) -> None:
-        """The episode's trackers from the initial states ``xs``: per agent the goal line not yet
-        crossed, its top level kept, and the remaining distances [m] at the start and at the end of
-        the ride at its limits (:mod:`goop_env.outcomes`)."""
-        self._crossed = dict.fromkeys(self.possible_agents, False)
-        self._top_kept = dict.fromkeys(self.possible_agents, True)
-        self._progress_span = {}
-        for a, (goal_x, direction, tolerance, _, top_speed) in self._info_constants.items():
-            x = xs[self._index[a]]
-            distance = goal_test(x[0], goal_x, direction, tolerance)[0]
-            speed = float(self.model.speed(np.asarray(x)))
-            start, ceiling = progress_span(self.model, distance, speed, tolerance, self.T_g, top_speed)
-            self._progress_span[a] = (start, float(ceiling))
-
-    def _info(
-        self, agent: str, x: list[float], violations: np.ndarray, collision: bool, off_limits: bool = False,
-        padded: np.ndarray | None = None, ending: bool = False,
-    ) -> dict[str, Any]:
-        """The info of one agent at state ``x`` (``ending``: the episode's last step, which
-        decides its outcome); it also marks the agent's goal line crossed once it is."""
-        px, py = x[0], x[1]
-        goal_x, direction, tolerance, pad, _ = self._info_constants[agent]
-        distance, reached = goal_test(px, goal_x, direction, tolerance)
-        if reached:
-            self._crossed[agent] = True
-        if padded is None:
-            padded = np.append(violations, pad)
-        outcome = ""
-        if ending:
-            rule = self._rules[agent]
-            success = self._crossed[agent] if rule == "goal" else self._top_kept[agent]
-            outcome = episode_outcome(collision, off_limits, success)
-        start, ceiling = self._progress_span[agent]
-        road = self.road
-        return {
-            "violations": violations,
-            "violations_padded": padded,
-            "collision": collision,
-            "goal_distance": distance,
-            "goal_reached": reached,
-            "lane": road.lane_at(px, py),
-            "on_road": road.on_road(py),
-            "off_limits": off_limits,
-            "progress": progress(remaining(distance, tolerance), start, ceiling),
-            "outcome": outcome,
-            "is_success": outcome == "success",
-        }
 
 
 def joint_state(obs: np.ndarray, agent: str, agents: list[str], state_dim: int) -> np.ndarray:

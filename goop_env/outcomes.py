@@ -37,8 +37,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["OUTCOMES", "SUCCESS_RULES", "TOP_LEVEL_TOLERANCE", "episode_outcome", "success_rule", "remaining",
-           "progress", "progress_span", "top_level_kept", "success_bonus", "crash_penalty"]
+__all__ = ["OUTCOMES", "SUCCESS_RULES", "TOP_LEVEL_TOLERANCE", "episode_outcome", "step_outcome", "success_rule",
+           "remaining", "progress", "progress_span", "top_level_kept", "success_bonus", "crash_penalty"]
 
 OUTCOMES = ("success", "collision", "off_road", "timeout")
 """An agent's episode ends in exactly one of these (module docstring)."""
@@ -65,11 +65,27 @@ def top_level_kept(violation: Any) -> Any:
     return violation <= _TOP_LEVEL_VIOLATION
 
 
+_OUTCOME_NAMES = np.array(OUTCOMES)  # indexed by the codes of episode_outcome
+
+
 def episode_outcome(collision: Any, off_road: Any, success: Any) -> Any:
     """The outcome (:data:`OUTCOMES`) of an episode that ended: a ``str`` for bools, an array of
     them for arrays (the first that applies of collision, off-road, success, timeout)."""
-    out = np.where(collision, "collision", np.where(off_road, "off_road", np.where(success, "success", "timeout")))
+    if isinstance(collision, (bool, np.bool_)) and isinstance(off_road, (bool, np.bool_)) \
+            and isinstance(success, (bool, np.bool_)):
+        return "collision" if collision else "off_road" if off_road else "success" if success else "timeout"
+    out = _OUTCOME_NAMES[np.where(collision, 1, np.where(off_road, 2, np.where(success, 0, 3)))]  # by index
     return str(out) if out.ndim == 0 else out
+
+
+def step_outcome(ending: Any, collision: Any, off_road: Any, success: Any) -> Any:
+    """An agent's outcome at a step: ``""`` while the episode runs, at its last step (``ending``)
+    :func:`episode_outcome`. Bools, or arrays ``(B,)`` of B games."""
+    if type(ending) is bool:
+        return episode_outcome(collision, off_road, success) if ending else ""
+    if not ending.any():
+        return np.full(ending.shape, "", dtype=_OUTCOME_NAMES.dtype)
+    return np.where(ending, episode_outcome(collision, off_road, success), "")
 
 
 def remaining(distance: Any, tolerance: Any) -> Any:

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import partial
+from functools import cached_property, partial
 from types import MappingProxyType
 from typing import Any, Callable, Mapping
 
@@ -68,7 +68,7 @@ class Context:
     goal: tuple[float, float]
     max_speed: float | None = None
 
-    @property
+    @cached_property
     def direction(self) -> float:
         """+1 if the player's lane drives +x, -1 if it drives -x."""
         return float(self.road.directions[self.lane])
@@ -103,18 +103,22 @@ def _sqrt(v: Any) -> Any:
     return v**0.5
 
 
-def _reach_goal(ctx: Context, x: Any, u: Any, tolerance: float) -> list[Any]:
+# Each objective's residuals take its parameters first (in the order of its defaults in OBJECTIVES), then the
+# context, the state and the control: an Objective binds its parameters once (a positional partial).
+
+
+def _reach_goal(tolerance: float, ctx: Context, x: Any, u: Any) -> list[Any]:
     px, _ = ctx.model.position(x)
     return [ctx.direction * (ctx.goal[0] - px) - tolerance]
 
 
-def _stay_on_road(ctx: Context, x: Any, u: Any, margin: float) -> list[Any]:
+def _stay_on_road(margin: float, ctx: Context, x: Any, u: Any) -> list[Any]:
     _, py = ctx.model.position(x)
     low, high = ctx.road.edge_distances(py)
     return [margin - low, margin - high]
 
 
-def _stay_in_lane(ctx: Context, x: Any, u: Any, margin: float, lane: int | None) -> list[Any]:
+def _stay_in_lane(margin: float, lane: int | None, ctx: Context, x: Any, u: Any) -> list[Any]:
     lane = ctx.lane if lane is None else lane
     px, py = ctx.model.position(x)
     offset = ctx.road.lateral_offset(px, py, lane)
@@ -122,16 +126,16 @@ def _stay_in_lane(ctx: Context, x: Any, u: Any, margin: float, lane: int | None)
     return [offset - half, -offset - half]
 
 
-def _not_brake(ctx: Context, x: Any, u: Any, tolerance: float) -> list[Any]:
+def _not_brake(tolerance: float, ctx: Context, x: Any, u: Any) -> list[Any]:
     return [-ctx.model.longitudinal_acceleration(x, u, ctx.direction) - tolerance]
 
 
-def _speed_limit(ctx: Context, x: Any, u: Any, v_max: float) -> list[Any]:
+def _speed_limit(v_max: float, ctx: Context, x: Any, u: Any) -> list[Any]:
     vx, vy = ctx.model.velocity(x)
     return [_sqrt(vx * vx + vy * vy + _EPS) - v_max]
 
 
-def _comfort(ctx: Context, x: Any, u: Any, threshold: float) -> list[Any]:
+def _comfort(threshold: float, ctx: Context, x: Any, u: Any) -> list[Any]:
     out = []
     for j in range(ctx.model.control_dim):
         out += [u[j] - threshold, -u[j] - threshold]
@@ -184,7 +188,7 @@ class Objective:
                     f"objective {self.name!r} parameter {key!r} must be a non-negative number, got {value!r}"
                 )
         object.__setattr__(self, "params", MappingProxyType(merged))
-        object.__setattr__(self, "_residuals", partial(kind.residuals, **merged))
+        object.__setattr__(self, "_residuals", partial(kind.residuals, *merged.values()))  # (in the defaults' order)
 
     @property
     def scale(self) -> float:
@@ -217,6 +221,7 @@ class Preference:
             raise ValueError(f"a preference lists an objective twice: {names}")
         K = len(self.objectives)  # per level, the reward's weight 2^(K-k) and scale c_k
         object.__setattr__(self, "_weights", tuple((1 << (K - 1 - k), o.scale) for k, o in enumerate(self.objectives)))
+        object.__setattr__(self, "_level_residuals", tuple(o._residuals for o in self.objectives))  # level by level
 
     @classmethod
     def of(cls, *items: str | Objective | Mapping[str, Any]) -> "Preference":
@@ -247,7 +252,7 @@ class Preference:
     def stage_violations(self, ctx: Context, x: Any, u: Any) -> list[Any]:
         """Per-level violation of one stage, numeric: a list of K floats, or of K arrays ``(B,)``
         when ``x`` ``(n, B)`` and ``u`` ``(m, B)`` hold B stages (the batched environment)."""
-        return [stage_violation(o._residuals(ctx, x, u)) for o in self.objectives]  # (o.residuals, one call less)
+        return [stage_violation(residuals(ctx, x, u)) for residuals in self._level_residuals]  # (o.residuals)
 
     @property
     def goal_tolerance(self) -> float:

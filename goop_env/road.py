@@ -88,7 +88,7 @@ class Road:
         self.directions = np.array(directions)
         self.centres_y = np.array(centres)
         self.widths = np.full(len(centres), width)
-        self._centres = self.centres_y.tolist()
+        self._centres, self._directions = self.centres_y.tolist(), self.directions.tolist()
         self.y_min = float(np.min(self.centres_y - self.widths / 2))
         self.y_max = float(np.max(self.centres_y + self.widths / 2))
         self.limit_low = self.y_min - float(spec.verge)
@@ -145,7 +145,7 @@ class Road:
     def left_y(self, lane: int) -> float:
         """The y component (+1 or -1) of the unit vector pointing to ``lane``'s left in its
         direction of travel: +1 for a lane driving +x."""
-        return float(self.directions[lane])
+        return self._directions[lane]
 
     def lane_at(self, px: Any, py: Any) -> Any:
         """Index of the lane whose centre is nearest to ``(px, py)`` (numeric; ties to the lower
