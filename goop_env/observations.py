@@ -96,55 +96,57 @@ class FullObservation(ObservationType):
         n1 = n + 1
         v_low, v_high = env.vehicle_box
         goals = env.goals
-        # one flat buffer [vehicles (N * (n + 1)), goals (N * 2), time] and, per agent, the
-        # indices that lay it out as that agent's observation (ego first)
-        # goals within the positions' bounds (never a zero-width interval, which normalisers divide by)
+        # one buffer, a column per game, of the rows [vehicles (N * (n + 1)), goals (N * 2), time], and
+        # per agent the rows that lay it out as that agent's observation (ego first); goals within the positions' bounds (never a zero-width interval, which normalisers divide by)
         goal_low = np.minimum(goals.min(axis=0), env.model.position(v_low))
         goal_high = np.maximum(goals.max(axis=0), env.model.position(v_high))
-        low = np.concatenate([np.tile(np.append(v_low, 0.0), N), np.tile(goal_low, N), [0.0]])
-        high = np.concatenate([np.tile(np.append(v_high, 1.0), N), np.tile(goal_high, N), [env.T_g * env.dt]])
-        self._low, self._high = low.astype(np.float32), high.astype(np.float32)
+        low = np.concatenate([np.tile(np.append(v_low, 0.0), N), np.tile(goal_low, N), [0.0]]).astype(np.float32)
+        high = np.concatenate([np.tile(np.append(v_high, 1.0), N), np.tile(goal_high, N), [env.T_g * env.dt]]
+                              ).astype(np.float32)
+        self._low, self._high = low[:, None], high[:, None]  # (the buffer's rows: _clipped)
         self._N, self._n, self._roles, self._goals = N, n, np.asarray(env.roles), goals.ravel()
-        self._buffers: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}  # per batch shape, the flat buffer and its states view
-        # per agent, the indices that lay the flat buffer out as that agent's observation (ego first)
+        self._buffers: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # per B, the buffer and its states view
+        # per agent, the indices of the buffer's rows that lay it out as that agent's observation (ego first)
         self._layout = np.array([
             np.concatenate([np.arange(j * n1, (j + 1) * n1) for j in [i] + [j for j in range(N) if j != i]]
                            + [N * n1 + 2 * i + np.arange(2), [N * n1 + 2 * N]])
             for i in range(N)
         ])
+        self._rows = self._layout.ravel()
         layout = self._layout[0]  # the same bounds for every agent
-        return spaces.Box(self._low[layout], self._high[layout], dtype=np.float32)
+        return spaces.Box(low[layout], high[layout], dtype=np.float32)
 
     def observe_batch(self, env: Any, X: np.ndarray, t: np.ndarray) -> np.ndarray:
-        flat = self._filled(X.transpose(2, 1, 0), t * env.dt)
-        return np.take(flat, self._layout, axis=1)
+        rows = self._filled(X, t * env.dt).take(self._rows, axis=0)  # (N * size, B)
+        return rows.reshape(self._N, -1, X.shape[2]).transpose(2, 0, 1)
 
     def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
-        # the batch of one game: observe_batch's computation on one flat buffer (no (n, N, B) view)
-        out = self._filled(env.x, env.t * env.dt).take(self._layout)
+        # the batch of one game, without its batch axis
+        out = self._filled(env.x.T[:, :, None], env.t * env.dt).take(self._rows).reshape(self._N, -1)
         agents = env.agents if agents is None else agents
         if agents == env.possible_agents:  # (every agent alive: the rows in order)
             return dict(zip(agents, out))
         index = env.agent_index
         return {a: out[index[a]] for a in agents}
 
-    def _filled(self, states: np.ndarray, time: Any) -> np.ndarray:
-        """The flat buffer ``(*B, N * (n + 1) + 2 * N + 1)`` with the vehicles' states ``states``
-        ``(*B, N, n)`` (B games, or one without the batch axis) and the times ``time`` [s]
-        (``(*B,)``), clipped into the bounds (:meth:`_clipped`)."""
-        batch = states.shape[:-2]
-        buffers = self._buffers.get(batch)
+    def _filled(self, X: np.ndarray, time: Any) -> np.ndarray:
+        """The buffer ``(N * (n + 1) + 2 * N + 1, B)``, one column per game (the layout of the
+        space's bounds: the vehicles' states and roles, the goals, the time), with the joint states
+        ``X`` ``(n, N, B)`` and the times ``time`` [s] (``(B,)``), clipped into the bounds
+        (:meth:`_clipped`)."""
+        B = X.shape[2]
+        buffers = self._buffers.get(B)
         if buffers is None:
             N, n = self._N, self._n
-            flat = np.zeros(batch + (N * (n + 1) + 2 * N + 1,), dtype=np.float32)
-            vehicles = flat[..., : N * (n + 1)].reshape(batch + (N, n + 1))
-            vehicles[..., -1] = self._roles
-            flat[..., N * (n + 1): -1] = self._goals
-            buffers = self._buffers[batch] = (flat, vehicles[..., :n])
-        flat, vehicles = buffers
-        vehicles[...] = states
-        flat[..., -1] = time
-        return self._clipped(flat)  # (goals and roles are inside their bounds: clipping keeps them)
+            columns = np.zeros((N * (n + 1) + 2 * N + 1, B), dtype=np.float32)
+            vehicles = columns[: N * (n + 1)].reshape(N, n + 1, B)
+            vehicles[:, -1] = self._roles[:, None]
+            columns[N * (n + 1): -1] = self._goals[:, None]
+            buffers = self._buffers[B] = (columns, vehicles[:, :n])
+        columns, vehicles = buffers
+        vehicles[...] = X.transpose(1, 0, 2)
+        columns[-1] = time
+        return self._clipped(columns)  # (goals and roles are inside their bounds: clipping keeps them)
 
 
 class KinematicsObservation(ObservationType):

@@ -65,7 +65,9 @@ def top_level_kept(violation: Any) -> Any:
     return violation <= _TOP_LEVEL_VIOLATION
 
 
-_OUTCOME_NAMES = np.array(OUTCOMES)  # indexed by the codes of episode_outcome
+# the outcomes by index, and "" (a step at which the episode goes on) after them
+_OUTCOME_NAMES = np.array(OUTCOMES + ("",))
+_OUTCOME_INDEX, _RUNNING = {name: i for i, name in enumerate(OUTCOMES)}, len(OUTCOMES)
 
 
 def episode_outcome(collision: Any, off_road: Any, success: Any) -> Any:
@@ -74,7 +76,7 @@ def episode_outcome(collision: Any, off_road: Any, success: Any) -> Any:
     if isinstance(collision, (bool, np.bool_)) and isinstance(off_road, (bool, np.bool_)) \
             and isinstance(success, (bool, np.bool_)):
         return "collision" if collision else "off_road" if off_road else "success" if success else "timeout"
-    out = _OUTCOME_NAMES[np.where(collision, 1, np.where(off_road, 2, np.where(success, 0, 3)))]  # by index
+    out = _OUTCOME_NAMES[_outcome_index(collision, off_road, success)]
     return str(out) if out.ndim == 0 else out
 
 
@@ -85,7 +87,14 @@ def step_outcome(ending: Any, collision: Any, off_road: Any, success: Any) -> An
         return episode_outcome(collision, off_road, success) if ending else ""
     if not ending.any():
         return np.full(ending.shape, "", dtype=_OUTCOME_NAMES.dtype)
-    return np.where(ending, episode_outcome(collision, off_road, success), "")
+    return _OUTCOME_NAMES[np.where(ending, _outcome_index(collision, off_road, success), _RUNNING)]
+
+
+def _outcome_index(collision: Any, off_road: Any, success: Any) -> np.ndarray:
+    """The index in :data:`OUTCOMES` of :func:`episode_outcome` (arrays)."""
+    index = _OUTCOME_INDEX
+    return np.where(collision, index["collision"], np.where(off_road, index["off_road"],
+                                                            np.where(success, index["success"], index["timeout"])))
 
 
 def remaining(distance: Any, tolerance: Any) -> Any:

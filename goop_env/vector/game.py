@@ -86,6 +86,7 @@ class GoopVectorEnv:
         self._u_low = self.model.control_low.reshape(-1, 1, 1)
         self._u_high = self.model.control_high.reshape(-1, 1, 1)
         self._start = sc.initial_states(self.model).T[:, :, None]  # (n, N, 1)
+        self._start_spans = [self._referee.span(i, self._start[:, i, :]) for i in range(N)]  # (the exact start's)
         self._rngs = [np.random.default_rng() for _ in range(B)]
         self.X = np.repeat(self._start, B, axis=2)
         self.t = np.zeros(B, dtype=np.int64)
@@ -235,15 +236,17 @@ class GoopVectorEnv:
             shifts = np.array([sc.sample_shifts(self._rngs[g]) for g in games])  # (k, N, 3)
             starts = self.model.state_from_velocity(*sc.varied_starts(shifts))  # (n, k, N)
             self.X[:, :, games] = starts.transpose(0, 2, 1)
+            spans = [self._referee.span(i, self.X[:, i, games]) for i in range(self._N)]
         else:
             self.X[:, :, games] = self._start
+            spans = self._start_spans
         self.t[games] = 0
         self.action_type.reset_batch(self, self.X, mask)
         trackers = self._trackers
         trackers.crossed[:, games] = False
         trackers.kept[:, games] = True
-        for i in range(self._N):
-            trackers.start[i, games], trackers.ceiling[i, games] = self._referee.span(i, self.X[:, i, games])
+        for i, (start, ceiling) in enumerate(spans):
+            trackers.start[i, games], trackers.ceiling[i, games] = start, ceiling
 
     def _observations(self) -> dict[str, np.ndarray]:
         out = self.observation_type.observe_batch(self, self.X, self.t)
