@@ -221,14 +221,14 @@ class GoopEnv(ParallelEnv):
         self.t = 0
         self.agents = list(self.possible_agents)
         self.overlays = {}
-        self.last_actions = np.zeros((self._N, self._m))
+        self._applied, self._last_actions = [[0.0] * self._m] * self._N, None
         self.action_type.reset(self)
         self._trackers = Trackers(crossed=[False] * self._N, kept=[True] * self._N, start=start.copy(),
                                   ceiling=ceiling.copy())
         referee = self._referee
         zeros = [[0.0] * K for K in referee.K]
         infos = referee.report(self.x.tolist(), zeros, self._no_flags, self._no_flags, False, self._trackers)
-        self.last_violations = {a: info["violations"] for a, info in zip(self.agents, infos)}
+        self._last_infos = infos
         return self._observations(), dict(zip(self.agents, infos))
 
     def step(self, actions: Mapping[str, Any]):
@@ -239,17 +239,17 @@ class GoopEnv(ParallelEnv):
             for k, lo, hi in clips:
                 x[k] = lo if x[k] < lo else hi if x[k] > hi else x[k]
         self.x = np.array(xs)
-        self.last_actions = np.array(us)
+        self._applied, self._last_actions = us, None
         self.t += 1
         referee, trackers, agents = self._referee, self._trackers, self.agents  # (every agent is live)
         collided, off_limits, violations, rewards = referee.judge(xs, us, trackers)
         crash = any(collided) or any(off_limits)  # a collision, or a centre beyond the drivable area
         truncate = self.t >= self.T_g
         infos = referee.report(xs, violations, collided, off_limits, crash or truncate, trackers, rewards)
-        self.last_violations = {a: info["violations"] for a, info in zip(agents, infos)}
         observations = self.observation_type.observe_all(self)  # (self._observations())
         terminations = dict.fromkeys(agents, crash)
         truncations = dict.fromkeys(agents, truncate)
+        self._last_infos = infos
         rewards, infos = dict(zip(agents, rewards)), dict(zip(agents, infos))
         if crash or truncate:
             self.agents = []
@@ -288,6 +288,19 @@ class GoopEnv(ParallelEnv):
         """A copy of the joint state, shape ``(N, n)`` in ``possible_agents`` order."""
         return self.x.copy()
 
+    @property
+    def last_actions(self) -> np.ndarray:
+        """The controls applied at the last step, clipped to the control box, ``(N, m)`` in
+        ``possible_agents`` order (zeros after a reset)."""
+        if self._last_actions is None:  # (built when read: many steps are never asked)
+            self._last_actions = np.array(self._applied)
+        return self._last_actions
+
+    @property
+    def last_violations(self) -> dict[str, np.ndarray]:
+        """Every agent's ``violations`` info of the last step (zeros after a reset)."""
+        return {a: info["violations"] for a, info in zip(self.possible_agents, self._last_infos)}
+
     def set_overlays(
         self,
         plans: Mapping[str, np.ndarray] | None = None,
@@ -320,13 +333,9 @@ class GoopEnv(ParallelEnv):
                         or action.dtype.kind != "f":
                     break  # anything else: the general path
                 u = action.tolist()
-                for v in u:
-                    if not isfinite(v):
-                        break
-                else:
-                    us[index[agent]] = [hi if v > hi else lo if v < lo else v for v, lo, hi in zip(u, low, high)]
-                    continue
-                break  # a value that is not finite: the general path raises
+                if not isfinite(sum(u)):  # a value that is not finite (or a sum beyond): the general path decides
+                    break
+                us[index[agent]] = [hi if v > hi else lo if v < lo else v for v, lo, hi in zip(u, low, high)]
             else:
                 return us
         if not isinstance(actions, Mapping):

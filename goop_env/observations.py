@@ -117,24 +117,24 @@ class FullObservation(ObservationType):
         return spaces.Box(low[layout], high[layout], dtype=np.float32)
 
     def observe_batch(self, env: Any, X: np.ndarray, t: np.ndarray) -> np.ndarray:
-        rows = self._filled(X, t * env.dt).take(self._rows, axis=0)  # (N * size, B)
+        rows = self._filled(X.transpose(1, 0, 2), t * env.dt).take(self._rows, axis=0)  # (N * size, B)
         return rows.reshape(self._N, -1, X.shape[2]).transpose(2, 0, 1)
 
     def observe_all(self, env: Any, agents: list[str] | None = None) -> dict[str, np.ndarray]:
         # the batch of one game, without its batch axis
-        out = self._filled(env.x.T[:, :, None], env.t * env.dt).take(self._rows).reshape(self._N, -1)
+        out = self._filled(env.x[:, :, None], env.t * env.dt).take(self._rows).reshape(self._N, -1)
         agents = env.agents if agents is None else agents
         if agents == env.possible_agents:  # (every agent alive: the rows in order)
             return dict(zip(agents, out))
         index = env.agent_index
         return {a: out[index[a]] for a in agents}
 
-    def _filled(self, X: np.ndarray, time: Any) -> np.ndarray:
+    def _filled(self, states: np.ndarray, time: Any) -> np.ndarray:
         """The buffer ``(N * (n + 1) + 2 * N + 1, B)``, one column per game (the layout of the
-        space's bounds: the vehicles' states and roles, the goals, the time), with the joint states
-        ``X`` ``(n, N, B)`` and the times ``time`` [s] (``(B,)``), clipped into the bounds
-        (:meth:`_clipped`)."""
-        B = X.shape[2]
+        space's bounds: the vehicles' states and roles, the goals, the time), with the vehicles'
+        states ``states`` ``(N, n, B)`` and the times ``time`` [s] (``(B,)``), clipped into the
+        bounds (:meth:`_clipped`)."""
+        B = states.shape[2]
         buffers = self._buffers.get(B)
         if buffers is None:
             N, n = self._N, self._n
@@ -144,7 +144,7 @@ class FullObservation(ObservationType):
             columns[N * (n + 1): -1] = self._goals[:, None]
             buffers = self._buffers[B] = (columns, vehicles[:, :n])
         columns, vehicles = buffers
-        vehicles[...] = X.transpose(1, 0, 2)
+        vehicles[...] = states
         columns[-1] = time
         return self._clipped(columns)  # (goals and roles are inside their bounds: clipping keeps them)
 

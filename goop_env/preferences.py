@@ -347,8 +347,9 @@ def colliding(positions: Any, radius: float, width: float | None = None) -> list
         for j in range(i + 1, n):
             dx, dy = xi - positions[j][0], yi - positions[j][1]
             hit = dx * dx + k2 * dy * dy < r2
-            out[i] = out[i] | hit
-            out[j] = out[j] | hit
+            if hit is not False:  # (True, or B games' bools)
+                out[i] = out[i] | hit
+                out[j] = out[j] | hit
     return out
 
 

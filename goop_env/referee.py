@@ -68,11 +68,12 @@ class Referee:
         # per agent, what judge reads: (preference, context, crash penalty)
         self._judged = [(pref, ctx, crash_penalty(pref.K, T_g)) for pref, ctx in zip(self.preferences, self.contexts)]
         # per agent, what report reads: (goal line x [m], lane direction, goal tolerance [m], the success bonus
-        # when its rule is "goal" (else None), K, violations_padded's zeros)
+        # when its rule is "goal" (else None), K, the number of violations_padded's zeros)
         self._reported = [(p.goal[0], ctx.direction, p.preference.goal_tolerance,
                            success_bonus(K, T_g) if goal else None, K, self.K_max - K)
                           for p, ctx, K, goal in zip(players, self.contexts, self.K, goal_rule)]
         self._top_speed = [p.max_speed for p in players]
+        self._pads = [self.K_max - K for K in self.K]
 
     def span(self, i: int, x: Any) -> tuple[Any, Any]:
         """Agent ``i``'s remaining distances [m] ``(start, ceiling)`` from its initial state ``x``
@@ -91,7 +92,7 @@ class Referee:
         ``trackers.kept``."""
         collided = colliding(xs, *self.collision_shape)
         within = self.road.within_limits
-        off_limits = [_negated(within(x[1])) for x in xs]  # the centre left the drivable area
+        off_limits = _negated([within(x[1]) for x in xs])  # the centre left the drivable area
         violations, rewards, kept = [], [], trackers.kept
         for i, (pref, ctx, penalty) in enumerate(self._judged):
             v = pref.stage_violations(ctx, xs[i], us[i])
@@ -111,6 +112,7 @@ class Referee:
         infos = []
         crossed, kept, start, ceiling = trackers.crossed, trackers.kept, trackers.start, trackers.ceiling
         lane_at, on_road = self.road.lane_at, self.road.on_road
+        padded_rows = _padded(violations, self._pads)
         for i, (goal_x, direction, tolerance, bonus, K, pad) in enumerate(self._reported):
             x = xs[i]
             px, py = x[0], x[1]
@@ -123,7 +125,7 @@ class Referee:
                     rewards[i] = rewards[i] + newly * bonus
             crossed[i] = now  # (after newly: a row of an array is a view)
             outcome = step_outcome(ending, collided[i], off_limits[i], now if bonus is not None else kept[i])
-            padded = _padded(violations[i], pad)
+            padded = padded_rows[i]
             infos.append({
                 "violations": padded[..., :K] if pad else padded,
                 "violations_padded": padded,
@@ -140,9 +142,9 @@ class Referee:
         return infos
 
 
-def _negated(flag: Any) -> Any:
-    """``not flag`` for a bool, ``~flag`` for a bool array."""
-    return not flag if type(flag) is bool else ~flag
+def _negated(flags: list[Any]) -> list[Any]:
+    """Every flag negated: ``not`` for bools, ``~`` for bool arrays."""
+    return [not f for f in flags] if type(flags[0]) is bool else [~f for f in flags]
 
 
 def _any(flag: Any) -> bool:
@@ -150,9 +152,9 @@ def _any(flag: Any) -> bool:
     return flag if type(flag) is bool else bool(flag.any())
 
 
-def _padded(levels: list[Any], pad: int) -> np.ndarray:
-    """The list of K level violations (floats, or arrays ``(B,)``) as one array ``(K + pad,)``
-    (or ``(B, K + pad)``), padded with ``pad`` zeros."""
-    if isinstance(levels[0], np.ndarray):
-        return np.stack(levels + [np.zeros(levels[0].shape)] * pad, axis=-1)
-    return np.array(levels + [0.0] * pad)
+def _padded(violations: Sequence[list[Any]], pads: list[int]) -> Any:
+    """Every agent's list of K level violations padded with its ``pads`` zeros to ``K_max``: for
+    floats the rows of one array ``(N, K_max)``, for arrays ``(B,)`` one array ``(B, K_max)`` each."""
+    if isinstance(violations[0][0], np.ndarray):
+        return [np.stack(v + [np.zeros(v[0].shape)] * pad, axis=-1) for v, pad in zip(violations, pads)]
+    return np.array([v + [0.0] * pad for v, pad in zip(violations, pads)])
