@@ -414,3 +414,19 @@ def test_ppo_eval_callback_records_success_and_vec_monitor_the_outcomes(tmp_path
     for episode in episodes:
         assert episode["outcome"] in OUTCOMES and episode["is_success"] == (episode["outcome"] == "success")
         assert 0.0 <= episode["progress"] <= 1.0 and episode["l"] <= 30
+
+
+def test_the_vector_names_import_and_stable_baselines3_loads_on_first_use():
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = ("import sys, goop_env.vector as v\n"
+            "light = 'stable_baselines3' not in sys.modules\n"
+            "names = [getattr(v, name) for name in v.__all__]\n"
+            "print(light, 'stable_baselines3' in sys.modules, v.SB3_INFO_KEYS)")
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         env={**os.environ, "PYTHONPATH": str(root)})
+    assert out.stdout.split() == ["True", "True", "('violations',", "'progress',", "'outcome',", "'is_success')"]
