@@ -5,8 +5,9 @@
 >>> observations, infos = env.reset(seed=0)
 
 Submodules: ``goop_env.env``, ``observations`` and ``actions`` (the observation and action
-types), ``scenarios``, ``dynamics``, ``road``, ``preferences``,
-``rollout`` (the episode loop and its record), ``wrappers`` (learner views), ``files``,
+types), ``scenarios``, ``dynamics``, ``road``, ``preferences``, ``outcomes``, ``referee`` (the rules
+of a step after the dynamics, the single and the batched env's), ``rollout`` (the episode loop and
+its record), ``wrappers`` (learner views), ``files``,
 ``policy`` are loaded with the package; ``goop_env.vector`` (the batched env and its learner
 views) on import; ``goop_env.rendering`` (pygame, highway-env) on first
 ``render()`` or import.

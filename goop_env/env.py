@@ -157,7 +157,7 @@ class GoopEnv(ParallelEnv):
         self.agent_index = {a: i for i, a in enumerate(self.possible_agents)}
         self._index = self.agent_index
         n, m, N = self.model.state_dim, self.model.control_dim, len(self.possible_agents)
-        self._n, self._m, self._N = n, m, N
+        self._m, self._N = m, N
         players = self.base_scenario.players
         self.roles = np.array([1.0 if p.role == "ambulance" else 0.0 for p in players])
         self.goals = np.array([p.goal for p in players], dtype=float)
@@ -232,6 +232,9 @@ class GoopEnv(ParallelEnv):
         return self._observations(), dict(zip(self.agents, infos))
 
     def step(self, actions: Mapping[str, Any]):
+        """One step of every live agent (class docstring). The dynamics run per vehicle on lists of
+        floats (for a few vehicles faster than arrays); everything after them is
+        :class:`~goop_env.referee.Referee`'s, the batched env's rules too."""
         us = self._validated_actions(actions)
         step, rows = self._vehicle_step, self.x.tolist()
         xs = [step(rows[i], us[i]) for i in range(self._N)]  # python floats: fast for N small

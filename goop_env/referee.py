@@ -68,12 +68,12 @@ class Referee:
         # per agent, what judge reads: (preference, context, crash penalty)
         self._judged = [(pref, ctx, crash_penalty(pref.K, T_g)) for pref, ctx in zip(self.preferences, self.contexts)]
         # per agent, what report reads: (goal line x [m], lane direction, goal tolerance [m], the success bonus
-        # when its rule is "goal" (else None), K, the number of violations_padded's zeros)
+        # when its rule is "goal" (else None), K)
         self._reported = [(p.goal[0], ctx.direction, p.preference.goal_tolerance,
-                           success_bonus(K, T_g) if goal else None, K, self.K_max - K)
+                           success_bonus(K, T_g) if goal else None, K)
                           for p, ctx, K, goal in zip(players, self.contexts, self.K, goal_rule)]
+        self._pads = [self.K_max - K for K in self.K]  # violations_padded's zeros
         self._top_speed = [p.max_speed for p in players]
-        self._pads = [self.K_max - K for K in self.K]
 
     def span(self, i: int, x: Any) -> tuple[Any, Any]:
         """Agent ``i``'s remaining distances [m] ``(start, ceiling)`` from its initial state ``x``
@@ -87,9 +87,9 @@ class Referee:
               ) -> tuple[list[Any], list[Any], list[list[Any]], list[Any]]:
         """The step's judgement of the states ``xs`` reached under the controls ``us`` (per agent
         ``(n,)`` and ``(m,)``, lists of floats, or ``(n, B)`` and ``(m, B)``):
-        ``(collided, off_limits, violations, rewards)``, per agent a bool (or ``(B,)``), a bool, the
-        list of its K level violations and its reward (the crash penalty included); it updates
-        ``trackers.kept``."""
+        ``(collided, off_limits, violations, rewards)``, per agent two bools (B games: arrays
+        ``(B,)``), the list of its K level violations and its reward (the crash penalty included);
+        it updates ``trackers.kept``."""
         collided = colliding(xs, *self.collision_shape)
         within = self.road.within_limits
         off_limits = _negated([within(x[1]) for x in xs])  # the centre left the drivable area
@@ -113,7 +113,8 @@ class Referee:
         crossed, kept, start, ceiling = trackers.crossed, trackers.kept, trackers.start, trackers.ceiling
         lane_at, on_road = self.road.lane_at, self.road.on_road
         padded_rows = _padded(violations, self._pads)
-        for i, (goal_x, direction, tolerance, bonus, K, pad) in enumerate(self._reported):
+        K_max = self.K_max
+        for i, (goal_x, direction, tolerance, bonus, K) in enumerate(self._reported):
             x = xs[i]
             px, py = x[0], x[1]
             distance, reached = goal_test(px, goal_x, direction, tolerance)
@@ -127,7 +128,7 @@ class Referee:
             outcome = step_outcome(ending, collided[i], off_limits[i], now if bonus is not None else kept[i])
             padded = padded_rows[i]
             infos.append({
-                "violations": padded[..., :K] if pad else padded,
+                "violations": padded[..., :K] if K < K_max else padded,
                 "violations_padded": padded,
                 "collision": collided[i],
                 "goal_distance": distance,

@@ -72,7 +72,7 @@ class GoopVectorEnv:
         self.observation_spaces = {a: self._observation_space for a in self.possible_agents}
         self.action_spaces = {a: self._action_space for a in self.possible_agents}
         sc, n, N = self.base_scenario, self.model.state_dim, len(self.possible_agents)
-        self._n, self._N = n, N
+        self._N = N
         # the rules of the step after the dynamics, the single env's (goop_env.referee)
         self._referee = Referee(sc, self.model, self.road, self.T_g)
         bounds = [ctx.clip_bounds() for ctx in self._referee.contexts]
