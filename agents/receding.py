@@ -279,6 +279,11 @@ class RecedingHorizonPlanner:
         return {"build_time": self.build_time, "config": {**self.config.to_dict(), "T": self.T, "T_l": self.T_l},
                 "controlled": list(self.controlled), **self._extra_stats(), "stages": list(self._stages)}
 
+    def last_plan(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The latest stage's plans of every agent it solved for: states ``(T + 1, n)`` and controls
+        ``(T, m)`` by agent (copies)."""
+        return ({a: X.copy() for a, X in self._plan_X.items()}, {a: U.copy() for a, U in self._plan_U.items()})
+
     def overlays(self) -> dict[str, dict[str, list]]:
         """``{"plans": {agent: [[x, y], ...]}, "predictions": {...}}`` of the latest stage (the
         same object until the next stage)."""

@@ -18,21 +18,33 @@ Per run (one row of ``results.csv``):
   and at ``L + 1``: at each decision stage one more IBR iteration is run (untimed, not executed)
   and ``l1_next = |z_L - z_{L+1}|_1 / len(z)`` over the joint trajectory ``z`` (states and
   controls of all players over the horizon), i.e. the mean absolute difference per entry; ``l1``
-  is its mean over the run's decision stages. Empty for the baseline ("--" in the table);
+  is its mean over the run's decision stages, ``l1_median`` its median. Empty for the baseline
+  ("--" in the table);
 - ``collision`` (any collision in the episode), ``goals_reached`` (number of players within
   their goal tolerance at some step), ``ambulance_progress`` [m] (distance the ambulance came
   closer to its goal), ``overtook`` (the ambulance ends the game ahead of every car, along the
   road), ``converged_stages``/``n_stages`` and ``fallbacks`` (the number of decision stages that
   fell back: the baseline to an unconverged solution, shifted plan or braking);
-- the baseline's KKT residuals, checked from each executed point (not the solver's word,
-  :meth:`agents.baseline.kkt.CoupledGame.residuals`): ``stationarity_max``,
-  ``feasibility_max``, ``complementarity_max`` the largest over the run's stages, and
-  ``stage_residuals`` the largest of the three per stage (``;``-separated, ``inf`` where a stage
-  had no solution). A stage is converged when all three are at most ``BaselineConfig.tolerance``
-  (1e-6).
+- the baseline's convergence (:mod:`agents.baseline.planner`): ``converged_stages`` counts the
+  stages that pass the reference's test (the largest inner ``lam * h`` at ``eps = 0`` at most
+  5e-2 on a solved round); beside it, checked from each executed point at ``eps = 0``
+  (:meth:`agents.baseline.kkt.CoupledGame.residuals`): ``stationarity_max``, ``feasibility_max``,
+  ``complementarity_max`` and ``inner_max`` the largest over the run's stages, ``stage_residuals``
+  the exact residual (the largest of the first three) per stage (``;``-separated, ``inf`` where a
+  stage had no solution), ``exact_stages`` the stages whose exact residual is at most 1e-6;
+  ``lex_gap_1`` .. ``lex_gap_3``: the lexicographic gap against the sequential solution, per level
+  ``k``: each player's level value in the baseline's plan minus its value in the sequential
+  lexicographic best response (:class:`agents.lexibr.best_response.LexicographicBestResponse`,
+  tolerance 1e-6) to the others' baseline plans from the same state, relative
+  (``/ max(1, |sequential|)``), the mean over stages and players (negative: the baseline is better
+  at that level, which a lexicographic optimum allows only after a worse higher level);
+  ``ibr_distance``: ``|z_base - z_IBR|_1 / len(z)`` against IBR over time with ``L = 20`` solved
+  from each stage's state (a fresh planner), the mean over stages.
 
 IBR runs use ``epsilon = 0`` (always exactly ``L`` iterations, as in the paper, where the time
-grows in proportion to ``L``). ``results.csv`` is appended to as each run finishes, and a study
+grows in proportion to ``L``) and ``skip_tol = 0`` (every level is solved: the closed-loop default
+skips a level its start meets within 1e-3, which keeps the iterates ~4e-3 apart at K = 2, see
+docs/table1.md). ``results.csv`` is appended to as each run finishes, and a study
 resumes: rows already present (keyed by K, method, L, variation) are not run again.
 ``table1.md`` and ``table1.png`` are written from the CSV at the end (:mod:`goop.table1`); the
 ``goop benchmark`` command is :mod:`goop.commands.benchmark`.
@@ -54,13 +66,15 @@ __all__ = ["StudyConfig", "RunSpec", "SCENARIOS_BY_K", "FULL_L", "QUICK", "COLUM
            "run_study", "results_csv", "variation_scenario"]
 
 SCENARIOS_BY_K = {2: "overtake-k2", 3: "overtake"}
-FULL_L = (1, 2, 3, 5, 10, 20)
+FULL_L = (1, 2, 3, 5, 10, 20)  # and 1000 with --with-1000
 QUICK = {"variations": 2, "L_values": (1, 2, 3), "T": 5, "T_l": 3, "T_g": 45}  # goop benchmark --quick
 
 COLUMNS = ["K", "scenario", "method", "L", "variation", "T", "T_l", "T_g", "compile_time", "solve_time",
-           "stage_time_mean", "stage_time_max", "n_stages", "l1", "converged_stages", "fallbacks", "iterations",
+           "stage_time_mean", "stage_time_max", "n_stages", "l1", "l1_median", "converged_stages", "fallbacks", "iterations",
            "collision", "goals_reached", "ambulance_progress", "overtook", "stationarity_max", "feasibility_max",
-           "complementarity_max", "stage_residuals", "wall_time", "solver", "error"]
+           "complementarity_max", "inner_max", "exact_stages", "stage_residuals", "lex_gap_1", "lex_gap_2",
+           "lex_gap_3", "ibr_distance", "wall_time", "solver", "error"]
+EXACT = 1e-6  # an exact residual at most this: ``exact_stages``
 
 
 @dataclass(frozen=True)
@@ -86,6 +100,7 @@ class StudyConfig:
     seed: int = 0
     baseline_max_wall_time: float | None = None
     ibr_solver: str = "ipopt"
+    baseline_warm_start: str = "shifted"
 
     def __post_init__(self) -> None:
         for K in self.K_values:
@@ -97,6 +112,8 @@ class StudyConfig:
                 raise ValueError(f"study {name!r} must be a positive integer, got {value!r}")
         if self.T_l > self.T:
             raise ValueError(f"study T_l must be <= T = {self.T}, got {self.T_l!r}")
+        if self.baseline_warm_start not in ("shifted", "zeros"):
+            raise ValueError(f"study baseline_warm_start must be 'shifted' or 'zeros', got {self.baseline_warm_start!r}")
         if self.ibr_solver not in ("ipopt", "fatrop"):
             raise ValueError(f"study ibr_solver must be 'ipopt' or 'fatrop', got {self.ibr_solver!r}")
         if self.baseline_max_wall_time is not None and not (
@@ -162,15 +179,12 @@ def run_one(spec: RunSpec, config: StudyConfig) -> dict[str, Any]:
         if spec.method == "baseline":
             from agents.baseline import BaselineConfig, BaselinePlanner
 
+            wall = {} if config.baseline_max_wall_time is None else {"max_wall_time": config.baseline_max_wall_time}
             planner: Any = BaselinePlanner(scenario, scenario.agents, BaselineConfig(
-                T=config.T, T_l=config.T_l, max_wall_time=config.baseline_max_wall_time), env=env)
-            row["solver"] = "ipopt"
+                T=config.T, T_l=config.T_l, warm_start=config.baseline_warm_start, **wall), env=env)
+            row["solver"] = "semismooth newton"
         elif spec.method == "ibr":
-            from agents.lexibr import LexIBRPlanner, PlannerConfig
-
-            planner = LexIBRPlanner(scenario, scenario.agents, PlannerConfig(
-                T=config.T, T_l=config.T_l, L=int(spec.L), epsilon=0.0, extra_iteration=True,
-                solver=config.ibr_solver), env=env)
+            planner = _ibr(scenario, config, int(spec.L), env, extra_iteration=True)
             row["solver"] = config.ibr_solver
         else:
             raise ValueError(f"unknown study method {spec.method!r}; expected 'baseline' or 'ibr'")
@@ -184,6 +198,7 @@ def run_one(spec: RunSpec, config: StudyConfig) -> dict[str, Any]:
             times = [float(sum(sum(v) for v in s["level_times"].values())) for s in stages]
             values = [s["l1_next"] for s in stages if s.get("l1_next") is not None]
             l1 = float(np.mean(values)) if values else ""
+            row["l1_median"] = float(np.median(values)) if values else ""
         amb = next(p.name for p in scenario.players if p.role == "ambulance")
         start = np.asarray(record.states[0][scenario.agents.index(amb)][:2])
         goal = np.asarray(scenario.player(amb).goal)
@@ -199,6 +214,7 @@ def run_one(spec: RunSpec, config: StudyConfig) -> dict[str, Any]:
         )
         if spec.method == "baseline":
             row.update(_residual_columns(stages))
+            row.update(_against_sequential(scenario, planner, config))
     except Exception as err:  # reported in the row, the study goes on
         row["error"] = f"{type(err).__name__}: {err}"[:300]
     row["wall_time"] = time.perf_counter() - t0
@@ -258,13 +274,65 @@ def _overtook(scenario: Any, final: Any, ambulance: str) -> bool:
     return all(x[ambulance] > x[a] for a in scenario.agents if a != ambulance)
 
 
+def _ibr(scenario: Any, config: StudyConfig, L: int, env: Any = None, extra_iteration: bool = False) -> Any:
+    """The study's IBR-over-time planner for every player (see the module docstring)."""
+    from agents.lexibr import LexIBRPlanner, PlannerConfig
+
+    return LexIBRPlanner(scenario, scenario.agents, PlannerConfig(
+        T=config.T, T_l=config.T_l, L=L, epsilon=0.0, skip_tol=0.0, extra_iteration=extra_iteration,
+        solver=config.ibr_solver), env=env)
+
+
 def _residual_columns(stages: list[dict[str, Any]]) -> dict[str, Any]:
     """The baseline's residual columns from its stage records (see the module docstring)."""
     inf = float("inf")
-    per = [s.get("residuals") or {"stationarity": inf, "feasibility": inf, "complementarity": inf} for s in stages]
-    out: dict[str, Any] = {f"{k}_max": max((r[k] for r in per), default="")
-                           for k in ("stationarity", "feasibility", "complementarity")}
-    out["stage_residuals"] = ";".join(f"{max(r.values()):.2e}" for r in per)
+    keys = ("stationarity", "feasibility", "complementarity", "inner")
+    per = [s.get("residuals") or dict.fromkeys(keys, inf) for s in stages]
+    out: dict[str, Any] = {f"{k}_max": max((r[k] for r in per), default="") for k in keys}
+    exact = [max(r["stationarity"], r["feasibility"], r["complementarity"]) for r in per]
+    out["exact_stages"] = sum(e <= EXACT for e in exact)
+    out["stage_residuals"] = ";".join(f"{e:.2e}" for e in exact)
+    return out
+
+
+def _against_sequential(scenario: Any, baseline: Any, config: StudyConfig, levels: int = 3) -> dict[str, Any]:
+    """``lex_gap_k`` and ``ibr_distance`` of a baseline run (see the module docstring), from the
+    plans it executed (``baseline.history``)."""
+    import numpy as np
+
+    from agents.lexibr.best_response import LexicographicBestResponse
+    from goop_env.preferences import trajectory_violation
+
+    model = scenario.make_model()
+    contexts = scenario.contexts(model)
+    agents, T = scenario.agents, config.T
+    responders = {a: LexicographicBestResponse(model, contexts[a], scenario.player(a).preference, T, len(agents) - 1,
+                                               baseline.radius, width=baseline.width, rtol=1e-6, atol=1e-6)
+                  for a in agents}
+    ibr = _ibr(scenario, config, 20)
+
+    def values(a: str, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        return np.array([trajectory_violation(o, contexts[a], X[1:].T, U.T)
+                         for o in scenario.player(a).preference.objectives])
+
+    gaps: list[list[float]] = [[] for _ in range(levels)]
+    distances = []
+    for stage in baseline.history:
+        x0, X, U = stage["x0"], stage["X"], stage["U"]
+        for i, a in enumerate(agents):
+            others = np.array([X[b][1:, :2] for b in agents if b != a]).reshape(len(agents) - 1, T, 2)
+            br = responders[a].respond(x0[i], others, U[a])
+            seq = values(a, br.X, br.U)
+            for k, gap in enumerate((values(a, X[a], U[a]) - seq) / np.maximum(1.0, np.abs(seq))):
+                gaps[k].append(float(gap))
+        ibr.reset()
+        ibr.plan(x0, stage["step"])
+        Xi, Ui = ibr.last_plan()
+        z_base = np.concatenate([np.concatenate([X[a].ravel(), U[a].ravel()]) for a in agents])
+        z_ibr = np.concatenate([np.concatenate([Xi[a].ravel(), Ui[a].ravel()]) for a in agents])
+        distances.append(float(np.abs(z_base - z_ibr).sum() / z_base.size))
+    out: dict[str, Any] = {f"lex_gap_{k + 1}": float(np.mean(g)) if g else "" for k, g in enumerate(gaps)}
+    out["ibr_distance"] = float(np.mean(distances)) if distances else ""
     return out
 
 

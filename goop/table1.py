@@ -26,8 +26,10 @@ def summarize(rows: Sequence[dict[str, Any]]) -> dict[tuple[int, str], dict[str,
     """Means over the runs of each (K, method label) — label ``"baseline"`` or the IBR ``L``:
     ``solve`` [s per run], ``stage`` [s per decision stage], ``compile`` [s], ``l1``, ``n`` runs,
     ``collisions``, ``overtakes`` (runs whose ambulance ends ahead of every car), ``goals`` (mean
-    players reaching their goal), ``converged`` (fraction of converged stages), ``fallbacks``
-    (total stages that fell back)."""
+    players reaching their goal), ``converged`` (fraction of converged stages: the reference's test
+    for the baseline), ``exact`` (the baseline's fraction of stages with an exact residual <= 1e-6),
+    ``fallbacks`` (total stages that fell back), the means of ``l1_median``, ``inner_max``,
+    ``lex_gap_1`` .. ``lex_gap_3`` and ``ibr_distance`` (see :mod:`goop.benchmark`)."""
     import numpy as np
 
     groups: dict[tuple[int, Any], list[dict[str, Any]]] = {}
@@ -48,7 +50,10 @@ def summarize(rows: Sequence[dict[str, Any]]) -> dict[tuple[int, str], dict[str,
             "overtakes": sum(str(r.get("overtook")) == "True" for r in rs),
             "goals": mean("goals_reached"), "progress": mean("ambulance_progress"),
             "converged": (sum(int(r["converged_stages"]) for r in rs) / stages) if stages else None,
+            "exact": (sum(int(r.get("exact_stages") or 0) for r in rs) / stages) if stages else None,
             "fallbacks": sum(int(r["fallbacks"] or 0) for r in rs),
+            **{col: mean(col) for col in ("l1_median", "inner_max", "lex_gap_1", "lex_gap_2", "lex_gap_3",
+                                          "ibr_distance")},
         }
     return out
 
@@ -66,13 +71,15 @@ def write_table(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> str:
         settings = f"T = {r0['T']}, T_l = {r0['T_l']}, T_g = {r0['T_g']} steps (dt = 0.1 s)"
     lines = ["# Table I: baseline vs lexicographic IBR over time", ""]
     lines.append(
-        "Performance comparison between the coupled KKT baseline and IBR over time with iteration limit L, "
+        "Performance comparison between the coupled baseline (the reference's mixed complementarity problem, "
+        "solved by semismooth Newton over the reference's relaxation schedule) and IBR over time with iteration limit L, "
         f"for K = 2 (`overtake-k2`) and K = 3 (`overtake`); {settings}. Ours: mean over the runs (n per cell) of "
         "t_solve, the solver wall time of one closed-loop run summed over its decision stages (compile time "
         "excluded), and of the L1 distance between the solution at iteration L and at L + 1, "
         "|z_L - z_{L+1}|_1 / len(z) over the joint trajectory z (states and controls of every player over the "
         "horizon), averaged over the decision stages. Paper: Table I of the paper (Julia/PATH, single core; its "
-        "horizon and game length are not stated). IBR runs use epsilon = 0 (exactly L iterations).")
+        "horizon and game length are not stated). IBR runs use epsilon = 0 (exactly L iterations) and solve every "
+        "level (skip_tol = 0).")
     lines.append("")
     head = "| Method |" + "".join(f" K={K} t_solve | K={K} L1 | paper K={K} t_solve | paper K={K} L1 | n |" for K in Ks)
     lines += [head, "|" + "---|" * (1 + 5 * len(Ks))]
@@ -101,15 +108,34 @@ def write_table(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> str:
         if s2 and s3 and s2["solve"] and s3["solve"]:
             paper = PAPER["solve"][3][lab] / PAPER["solve"][2][lab]
             lines.append(f"- {name}: solve time K=3 / K=2 = {s3['solve'] / s2['solve']:.2f} (paper: {paper:.2f})")
-    b_conv = [v for (K, lab), v in summary.items() if lab == "baseline" and v["converged"] is not None]
-    if any(v["converged"] < 1 for v in b_conv):
-        lines += ["", "Baseline stages that did not converge (KKT residuals above 1e-6 after the schedule, checked from "
-                  "the returned point; see the converged column below) executed their least-residual usable point: "
-                  "their t_solve is a lower bound on the time a converged solve would take."]
-    lines += ["", "## Compile time, per-stage time, outcomes", ""]
-    lines.append("| Method | K | compile (ours) | compile (paper) | t_solve per stage | converged stages (baseline) | "
-                 "stages with fallback | collisions | overtakes | goals reached (mean players) | ambulance progress [m] | n |")
+    lines += ["", "## Convergence", ""]
+    lines.append("The baseline: *converged* is the reference's test (the largest inner-level complementarity product "
+                 "at eps = 0 at most 5e-2, on a round solved to 5e-2); *exact* the stages whose every residual at eps = 0 "
+                 "(stationarity, feasibility, complementarity) is at most 1e-6; the lexicographic gap per level the baseline's "
+                 "level value minus the sequential lexicographic best response's to the same others from the same state, "
+                 "relative; the distance to IBR |z_base - z_IBR|_1 / len(z) against IBR (L = 20) from the same states. "
+                 "IBR: the L1 distance (iteration L vs L + 1) as mean and median over the decision stages.")
+    lines.append("")
+    lines.append("| Method | K | converged stages | exact stages | largest inner product (mean over runs) | "
+                 "lex gap level 1 | lex gap level 2 | lex gap level 3 | distance to IBR (L=20) | L1 mean | L1 median | n |")
     lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for lab in labels:
+        for K in Ks:
+            s = summary.get((K, lab))
+            if not s:
+                continue
+            base = lab == "baseline"
+            cells = ["Baseline" if base else f"IBR L={lab}", str(K),
+                     _fmt_pct(s["converged"]) if base else "--", _fmt_pct(s["exact"]) if base else "--",
+                     _fmt_sci(s["inner_max"]) if base else "--",
+                     *[(_fmt_sci(s[f"lex_gap_{k}"]) if base and k <= K else "--") for k in (1, 2, 3)],
+                     _fmt_sci(s["ibr_distance"]) if base else "--",
+                     "--" if base else _fmt_sci(s["l1"]), "--" if base else _fmt_sci(s["l1_median"]), str(s["n"])]
+            lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "## Compile time, per-stage time, outcomes", ""]
+    lines.append("| Method | K | compile (ours) | compile (paper) | t_solve per stage | "
+                 "stages with fallback | collisions | overtakes | goals reached (mean players) | ambulance progress [m] | n |")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
     for lab in labels:
         for K in Ks:
             s = summary.get((K, lab))
@@ -117,11 +143,10 @@ def write_table(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> str:
                 continue
             paper_c = PAPER["compile"].get(K, {}).get("baseline" if lab == "baseline" else "ibr")
             name = "Baseline" if lab == "baseline" else f"IBR L={lab}"
-            conv = "--" if lab != "baseline" or s["converged"] is None else f"{100 * s['converged']:.0f}%"
             goals = "n/a" if s["goals"] is None else f"{s['goals']:.2f}"
             prog = "n/a" if s["progress"] is None else f"{s['progress']:.1f}"
             lines.append(f"| {name} | {K} | {_fmt_time(s['compile'])} | {_fmt_time(paper_c)} | "
-                         f"{_fmt_time(s['stage'])} | {conv} | {s['fallbacks']} | {s['collisions']} | {s['overtakes']} | {goals} | "
+                         f"{_fmt_time(s['stage'])} | {s['fallbacks']} | {s['collisions']} | {s['overtakes']} | {goals} | "
                          f"{prog} | {s['n']} |")
     errors = [r for r in rows if r.get("error")]
     if errors:
@@ -185,3 +210,7 @@ def _fmt_time(v: float | None) -> str:
 
 def _fmt_sci(v: float | None) -> str:
     return "n/a" if v is None else f"{v:.2e}"
+
+
+def _fmt_pct(v: float | None) -> str:
+    return "n/a" if v is None else f"{100 * v:.0f}%"

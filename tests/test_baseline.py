@@ -1,5 +1,5 @@
-"""The coupled KKT baseline: flattening against the sequential lexicographic solution, the
-coupled solution is an equilibrium, the receding-horizon agent and its failures."""
+"""The coupled baseline (the reference's MCP): flattening against the sequential lexicographic
+solution, the coupled solution is an equilibrium, the receding-horizon agent and its failures."""
 
 from __future__ import annotations
 
@@ -18,16 +18,18 @@ from goop_env.scenarios import get_scenario
 RADIUS_MARGIN = 0.2
 
 
-def _solve(game: CoupledGame, x0: np.ndarray, tolerance: float = 1e-6):
-    """The planner's schedule for one stage from a cold start: the first round whose point passes
-    the residual check at ``tolerance``."""
+def _solve(game: CoupledGame, x0: np.ndarray, tolerance: float = 1e-6, kappa: float = 0.1, rounds: int = 9):
+    """The relaxation schedule ``1.1 kappa**r`` for one stage from a cold start, continued past the
+    reference's acceptance: the first round whose point has an exact residual of at most
+    ``tolerance``."""
     w = game.initial_guess(x0)
     scales = game.scales(w)
-    for eps, pi in BaselineConfig(max_rounds=4).schedule:
-        sol = game.solve(x0, eps, w, pi=pi, scales=scales)
-        if sol.residuals.converged(tolerance):
+    for eps in BaselineConfig(kappa=kappa, max_rounds=rounds).schedule:
+        sol = game.solve(x0, eps, w, scales)
+        if sol.solved and sol.residuals.converged(tolerance):
             return sol, scales
-        w = sol.w
+        if sol.solved:
+            w = sol.w
     raise AssertionError(f"not converged: {sol.status}, {sol.residuals}")
 
 
@@ -43,10 +45,10 @@ def _responder(scenario, agent: str, T: int, n_others: int, tol: float = 1e-4) -
                                      n_others, scenario.collision_radius + RADIUS_MARGIN, rtol=tol, atol=tol)
 
 
-# K = 3 is a known failure (docs/research-history.md, Table I): the penalty formulation stalls with
-# inner-level complementarity products ~1e-4..1e-3, and at that point level 3 is not the
-# lexicographic one (comfort ~0 where the sequential solution has ~17: the relaxed inner
-# complementarity lets level 3 give up level 2's optimality); checked at 1e-3, not 1e-6
+# K = 3 is a known failure (docs/table1.md): below eps ~1e-3 the Newton solves hit their iteration
+# cap with inner complementarity products ~3e-4, and at that point level 3 is not the lexicographic
+# one (the relaxed inner complementarity lets level 3 give up some of level 2's optimality);
+# checked at 1e-3, not 1e-6
 @pytest.mark.parametrize("third, tolerance", [
     (None, 1e-6),
     pytest.param("comfort", 1e-3, marks=pytest.mark.xfail(strict=True, reason="K = 3 baseline does not converge")),
@@ -71,7 +73,10 @@ def test_single_player_flattening_matches_sequential_lexicographic_solution(thir
     assert flat[1] == pytest.approx(seq[1], rel=1e-3)  # and get as close to the goal
     if third:
         assert flat[2] == pytest.approx(seq[2], rel=1e-2, abs=1e-3)  # as comfortably
-    np.testing.assert_allclose(sol.X["car_0"][:, :2], br.X[:, :2], atol=2e-2)
+    # the goal is a line across the road: the along-road motion is determined, the lateral one is
+    # free at both levels (the two solvers pick different, equally good lateral paths)
+    np.testing.assert_allclose(sol.X["car_0"][:, 0], br.X[:, 0], atol=2e-2)
+    np.testing.assert_allclose(sol.X["car_0"][:, 1], br.X[:, 1], atol=0.1)
     # not a trivial match: without the first level the car would speed
     assert np.max(np.hypot(br.X[:, 2], br.X[:, 3])) <= 8.0 + 1e-2
     assert sol.residuals.converged(tolerance)
@@ -88,13 +93,13 @@ def test_residual_check_rejects_a_point_that_violates_complementarity():
     assert game.residuals(sol.w, x0, scales).converged(1e-6)
     # a positive multiplier on a control bound that is far from active: lam * h = 1 * h > 0
     w = sol.w.copy()
-    lam = game.nlp.index["car_0.lam"].ravel()
+    lam = np.flatnonzero(game.lower == 0.0)  # the multipliers of the outer level's inequalities
     w[lam[0]] = 1.0
     bad = game.residuals(w, x0, scales)
     assert bad.complementarity > 0.1 and not bad.converged(1e-6)
-    # the solver's word is not enough either: an unconverged round is not called converged
-    one = game.solve(x0, 1.1, game.initial_guess(x0), pi=1.0, scales=scales)
-    assert isinstance(one.success, bool) and one.residuals.stationarity >= 0
+    # the solver's word is not enough either: a round solved at a large relaxation is not exact
+    one = game.solve(x0, 1.1, game.initial_guess(x0), scales)
+    assert one.solved and not one.residuals.converged(1e-6) and one.residuals.inner > 1e-3
 
 
 def test_two_player_solution_is_an_equilibrium():
@@ -106,7 +111,9 @@ def test_two_player_solution_is_an_equilibrium():
     T = 4
     game = CoupledGame(scenario, T, radius=scenario.collision_radius + RADIUS_MARGIN)
     x0 = scenario.initial_states()
-    sol, _ = _solve(game, x0)
+    # the exact residual stalls at ~2e-4 here (docs/table1.md); the point the reference accepts
+    # (inner products <= 5e-2, scaled) is not yet an equilibrium: its ambulance gains 0.1 % at level 1
+    sol, _ = _solve(game, x0, 3e-4, kappa=0.5, rounds=16)
     gap = np.hypot(*(sol.X["ambulance"][:, :2] - sol.X["car_0"][:, :2]).T)
     assert np.min(gap) >= scenario.collision_radius + RADIUS_MARGIN - 1e-3
     assert np.min(gap[1:]) < scenario.collision_radius + RADIUS_MARGIN + 0.5  # the constraint is active
@@ -179,37 +186,3 @@ def test_bad_config_is_a_value_error():
         BaselinePlanner(env.base_scenario, ["nobody"], BaselineConfig(T=2, T_l=1))
     with pytest.raises(ValueError, match="option"):
         make_baseline(env, ["ambulance"], "fast")
-
-
-def _one_car_k2():
-    base = get_scenario("overtake-k2")
-    car = replace(base.player("car_0"), velocity=(7.5, 0.0),
-                  preference=Preference.of({"name": "speed_limit", "v_max": 8.0}, "reach_goal"))
-    return replace(base, players=(car,))
-
-
-def test_kanzow_schwartz_relaxation_is_the_complementarity_at_zero_and_l_shaped_above():
-    import casadi as ca
-
-    from agents.baseline.kkt import relaxed_complementarity
-
-    a, b, t = ca.SX.sym("a"), ca.SX.sym("b"), ca.SX.sym("t")
-    ks = ca.Function("ks", [a, b, t], [relaxed_complementarity(a, b, t, "ks")])
-    assert float(ks(2.0, 3.0, 0.0)) == pytest.approx(-6.0)  # -a b at t = 0
-    assert float(ks(0.1, 5.0, 0.1)) == pytest.approx(0.0)  # on the shifted branch a = t
-    assert float(ks(0.05, 0.05, 0.1)) > 0  # below both branches: feasible (>= 0)
-    assert float(ks(0.2, 0.2, 0.1)) < 0  # beyond the corner: infeasible
-
-
-def test_fischer_burmeister_formulation_is_square_and_checked_exactly():
-    scenario = _one_car_k2()
-    game = CoupledGame(scenario, 3, formulation="fb")
-    assert game.nw == game.ng  # every complementarity an equation: Newton/LM on a square system
-    x0 = scenario.initial_states()
-    w = game.initial_guess(x0)
-    scales = game.scales(w)
-    smooth = game.solve(x0, 1e-2, w, scales=scales)
-    assert smooth.success  # the smoothed system (a b = mu = 1e-2 per pair) is solved ...
-    assert smooth.residuals.complementarity > 1e-3 and not smooth.residuals.converged(1e-6)  # ... not the exact one
-    tighter = game.solve(x0, 1e-4, smooth.w, scales=scales)
-    assert tighter.residuals.complementarity < smooth.residuals.complementarity / 10

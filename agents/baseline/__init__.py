@@ -1,8 +1,10 @@
 """The coupled GOOP baseline: every player's nested lexicographic problem flattened with KKT
-conditions, all players stacked into one relaxed complementarity NLP, solved with IPOPT over a
-tightening relaxation schedule, in receding horizon (policy kind ``baseline``).
+conditions, all players stacked into one mixed complementarity problem (outer level exact, inner
+levels relaxed), solved by semismooth Newton over the reference's relaxation schedule, in receding
+horizon (policy kind ``baseline``).
 
-- :mod:`agents.baseline.kkt`: the symbolic flattening and the coupled NLP (CasADi);
+- :mod:`agents.baseline.kkt`: the symbolic flattening and the coupled MCP (CasADi);
+- :mod:`agents.baseline.mcp`: the semismooth Newton MCP solver (numpy and scipy);
 - :mod:`agents.baseline.planner`: the receding-horizon agent and its policies.
 """
 

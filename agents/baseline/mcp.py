@@ -19,7 +19,7 @@ against the largest of its last ``memory`` values; a gradient step when Newton's
 
 ``solved`` means the natural residual ``max_i |min(w_i - lower_i, F_i)|`` (``|F_i|`` for a free
 row) is at most ``tol``; otherwise the status says why not (``iteration cap``, ``stalled``: no step
-decreases the merit, the usual sign of a problem without a solution; ``not finite``), with the last
+decreases the merit, the usual sign of a problem without a solution; ``time cap``; ``not finite``), with the last
 iterate and its residual. It never raises on a problem it cannot solve.
 """
 
@@ -61,12 +61,12 @@ def natural_residual(w: np.ndarray, F: np.ndarray, lower: np.ndarray) -> float:
 
 def solve_mcp(F: Callable[[np.ndarray], np.ndarray], J: Callable[[np.ndarray], sp.spmatrix], w0: np.ndarray,
               lower: np.ndarray, *, tol: float = 1e-8, max_iter: int = 200, penalty: float = 0.95, memory: int = 5,
-              sigma: float = 1e-4) -> MCPResult:
+              sigma: float = 1e-4, max_time: float | None = None) -> MCPResult:
     """Solve ``F(w) ⊥ w - lower`` from ``w0`` (see the module docstring). ``F``: ``(n,) -> (n,)``;
     ``J``: its Jacobian at ``w``, a scipy sparse matrix ``(n, n)``; ``lower`` ``(n,)``, ``-inf`` for a
     free variable (no other infinite bound); ``penalty``: ``lam`` of the penalized
     Fischer-Burmeister function (1: the plain one); ``memory``: merit values the line search
-    compares with."""
+    compares with; ``max_time`` [s]: no new iteration after this long (status ``time cap``)."""
     lower = np.asarray(lower, float).reshape(-1)
     w = np.array(w0, float).reshape(-1)
     if w.shape != lower.shape:
@@ -111,6 +111,9 @@ def solve_mcp(F: Callable[[np.ndarray], np.ndarray], J: Callable[[np.ndarray], s
             status = "solved"
             break
         if iterations == max_iter:
+            break
+        if max_time is not None and time.perf_counter() - t0 > max_time:
+            status = "time cap"
             break
         H, Db = newton_matrix(w, Fw)
         grad = H.T @ Phi

@@ -39,7 +39,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-baseline", action="store_true", help="IBR only")
     p.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo variations (default: 0)")
     p.add_argument("--baseline-max-wall-time", type=float, default=None,
-                   help="cap [s] on each baseline IPOPT call (a capped call counts as failed)")
+                   help="cap [s] on each baseline round's Newton solve (default: the baseline's, 30 s)")
+    p.add_argument("--baseline-warm-start", choices=("shifted", "zeros"), default="shifted",
+                   help="baseline rounds and stages start from the last point (shifted, default) or from zero "
+                        "multipliers, as the reference restarts (zeros)")
     p.add_argument("--ibr-solver", choices=("ipopt", "fatrop"), default="ipopt",
                    help="NLP solver of IBR's levels (default: ipopt, the baseline's solver)")
     add_backend_flags(p, "runs")
@@ -64,6 +67,7 @@ def config_from_args(args: argparse.Namespace) -> study.StudyConfig:
     base["L_values"] = L_values
     return study.StudyConfig(seed=args.seed, baseline=not args.no_baseline,
                              baseline_max_wall_time=args.baseline_max_wall_time,
+                             baseline_warm_start=getattr(args, "baseline_warm_start", "shifted"),
                              ibr_solver=getattr(args, "ibr_solver", "ipopt"), **base)
 
 
