@@ -49,16 +49,15 @@ policies built, before anything is written. Written:
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass, fields
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from goop.configs import flag as _flag, replay_command
+from goop.runs import Run, check_integers, check_seed, check_seeds
 from goop.scenarios import resolve_scenario
 
 __all__ = ["DistillConfig", "FLAGS", "distill", "command_line", "parse_hidden"]
@@ -123,10 +122,9 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
     from agents.distilled import DistilledPolicy, FEATURES, Features, build_network, layers_of, save_model
     from agents.learned import config_path
     from goop.commands.common import check_output_path
-    from goop.evaluation import HELD_OUT_SEED
     from goop_env.env import GoopEnv
 
-    hidden = _validate(config, HELD_OUT_SEED)
+    hidden = _validate(config)
     scenario = resolve_scenario(config.scenario)
     learners = _learners(config.agent, list(scenario.agents))
     output = Path(config.output)
@@ -135,10 +133,9 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
     targets = [output] + ([checkpoints / f"round_{i}.pt" for i in range(rounds)] if checkpoints else [])
     for target in targets:
         check_output_path(target, "distilled model", (".pt",))  # a .pt file name in a writable folder
-        existing = [p for p in (target, config_path(target)) if p.exists()]
-        if existing and not config.overwrite:
-            raise ValueError(f"{str(existing[0])!r} exists (a distilled model); pass --overwrite to replace it, "
-                             "or choose another --output / --checkpoint-folder")
+    run = Run(command_line(config), [p for target in targets for p in (target, config_path(target))],
+              overwrite=config.overwrite, threads=config.threads, what="a distilled model",
+              instead="--output / --checkpoint-folder")
     if checkpoints is not None and checkpoints.exists() and not checkpoints.is_dir():
         raise ValueError(f"--checkpoint-folder {str(checkpoints)!r} is not a folder")
     # the teacher and the others are built (planner problems compiled) before anything is written
@@ -152,7 +149,6 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
 
     import torch
 
-    torch.set_num_threads(config.threads)
     torch.manual_seed(config.seed)
     low, high = np.asarray(env.model.control_low, float), np.asarray(env.model.control_high, float)
     network = build_network(features.dim, env.model.control_dim, hidden)
@@ -191,7 +187,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
     Y: list[np.ndarray] = []
     history: list[dict[str, Any]] = []
     next_seed = config.seed
-    start = time.perf_counter()
+    run.start()
     for r in range(rounds):
         episodes = config.bc_episodes if r == 0 else config.dagger_episodes
         driver = None if r == 0 else student()
@@ -216,9 +212,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
                    f"episodes by {entry['driven_by']}: success rate {outcome['success_rate']:.2f}, collision rate "
                    f"{outcome['collision_rate']:.2f}, crash rate {outcome['crash_rate']:.2f}; loss {loss:.4f}")
         if checkpoints is not None:
-            save_model(checkpoints / f"round_{r}.pt", network, {**data, "history": list(history),
-                                                                  "train_wall_time": time.perf_counter() - start,
-                                                                  **_provenance(config)})
+            save_model(checkpoints / f"round_{r}.pt", network, run.recorded({**data, "history": list(history)}))
     if config.final_episodes:
         t0 = time.perf_counter()
         outcome = _collect(env, learners, None, student(), others, config.seed, features, low, high,
@@ -230,7 +224,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
         if not config.quiet:
             _write(f"final network: success rate {outcome['success_rate']:.2f}, collision rate "
                    f"{outcome['collision_rate']:.2f}")
-    data.update(history=history, train_wall_time=time.perf_counter() - start, **_provenance(config))
+    data = run.recorded({**data, "history": history})
     save_model(output, network, data)
     return output, data
 
@@ -334,20 +328,12 @@ def _learners(text: str, agents: list[str]) -> list[str]:
     return [a for a in agents if a in names]
 
 
-def _validate(config: DistillConfig, held_out: int) -> tuple[int, ...]:
+def _validate(config: DistillConfig) -> tuple[int, ...]:
     """Check every option (``ValueError`` naming the flag and the value); the hidden sizes."""
-    def integer(name: str, minimum: int) -> int:
-        value = getattr(config, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            kind = "a positive integer" if minimum == 1 else f"an integer >= {minimum}"
-            raise ValueError(f"--{name.replace('_', '-')} must be {kind}, got {value!r}")
-        return value
-
-    for name in ("bc_episodes", "epochs", "batch_size", "threads", "n_slots", "teacher_turn_length"):
-        integer(name, 1)
-    for name in ("dagger_iterations", "final_episodes", "seed"):
-        integer(name, 0)
-    integer("dagger_episodes", 1 if config.dagger_iterations else 0)
+    check_integers(config, ("bc_episodes", "epochs", "batch_size", "threads", "n_slots", "teacher_turn_length"))
+    check_integers(config, ("dagger_iterations", "final_episodes"), minimum=0)
+    check_seed(config.seed)
+    check_integers(config, ("dagger_episodes",), minimum=1 if config.dagger_iterations else 0)
     if not (isinstance(config.beta, (int, float)) and 0.0 <= config.beta <= 1.0):
         raise ValueError(f"--beta must be a probability in [0, 1], got {config.beta!r}")
     if not (isinstance(config.learning_rate, (int, float)) and math.isfinite(config.learning_rate)
@@ -355,18 +341,8 @@ def _validate(config: DistillConfig, held_out: int) -> tuple[int, ...]:
         raise ValueError(f"--learning-rate must be a finite number > 0, got {config.learning_rate!r}")
     hidden = parse_hidden(config.hidden)
     total = config.bc_episodes + config.dagger_iterations * config.dagger_episodes + config.final_episodes
-    if config.seed + total > held_out:
-        raise ValueError(f"--seed {config.seed} with {total} episodes would use seeds up to {config.seed + total - 1}, "
-                         f"into the held-out variations (seeds from {held_out}, goop.evaluation.HELD_OUT_SEED)")
+    check_seeds(config.seed, total, "episodes")
     return hidden
-
-
-def _provenance(config: DistillConfig) -> dict[str, Any]:
-    try:
-        version = metadata.version("goop")
-    except metadata.PackageNotFoundError:
-        version = "unknown"
-    return {"goop_version": version, "command": command_line(config), "argv": list(sys.argv)}
 
 
 def _write(line: str) -> None:

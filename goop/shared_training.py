@@ -35,17 +35,16 @@ Written (refusing to overwrite without ``--overwrite``; nothing is written on ba
 
 from __future__ import annotations
 
-import json
-import sys
 import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 from goop.configs import flag, replay_command
+from goop.runs import Run, check_choice, check_integers, check_seed
 from goop.scenarios import resolve_scenario
-from goop.training import _version
-from goop_env.files import atomic_output, atomic_write_text, check_suffix
+from goop.training import PPO_DEFAULTS
+from goop_env.files import atomic_output, check_suffix
 
 __all__ = ["SharedTrainConfig", "FLAGS", "train_shared", "command_line", "final_evaluation"]
 
@@ -90,25 +89,16 @@ def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
     """Train as ``config`` says; return the saved model's path and its config dict."""
     from agents.base import as_assignments, make_policies, parse_assignments
     from agents.learned import config_path
-    from goop.evaluation import HELD_OUT_SEED
     from goop_env.observations import OBSERVATION_TYPES
     from goop_env.vector import GoopSharedVecEnv, per_env, sb3_shared_vec_env
 
-    for name in ("timesteps", "n_envs", "n_steps", "batch_size", "n_epochs", "threads"):
-        value = getattr(config, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be a positive integer, got {value!r}")
-    for name in ("pretrain_timesteps", "final_episodes"):
-        value = getattr(config, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ValueError(f"--{name.replace('_', '-')} must be an integer >= 0, got {value!r}")
+    check_integers(config, ("timesteps", "n_envs", "n_steps", "batch_size", "n_epochs", "threads"))
+    check_integers(config, ("pretrain_timesteps", "final_episodes"), minimum=0)
     if (config.pretrain_timesteps > 0) != bool(config.pretrain_others):
         raise ValueError("--pretrain-timesteps and --pretrain-others go together, got "
                          f"{config.pretrain_timesteps!r} and {config.pretrain_others!r}")
-    if not (0 <= config.seed < HELD_OUT_SEED):
-        raise ValueError(f"--seed must be in [0, {HELD_OUT_SEED}) (the held-out seeds start there), got {config.seed!r}")
-    if config.observation not in OBSERVATION_TYPES:
-        raise ValueError(f"--observation must be one of {sorted(OBSERVATION_TYPES)}, got {config.observation!r}")
+    check_seed(config.seed)
+    check_choice("observation", config.observation, OBSERVATION_TYPES)
     check_suffix(config.output, "--output", (".zip",))
     scenario = resolve_scenario(config.scenario)
     learners = [a.strip() for a in str(config.agents).split(",") if a.strip()]
@@ -125,21 +115,15 @@ def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
         probe.reset(seed=config.seed)
         probe.step(probe.action_space.sample() * 0.0)
     model_path = Path(config.output)
-    existing = [p for p in (model_path, config_path(model_path)) if p.exists()]
-    if existing and not config.overwrite:
-        raise ValueError(f"{str(existing[0])!r} exists (a trained model); pass --overwrite to replace it, "
-                         "or choose another --output")
-    model_path.parent.mkdir(parents=True, exist_ok=True)
+    run = Run(command_line(config), [model_path, config_path(model_path)], overwrite=config.overwrite,
+              threads=config.threads, what="a trained model", instead="--output")
 
-    import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
-    torch.set_num_threads(config.threads)
     hyper = {"n_steps": config.n_steps, "batch_size": config.batch_size, "n_epochs": config.n_epochs,
-             "gamma": 0.99, "gae_lambda": 0.95, "learning_rate": 3e-4, "ent_coef": 0.0, "clip_range": 0.2,
-             **config.hyperparameters}
+             **PPO_DEFAULTS, **config.hyperparameters}
     T_g = scenario.T_g
     history: list[dict[str, Any]] = []
 
@@ -163,7 +147,7 @@ def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
             entry = {"timesteps": int(self.num_timesteps), "phase": phase, "episodes": len(self.lengths),
                      "mean_return": sum(self.returns) / len(self.returns),
                      "crash_rate": sum(length < T_g for length in self.lengths) / len(self.lengths),
-                     "wall_time": time.perf_counter() - start}
+                     "wall_time": run.elapsed()}
             history.append(entry)
             if not config.quiet:
                 print(f"[{phase}] {entry['timesteps']} steps, {entry['wall_time']:.0f} s: mean return "
@@ -171,7 +155,7 @@ def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
                       flush=True)
             self.returns, self.lengths = [], []
 
-    def record(walls: list[float]) -> dict[str, Any]:
+    def record() -> dict[str, Any]:
         return {
             "scenario": config.scenario,
             "scenario_name": scenario.name,
@@ -192,15 +176,11 @@ def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
             "hyperparameters": hyper,
             "history": list(history),
             "phase_wall_times": list(walls),
-            "train_wall_time": sum(walls),
-            "goop_version": _version(),
-            "command": command_line(config),
-            "argv": list(sys.argv),
         }
 
     model = venv = raw = None
     walls: list[float] = []
-    start = time.perf_counter()
+    run.start()
     for i, (text, steps) in enumerate(phases):
         phase = "pretrain" if len(phases) == 2 and i == 0 else "train"
         raw = sb3_shared_vec_env(scenario, learners, others(text), config.n_envs, observation=config.observation)
@@ -218,13 +198,13 @@ def train_shared(config: SharedTrainConfig) -> tuple[Path, dict[str, Any]]:
         model.learn(total_timesteps=steps, callback=Record(), reset_num_timesteps=False)
         walls.append(time.perf_counter() - phase_start)
         if i < len(phases) - 1 and config.checkpoint_folder:
-            _save(Path(config.checkpoint_folder) / "pretrain.zip", model, venv, raw, record(walls))
-    data = _save(model_path, model, venv, raw, record(walls))
+            _save(run, Path(config.checkpoint_folder) / "pretrain.zip", model, venv, raw, record(), sum(walls))
+    data = _save(run, model_path, model, venv, raw, record(), sum(walls))
     venv.close()
     if config.final_episodes:
         data["final_evaluation"] = final_evaluation(model_path, scenario, learners, config.others,
                                                     config.final_episodes)
-        atomic_write_text(config_path(model_path), json.dumps(data, indent=2) + "\n")
+        data = run.write_config(model_path, data, train_wall_time=sum(walls))
         if not config.quiet:
             e = data["final_evaluation"]
             print(f"final (held-out, {e['episodes']} episodes, seeds {e['seeds']}): collision rate "
@@ -265,12 +245,11 @@ def final_evaluation(model_path: Path, scenario: Any, learners: list[str], other
     return out
 
 
-def _save(path: Path, model: Any, venv: Any, raw: Any, data: dict[str, Any]) -> dict[str, Any]:
-    """``model`` at ``path`` and its config beside it: ``data`` with ``venv``'s spaces and
-    observation statistics and ``raw``'s control bounds, each file atomically; returns the config."""
-    from agents.learned import config_path
-
-    path.parent.mkdir(parents=True, exist_ok=True)
+def _save(run: Run, path: Path, model: Any, venv: Any, raw: Any, data: dict[str, Any], wall_time: float
+          ) -> dict[str, Any]:
+    """``model`` at ``path`` and its config beside it (:meth:`goop.runs.Run.write_config`, the
+    training wall time ``wall_time`` [s]): ``data`` with ``venv``'s spaces and observation
+    statistics and ``raw``'s control bounds, each file atomically; returns the config."""
     with atomic_output(path) as tmp:
         model.save(str(tmp))
     obs_rms = venv.obs_rms
@@ -281,5 +260,4 @@ def _save(path: Path, model: Any, venv: Any, raw: Any, data: dict[str, Any]) -> 
             "control_low": raw.learner.low.tolist(), "control_high": raw.learner.high.tolist(),
             "obs_normalization": {"mean": obs_rms.mean.tolist(), "var": obs_rms.var.tolist(),
                                   "clip": float(venv.clip_obs), "epsilon": float(venv.epsilon)}}
-    atomic_write_text(config_path(path), json.dumps(data, indent=2) + "\n")
-    return data
+    return run.write_config(path, data, train_wall_time=wall_time)

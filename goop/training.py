@@ -56,21 +56,20 @@ from __future__ import annotations
 import copy
 import importlib.util
 import json
-import sys
 import tempfile
-import time
 from dataclasses import dataclass, field, fields
-from importlib import metadata
 from pathlib import Path
 from typing import Any, Mapping
 
 from goop.configs import flag, replay_command
 from goop.evaluation import HELD_OUT_SEED
 from goop.results import ResultsCSV
+from goop.runs import Run, check_choice, check_integers, check_seed, check_seeds
 from goop.scenarios import resolve_scenario
-from goop_env.files import atomic_output, atomic_write_text
+from goop_env.files import atomic_output
 
-__all__ = ["TrainConfig", "FLAGS", "VECS", "ACTIONS", "VALIDATION_SEED", "train", "command_line", "curve_paths"]
+__all__ = ["TrainConfig", "FLAGS", "VECS", "ACTIONS", "VALIDATION_SEED", "PPO_DEFAULTS", "train", "command_line",
+           "curve_paths", "output_paths", "hyperparameters"]
 
 VECS = ("batched", "dummy", "subproc")
 ACTIONS = ("unit", "discrete")  # the learner's action types (goop_env.actions)
@@ -79,6 +78,9 @@ VALIDATION_SEED = HELD_OUT_SEED + 1000
 """First seed of the periodic evaluations during training: held out from training too, and a
 different block from the final evaluation's seeds ``HELD_OUT_SEED ..`` (so that watching the curve
 does not select on the published episodes)."""
+PPO_DEFAULTS = {"gamma": 0.99, "gae_lambda": 0.95, "learning_rate": 3e-4, "ent_coef": 0.0, "clip_range": 0.2}
+"""PPO's hyperparameters besides the rollout (``n_steps``, ``batch_size``, ``n_epochs``), for
+``goop train`` and ``goop train-shared`` (SB3's defaults, entropy bonus 0)."""
 CURVE_FIELDS = ["timesteps", "wall_time", "mean_return", "success_rate", "crash_rate", "progress", "goal_rate",
                 "collision_rate", "off_road_rate", "mean_length", "closest_to_goal", "seeds", "final"]
 
@@ -148,10 +150,18 @@ def curve_paths(model_path: str | Path) -> tuple[Path, Path]:
     return stem.with_name(stem.name + "_curve.csv"), stem.with_name(stem.name + "_curve.png")
 
 
+def output_paths(model_path: str | Path) -> list[Path]:
+    """What ``goop train`` writes for the model ``model_path``: the model, its ``.json`` and its
+    learning curve (:func:`curve_paths`)."""
+    from agents.learned import config_path
+
+    return [Path(model_path), config_path(model_path), *curve_paths(model_path)]
+
+
 def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     """Train as ``config`` says; return the saved model's path and its config dict."""
     from agents.base import batched_others_from, others_from
-    from agents.learned import ALGOS, config_path
+    from agents.learned import ALGOS
     from goop_env.wrappers import SingleAgentEnv
 
     _validate(config, ALGOS)
@@ -161,30 +171,18 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     learner_action = None if action == "unit" else action
     # bad agents, policies or observation types fail here, early
     probe = SingleAgentEnv(scenario, config.agent, others, observation=config.observation, learner_action=learner_action)
-    folder = Path(config.output_folder)
-    model_path = folder / f"{config.agent}_{config.algo}.zip"
+    model_path = Path(config.output_folder) / f"{config.agent}_{config.algo}.zip"
     curve_csv, curve_png = curve_paths(model_path)
-    existing = [p for p in (model_path, config_path(model_path), curve_csv, curve_png) if p.exists()]
-    if existing and not config.overwrite:
-        raise ValueError(f"{str(existing[0])!r} exists (a trained model); pass --overwrite to replace it, "
-                         "or choose another --output-folder")
-    n_envs = config.n_envs or _DEFAULT_N_ENVS[config.algo]
-    if config.seed + n_envs > HELD_OUT_SEED:
-        raise ValueError(f"--seed {config.seed} with {n_envs} environments reaches the held-out seeds "
-                         f"{HELD_OUT_SEED}..; use a seed below {HELD_OUT_SEED - n_envs + 1}")
-    if config.tensorboard is not None and importlib.util.find_spec("tensorboard") is None:
-        raise ValueError(f"--tensorboard {config.tensorboard!r} needs the tensorboard package "
-                         "(pip install tensorboard), which is not installed")
-    folder.mkdir(parents=True, exist_ok=True)
+    run = Run(command_line(config), output_paths(model_path), overwrite=config.overwrite, threads=config.threads,
+              what="a trained model", instead="--output-folder")
+    n_envs = _n_envs(config)
 
-    import torch
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
     import stable_baselines3
 
-    torch.set_num_threads(config.threads)
-    hyper = _hyper(config, n_envs)
+    hyper = hyperparameters(config, n_envs)
     view = dict(perturb=config.perturb, observation=config.observation, learner_action=learner_action,
                 progress_shaping=config.progress_shaping, shaping_gamma=config.shaping_gamma, goal_bonus=config.goal_bonus)
 
@@ -215,10 +213,10 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
                 "obs_normalization": _normalization(venv)}
 
     history: list[dict[str, Any]] = []
-    start = time.perf_counter()
+    run.start()
 
     def record(entry: dict[str, Any]) -> None:
-        history.append({**entry, "wall_time": time.perf_counter() - start})
+        history.append({**entry, "wall_time": run.elapsed()})
         ResultsCSV(curve_csv, CURVE_FIELDS, lambda row: row["timesteps"]).rewrite(_curve_rows(history))
         if not config.quiet:
             e = history[-1]
@@ -263,7 +261,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         model = _fine_tuned(cls, config, venv, hyper)
     model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks),
                 tb_log_name=f"{config.agent}_{config.algo}")
-    wall = time.perf_counter() - start
+    wall = run.elapsed()
     selected = trained = int(model.num_timesteps)
     if config.keep == "best":
         if history[-1]["timesteps"] != model.num_timesteps:  # (PPO may update once more after the last one)
@@ -314,12 +312,8 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         "evaluations": history,
         "validation_seed": VALIDATION_SEED,
         "held_out_seed": HELD_OUT_SEED,
-        "train_wall_time": wall,
-        "goop_version": _version(),
-        "command": command_line(config),
-        "argv": list(sys.argv),
     }
-    atomic_write_text(config_path(model_path), json.dumps(data, indent=2) + "\n")
+    data = run.write_config(model_path, data, train_wall_time=wall)
     venv.close()
     return model_path, data
 
@@ -372,20 +366,15 @@ _DEFAULT_N_ENVS = {"ppo": 128, "sac": 1, "dqn": 8}  # PPO: scripts/bench_learn.p
 
 
 def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
+    """Check every option (``ValueError`` naming the flag and the value) before anything is built."""
     from goop_env.observations import OBSERVATION_TYPES
 
-    if config.algo not in algos:
-        raise ValueError(f"--algo must be one of {sorted(algos)}, got {config.algo!r}")
-    for name in ("timesteps", "eval_freq", "eval_episodes", "final_episodes", "threads"):
-        value = getattr(config, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be a positive integer, got {value!r}")
+    check_choice("algo", config.algo, algos)
+    check_integers(config, ("timesteps", "eval_freq", "eval_episodes", "final_episodes", "threads"))
     if config.final_episodes > VALIDATION_SEED - HELD_OUT_SEED:
         raise ValueError(f"--final-episodes must be at most {VALIDATION_SEED - HELD_OUT_SEED} (seeds {HELD_OUT_SEED}.. "
                          f"stay below the validation seeds {VALIDATION_SEED}..), got {config.final_episodes!r}")
-    if isinstance(config.seed, bool) or not isinstance(config.seed, int) or not 0 <= config.seed < HELD_OUT_SEED:
-        raise ValueError(f"--seed must be an integer in 0..{HELD_OUT_SEED - 1} (the held-out seeds start at "
-                         f"{HELD_OUT_SEED}), got {config.seed!r}")
+    check_seed(config.seed)
     if not (config.progress_shaping >= 0.0 and config.progress_shaping < float("inf")):
         raise ValueError(f"--progress-shaping must be a finite number >= 0, got {config.progress_shaping!r}")
     if not (0.0 < config.shaping_gamma <= 1.0):
@@ -394,21 +383,27 @@ def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
         raise ValueError(f"--goal-bonus must be a finite number >= 0, got {config.goal_bonus!r}")
     if config.init is not None:
         _init_config(config)
-    if config.vec not in VECS:
-        raise ValueError(f"--vec must be one of {VECS}, got {config.vec!r}")
-    if config.n_envs is not None and (isinstance(config.n_envs, bool) or config.n_envs < 1):
-        raise ValueError(f"--n-envs must be a positive integer, got {config.n_envs!r}")
-    if config.observation not in OBSERVATION_TYPES:
-        raise ValueError(f"--observation must be one of {sorted(OBSERVATION_TYPES)}, got {config.observation!r}")
-    if config.keep not in KEEPS:
-        raise ValueError(f"--keep must be one of {KEEPS}, got {config.keep!r}")
-    if config.action is not None and config.action not in ACTIONS:
-        raise ValueError(f"--action must be one of {ACTIONS}, got {config.action!r}")
+    check_choice("vec", config.vec, VECS)
+    if config.n_envs is not None:
+        check_integers(config, ("n_envs",))
+    check_seeds(config.seed, _n_envs(config), "environments")
+    check_choice("observation", config.observation, OBSERVATION_TYPES)
+    check_choice("keep", config.keep, KEEPS)
+    if config.action is not None:
+        check_choice("action", config.action, ACTIONS)
     action = _learner_action(config)
     if config.algo == "dqn" and action != "discrete":
         raise ValueError(f"--algo dqn needs --action discrete (the meta-actions), got --action {action!r}")
     if config.algo == "sac" and action != "unit":
         raise ValueError(f"--algo sac needs --action unit (a Box), got --action {action!r}")
+    if config.tensorboard is not None and importlib.util.find_spec("tensorboard") is None:
+        raise ValueError(f"--tensorboard {config.tensorboard!r} needs the tensorboard package "
+                         "(pip install tensorboard), which is not installed")
+
+
+def _n_envs(config: TrainConfig) -> int:
+    """The number of training games: ``--n-envs``, or the algorithm's default."""
+    return config.n_envs or _DEFAULT_N_ENVS[config.algo]
 
 
 def _learner_action(config: TrainConfig) -> str:
@@ -416,7 +411,7 @@ def _learner_action(config: TrainConfig) -> str:
     return config.action or ("discrete" if config.algo == "dqn" else "unit")
 
 
-def _hyper(config: TrainConfig, n_envs: int) -> dict[str, Any]:
+def hyperparameters(config: TrainConfig, n_envs: int) -> dict[str, Any]:
     """The algorithm's hyperparameters, overridden by ``config.hyperparameters``. PPO: rollouts of
     ``n_steps`` per game (at most 128 with 16 games or more, 512 otherwise, at least 16: episodes are
     80 steps), minibatches of an eighth of a rollout (64..1024 samples), 5 epochs; SAC and DQN:
@@ -425,8 +420,7 @@ def _hyper(config: TrainConfig, n_envs: int) -> dict[str, Any]:
     if config.algo == "ppo":
         n_steps = max(16, min(128 if n_envs >= 16 else 512, config.timesteps // n_envs))
         batch = min(1024, max(64, n_steps * n_envs // 8))
-        base = {"n_steps": n_steps, "batch_size": batch, "n_epochs": 5, "gamma": 0.99, "gae_lambda": 0.95,
-                "learning_rate": 3e-4, "ent_coef": 0.0, "clip_range": 0.2}
+        base = {"n_steps": n_steps, "batch_size": batch, "n_epochs": 5, **PPO_DEFAULTS}
     elif config.algo == "dqn":
         base = {"learning_rate": 1e-4, "buffer_size": 200_000, "learning_starts": min(10_000, config.timesteps // 10),
                 "batch_size": 128, "gamma": 0.99, "train_freq": 1, "gradient_steps": 1,
@@ -514,9 +508,3 @@ def _write(line: str) -> None:
 
     tqdm.write(line)
 
-
-def _version() -> str:
-    try:
-        return metadata.version("goop")
-    except metadata.PackageNotFoundError:
-        return "unknown"

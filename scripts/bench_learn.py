@@ -79,14 +79,14 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def sweep(sizes: list[int], repeats: int, quick: bool) -> int:
-    from goop.training import TrainConfig, _hyper
+    from goop.training import TrainConfig, hyperparameters
 
     game = {"perturb": True, "observation": "kinematics"}
     print("PPO learn() on the batched VecEnv, goop train's defaults per n_envs (best of "
           f"{repeats}; kinematics, car_0=scripted:yield,car_1=scripted:lane, perturbed)")
     for n in sizes:
         timesteps = (4 if quick else 16) * 128 * max(n, 16)
-        hyper = _hyper(TrainConfig(timesteps=timesteps), n)
+        hyper = hyperparameters(TrainConfig(timesteps=timesteps), n)
         value = max(rate("batched", n, timesteps, hyper, game, "car_0=scripted:yield,car_1=scripted:lane")
                     for _ in range(repeats))
         print(f"  n_envs {n:4d}: {value:10,.0f} learner steps/s  (n_steps {hyper['n_steps']}, batch_size "

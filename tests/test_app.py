@@ -141,6 +141,27 @@ def test_the_application_lives_in_goop():
     assert not any((ROOT / "agents" / f"{name}.py").exists() for name in ("benchmark", "evaluation", "training"))
 
 
+def test_no_module_of_goop_imports_a_private_name_of_another():
+    import ast
+
+    private = []
+    for path in sorted((ROOT / "goop").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                private += [f"{path.relative_to(ROOT)}:{node.lineno} imports {node.module}.{alias.name}"
+                            for alias in node.names if alias.name.startswith("_") and not alias.name.startswith("__")]
+    assert not private, "\n".join(private)
+
+
+def test_goop_train_takes_the_ppo_defaults():
+    from goop.training import PPO_DEFAULTS, TrainConfig, hyperparameters
+
+    assert hyperparameters(TrainConfig(timesteps=4096), 16) == {"n_steps": 128, "batch_size": 256, "n_epochs": 5,
+                                                                **PPO_DEFAULTS}
+    assert PPO_DEFAULTS == {"gamma": 0.99, "gae_lambda": 0.95, "learning_rate": 3e-4, "ent_coef": 0.0,
+                            "clip_range": 0.2}
+
+
 def test_benchmark_writes_through_the_one_writer(tmp_path):
     from goop.table1 import write_plot, write_table
 

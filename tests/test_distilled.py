@@ -8,6 +8,7 @@ import pytest
 
 from goop.cli import main
 from goop.distillation import DistillConfig, distill
+from goop.runs import PROVENANCE
 from goop_env.env import GoopEnv
 from goop_env.rollout import rollout
 from goop_env.scenarios import get_scenario
@@ -40,6 +41,8 @@ def test_distill_writes_model_config_and_checkpoints(tiny_model):
     for r in (0, 1):
         assert (tiny_model.parent / "ck" / f"round_{r}.pt").is_file()
         assert (tiny_model.parent / "ck" / f"round_{r}.json").is_file()
+        round_config = json.loads((tiny_model.parent / "ck" / f"round_{r}.json").read_text())
+        assert list(round_config)[-len(PROVENANCE):] == list(PROVENANCE)
 
 
 def test_distill_refuses_to_overwrite(tiny_model, capsys):
@@ -107,6 +110,7 @@ def test_one_network_shared_by_several_agents(tmp_path):
     assert code == 0
     config = json.loads(output.with_suffix(".json").read_text())
     assert config["agents"] == ["car_0", "car_1"] and set(config["history"][0]["level_1"]) == {"car_0", "car_1"}
+    assert list(config)[-len(PROVENANCE):] == list(PROVENANCE)  # as goop train's and train-shared's configs
     assert config["others"] == "ambulance=scripted:lane;ambulance=scripted:yield"  # played in turn
     assert config["history"][0]["samples"] == 2 * 2 * get_scenario("highway").T_g  # both cars, every step
     env = GoopEnv("highway", perturb=True)

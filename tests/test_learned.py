@@ -9,6 +9,7 @@ import pytest
 
 from goop.cli import main
 from goop.evaluation import HELD_OUT_SEED
+from goop.runs import PROVENANCE
 from goop.training import VALIDATION_SEED
 from goop_env.env import GoopEnv
 from goop_env.rollout import rollout
@@ -49,6 +50,7 @@ def test_train_writes_model_and_config(tiny_model):
     assert tiny_model.with_name("ambulance_ppo_curve.png").stat().st_size > 1000
     assert config["command"].startswith("goop train --scenario highway --agent ambulance --algo ppo")
     assert config["goop_version"]
+    assert list(config)[-len(PROVENANCE):] == list(PROVENANCE)  # as train-shared's and distill's configs
 
 
 def test_loaded_model_acts_deterministically_within_bounds(tiny_model):

@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 
 from goop.cli import main
+from goop.runs import PROVENANCE
+from goop.training import PPO_DEFAULTS
 from goop.shared_training import SharedTrainConfig, train_shared
 from goop_env.scenarios import get_scenario
 from goop_env.vector import GoopSharedVecEnv, GoopVectorEnv
@@ -88,6 +90,10 @@ def test_train_shared_writes_model_and_config(tiny_cars):
     assert config["command"].startswith("goop train-shared --scenario highway --agents car_0,car_1")
     pretrain = json.loads((tiny_cars.parent / "ck" / "pretrain.json").read_text())
     assert pretrain["trained_timesteps"] == 256 and "final_evaluation" not in pretrain
+    for written in (config, pretrain):  # the provenance of goop train's and goop distill's configs
+        assert [k for k in written if k in PROVENANCE] == list(PROVENANCE)
+    assert config["train_wall_time"] == sum(config["phase_wall_times"])
+    assert config["hyperparameters"] == {"n_steps": 64, "batch_size": 64, "n_epochs": 1, **PPO_DEFAULTS}  # goop train's
     final = config["final_evaluation"]  # the saved model on held-out variations, through goop evaluate
     assert final["episodes"] == 2 and final["seeds"] == "10000..10001" and final["perturb"] is True
     assert final["policies"] == f"ambulance=lexibr,car_0=sb3:{tiny_cars},car_1=sb3:{tiny_cars}"

@@ -11,7 +11,7 @@ import statistics
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 from agents.receding import FIRST_PREDICTIONS, PADDINGS, SOLVERS
 from goop.cli import UsageError
@@ -101,16 +101,17 @@ def add_config_flags(parser: Any, flags: Sequence[Any]) -> None:
 
 
 def add_config_command(subparsers: Any, name: str, help: str, module: Any, config_class: type,
-                       action: Any) -> argparse.ArgumentParser:
+                       action: Any, outputs: Callable[[Path], Sequence[Path]] | None = None) -> argparse.ArgumentParser:
     """The subcommand ``name`` whose flags are the fields ``module.FLAGS`` of ``config_class``: it
     builds the config from the parsed flags, calls ``action(config) -> (model_path, data)`` and
-    prints what it saved (the model and its ``.json``)."""
+    prints what it saved: ``outputs(model_path)`` (by default the model and its ``.json``)."""
 
     def run(args: argparse.Namespace) -> int:
         config = config_class(**{f.name: getattr(args, f.name) for f in module.FLAGS})
         model_path, _ = action(config)
         if not config.quiet:
-            print(f"saved {model_path} and {model_path.with_suffix('.json')}")
+            saved = [str(p) for p in outputs(model_path)] if outputs else [str(model_path), str(model_path.with_suffix(".json"))]
+            print(f"saved {', '.join(saved[:-1])} and {saved[-1]}")
         return 0
 
     p = subparsers.add_parser(name, help=help, description=module.__doc__,
