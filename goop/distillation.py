@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from goop.configs import flag as _flag, replay_command
-from goop.runs import Run, check_integers, check_seed, check_seeds
+from goop.runs import Run, check_integers, check_seed, check_seeds, threads_flag
 from goop.scenarios import resolve_scenario
 
 __all__ = ["DistillConfig", "FLAGS", "distill", "command_line", "parse_hidden"]
@@ -92,7 +92,7 @@ class DistillConfig:
     learning_rate: float = _flag(1e-3, "Adam learning rate", float)
     hidden: str = _flag("128,128", "hidden layer sizes, comma-separated")
     n_slots: int = _flag(5, "other-vehicle slots of the kinematics features", int)
-    threads: int = _flag(1, "torch threads (1: leave the other cores to the environments and other jobs)", int, replay=False)
+    threads: int = threads_flag()
     overwrite: bool = _flag(False, "replace an existing model (and config, and checkpoints)", replay=False)
     quiet: bool = _flag(False, "no progress bar or round lines", replay=False)
 

@@ -17,11 +17,12 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Collection, Iterable, Mapping
 
+from goop.configs import flag
 from goop.evaluation import HELD_OUT_SEED
 from goop_env.files import atomic_write_text
 
-__all__ = ["PROVENANCE", "Run", "goop_version", "check_integers", "check_choice", "check_seed", "check_seeds",
-           "refuse_existing"]
+__all__ = ["PROVENANCE", "Run", "goop_version", "threads_flag", "check_integers", "check_choice", "check_seed",
+           "check_seeds", "refuse_existing"]
 
 PROVENANCE = ("train_wall_time", "goop_version", "command", "argv")
 """The keys every trained model's config ends with: the training wall time [s], the installed goop
@@ -35,6 +36,12 @@ def goop_version() -> str:
         return metadata.version("goop")
     except metadata.PackageNotFoundError:
         return "unknown"
+
+
+def threads_flag() -> Any:
+    """The run configuration field ``threads`` (:func:`goop.configs.flag`): torch's threads, 1 by
+    default; not part of the replayed command line."""
+    return flag(1, "torch threads (1: leave the other cores to the environments and other jobs)", int, replay=False)
 
 
 def check_integers(config: Any, names: Iterable[str], minimum: int = 1) -> None:

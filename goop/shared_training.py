@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from goop.configs import flag, replay_command
-from goop.runs import Run, check_choice, check_integers, check_seed
+from goop.runs import Run, check_choice, check_integers, check_seed, threads_flag
 from goop.scenarios import resolve_scenario
 from goop.training import PPO_DEFAULTS
 from goop_env.files import atomic_output, check_suffix
@@ -71,7 +71,7 @@ class SharedTrainConfig:
     n_epochs: int = flag(10, "PPO epochs per rollout", int)
     final_episodes: int = flag(50, "held-out variations the saved model plays at the end (seeds "
                                "goop.evaluation.HELD_OUT_SEED..; 0: none)", int)
-    threads: int = flag(1, "torch threads (1: leave the other cores to the environments and other jobs)", int, replay=False)
+    threads: int = threads_flag()
     overwrite: bool = flag(False, "replace an existing model (and its .json)", replay=False)
     quiet: bool = flag(False, "no progress lines", replay=False)
     hyperparameters: dict[str, Any] = field(default_factory=dict)

@@ -64,7 +64,7 @@ from typing import Any, Mapping
 from goop.configs import flag, replay_command
 from goop.evaluation import HELD_OUT_SEED
 from goop.results import ResultsCSV
-from goop.runs import Run, check_choice, check_integers, check_seed, check_seeds
+from goop.runs import Run, check_choice, check_integers, check_seed, check_seeds, threads_flag
 from goop.scenarios import resolve_scenario
 from goop_env.files import atomic_output
 
@@ -127,7 +127,7 @@ class TrainConfig:
                       "seeds, never the held-out ones)")
     tensorboard: str | None = flag(None, "also log to this TensorBoard folder (needs the tensorboard package)",
                                     replay=False)
-    threads: int = flag(1, "torch threads (1: leave the other cores to the environments and other jobs)", int, replay=False)
+    threads: int = threads_flag()
     overwrite: bool = flag(False, "replace an existing <agent>_<algo>.zip (and .json, _curve.*) in the output "
                             "folder", replay=False)
     quiet: bool = flag(False, "no progress bar or evaluation lines", replay=False)

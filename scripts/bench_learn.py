@@ -10,7 +10,7 @@ observations, one torch thread).
     python scripts/bench_learn.py --sweep 16,32,64,128   # batched only, goop train's PPO defaults per n_envs
 
 ``--sweep`` measures the batched VecEnv alone at each ``n_envs``, with the hyperparameters
-``goop train`` would use there (:func:`goop.training._hyper`: ``n_steps``, ``batch_size``,
+``goop train`` would use there (:func:`goop.training.hyperparameters`: ``n_steps``, ``batch_size``,
 ``n_epochs`` depend on ``n_envs``), on ``goop train``'s default game (kinematics observations,
 ``car_0=scripted:yield,car_1=scripted:lane``, Monte Carlo variations): what picks the default
 ``--n-envs`` of PPO.

@@ -74,3 +74,18 @@ def test_good_values_pass():
     check_choice("vec", "dummy", ("batched", "dummy"))
     check_seed(9999)
     check_seeds(9980, 20, "episodes")
+
+
+@pytest.mark.parametrize("command, printed", [
+    ("train", "saved {m}.zip, {m}.json, {m}_curve.csv and {m}_curve.png\n"),  # goop.training.output_paths
+    ("distill", "saved {m}.zip and {m}.json\n"),
+])
+def test_a_command_prints_what_it_saved(tmp_path, capsys, monkeypatch, command, printed):
+    import goop.distillation
+    import goop.training
+
+    saved = lambda config: (tmp_path / "m.zip", {})  # noqa: E731 (the training itself is not the point)
+    monkeypatch.setattr(goop.training, "train", saved)
+    monkeypatch.setattr(goop.distillation, "distill", saved)
+    assert main([command]) == 0
+    assert capsys.readouterr().out == printed.format(m=tmp_path / "m")
