@@ -1,12 +1,19 @@
 """Scenarios: validation names the field, TOML round trip, Monte Carlo sampling."""
 
 import dataclasses
+import hashlib
+import json
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from goop_env.preferences import colliding
 from goop_env.scenarios import LEVELS, SCENARIOS, get_scenario, load_scenario, scenario_from_dict
+from goop_env.scenarios.catalogue import BUILTIN_DIR, BUILTIN_NAMES
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize("name", sorted(SCENARIOS))
@@ -124,11 +131,50 @@ def test_broken_and_missing_files(tmp_path):
 def test_unknown_scenario_lists_the_known_ones():
     with pytest.raises(ValueError, match="highway"):
         get_scenario("motorway")
+    with pytest.raises(ValueError, match="'motorway'"):
+        get_scenario("motorway")
 
 
 def test_scenarios_are_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         get_scenario("highway").dt = 0.2
+
+
+# -- the built-in files ---------------------------------------------------------------------------
+
+# per built-in, in the order SCENARIOS lists them: the first 16 hex digits of the sha256 of its layout
+# (_layout), as the Python definitions built it before the built-ins became TOML files; a change to a
+# file that changes its scenario fails here (change the digest with the scenario, on purpose)
+BUILT_IN = {
+    "highway": "e81960866eb9c94f",
+    "city": "aac761f8c5ef3164",
+    "overtake": "116409d85b1869b5",
+    "overtake-k2": "ef86da8aabee146b",
+    "highway-traffic": "51d448fe44466ba9",
+    "highway-wide": "706ec929b7d91c13",
+    "highway-dense": "e5c01fbad0780efd",
+}
+
+
+def _layout(scenario):
+    """Every field of ``scenario``: its file's layout, and the same with its generated cars listed."""
+    return json.dumps([scenario.to_dict(), dataclasses.replace(scenario, traffic=None).to_dict()], sort_keys=True)
+
+
+def test_built_in_files_are_the_scenarios_the_python_definitions_built():
+    assert list(SCENARIOS) == list(BUILT_IN) == list(BUILTIN_NAMES)
+    for name, digest in BUILT_IN.items():
+        assert hashlib.sha256(_layout(SCENARIOS[name]).encode()).hexdigest()[:16] == digest, name
+
+
+def test_built_in_files_are_one_per_scenario_and_package_data():
+    """One ``<name>.toml`` per built-in, each the scenario of that name, and pyproject.toml's
+    package data ships them all (the wheel holds them)."""
+    files = sorted(BUILTIN_DIR.iterdir())
+    assert [f.name for f in files] == sorted(f"{name}.toml" for name in BUILTIN_NAMES)
+    assert all(SCENARIOS[name].name == name for name in BUILTIN_NAMES)
+    patterns = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    assert all(any(f.relative_to(BUILTIN_DIR.parent).match(p) for p in patterns["goop_env.scenarios"]) for f in files)
 
 
 # -- traffic -------------------------------------------------------------------------------------
