@@ -1,5 +1,6 @@
 """The parts of a scenario and their field checks: a player (:class:`PlayerSpec`), the planner
-defaults (:class:`PlannerDefaults`) and the Monte Carlo perturbation (:class:`Perturbation`).
+defaults (:class:`PlannerDefaults`, with its braking contingency :data:`CONTINGENCY`) and the Monte
+Carlo perturbation (:class:`Perturbation`).
 
 Every check raises a ``ValueError`` naming the field (``scenario field 'players[car_0].lane' ...``).
 """
