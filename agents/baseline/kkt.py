@@ -231,8 +231,7 @@ class CoupledGame:
         h_s = ca.vertcat(*shared) if shared else ca.SX(0, 1)
         lam_s = ca.SX.sym("lam_s", h_s.numel())
         W, F, lower = [], [], []
-        stationarity, dynamics, inequalities, inner_duals, inner_rows, outer_duals, outer_rows, levels = \
-            [], [], [], [], [], [], [], []
+        stationarity, dynamics, inner_duals, inner_rows, outer_duals, outer_rows, levels = [], [], [], [], [], [], []
         self.ix, self.iu = {}, {}
         for p in players:
             g = ca.substitute(p.g, sub_from, sub_to)
