@@ -102,7 +102,7 @@ def solve_mcp(F: Callable[[np.ndarray], np.ndarray], J: Callable[[np.ndarray], s
     Phi, Fw = merit(w)
     psi = 0.5 * float(Phi @ Phi)
     history = [psi]
-    status, iterations = "iteration cap", 0
+    status, iterations, rung = "iteration cap", 0, 0
     for iterations in range(max_iter + 1):
         if not np.all(np.isfinite(Phi)):
             status = "not finite"
@@ -117,7 +117,7 @@ def solve_mcp(F: Callable[[np.ndarray], np.ndarray], J: Callable[[np.ndarray], s
             break
         H, Db = newton_matrix(w, Fw)
         grad = H.T @ Phi
-        step = _newton_step(H, Db, Phi, grad)
+        step, rung = _newton_step(H, Db, Phi, grad, max(rung - 1, 0))
         w_new = _line_search(merit, w, step, grad, max(history[-memory:]), sigma)
         if w_new is None:  # no descent along Newton's step: a gradient step, monotone
             w_new = _line_search(merit, w, -grad, grad, psi, sigma)
@@ -131,18 +131,24 @@ def solve_mcp(F: Callable[[np.ndarray], np.ndarray], J: Callable[[np.ndarray], s
                      time.perf_counter() - t0)
 
 
-def _newton_step(H: sp.csc_matrix, Db: np.ndarray, Phi: np.ndarray, grad: np.ndarray) -> np.ndarray:
-    """``-H^{-1} Phi``, with ``H + delta D_b`` for the first ``delta`` of the ladder (0 first) that
-    factorizes and gives a descent direction of the merit; the gradient's opposite otherwise."""
-    for delta in (0.0, *_REGULARIZATION):
+def _newton_step(H: sp.csc_matrix, Db: np.ndarray, Phi: np.ndarray, grad: np.ndarray, first: int = 0
+                 ) -> tuple[np.ndarray, int]:
+    """``-H^{-1} Phi``, with ``H + delta D_b`` for the first ``delta`` of the ladder ``(0, 1e-8 ..
+    1)`` from rung ``first`` on that factorizes and gives a descent direction of the merit, and that
+    rung; the gradient's opposite otherwise (rung: the last). The caller starts the next step one
+    rung below the last one that worked: near a singular point most rungs fail, and each is a
+    factorization."""
+    ladder = (0.0, *_REGULARIZATION)
+    for rung in range(first, len(ladder)):
+        delta = ladder[rung]
         try:
             matrix = H if delta == 0.0 else (H + sp.diags(delta * Db)).tocsc()
             d = splu(matrix, permc_spec="COLAMD").solve(-Phi)
         except RuntimeError:  # singular
             continue
         if np.all(np.isfinite(d)) and grad @ d <= -1e-10 * float(d @ d) ** 1.05:
-            return d
-    return -grad
+            return d, rung
+    return -grad, len(ladder) - 1
 
 
 def _line_search(merit: Callable, w: np.ndarray, d: np.ndarray, grad: np.ndarray, reference: float, sigma: float,

@@ -18,7 +18,7 @@ failure never raises out of :meth:`BaselinePlanner.plan` (the loop is
 
 Warm starts (``warm_start``): ``"shifted"`` starts a stage from the previous stage's point (its
 trajectories shifted by ``T_l`` and re-rolled from the measured state, its slacks and multipliers
-kept) and each round from the last finite one; ``"zeros"`` starts every round from the zero-control
+kept) and each round from the last round's point (solved or not); ``"zeros"`` starts every round from the zero-control
 roll-out with zero multipliers, as the reference restarts.
 
 The baseline models every player as playing the game (agents it does not control are still solved
@@ -131,8 +131,8 @@ class BaselinePlanner(RecedingHorizonPlanner):
             if solved and res.inner <= cfg.acceptance:
                 converged = True
                 break
-            if cfg.warm_start == "shifted" and solved:
-                w = sol.w
+            if cfg.warm_start == "shifted" and np.all(np.isfinite(sol.w)):
+                w = sol.w  # an unsolved round's last iterate is still the better start (measured)
         if best is not None:
             X, U, failed = dict(best.X), dict(best.U), []
             self._w = best.w
