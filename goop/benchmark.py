@@ -42,7 +42,7 @@ Per run (one row of ``results.csv``):
   from each stage's state (a fresh planner), the mean over stages.
 
 IBR runs use ``epsilon = 0`` (always exactly ``L`` iterations, as in the paper, where the time
-grows in proportion to ``L``) and ``skip_tol = 0`` (every level is solved: the closed-loop default
+grows in proportion to ``L``) and by default ``skip_tol = 0`` (every level is solved: the closed-loop default
 skips a level its start meets within 1e-3, which keeps the iterates ~4e-3 apart at K = 2, see
 docs/table1.md). ``results.csv`` is appended to as each run finishes, and a study
 resumes: rows already present (keyed by K, method, L, variation) are not run again.
@@ -84,7 +84,8 @@ class StudyConfig:
     length ``T_l`` and game length ``T_g`` [steps] shared by every method; ``seed`` of the
     variations; ``ibr_solver`` the NLP solver of IBR's levels (default IPOPT, the baseline's
     solver, so that the two formulations are compared on the same solver; fatrop is about 3x
-    faster again, see ``scripts/bench_planner.py``); ``baseline_max_wall_time`` [s] caps each
+    faster again, see ``scripts/bench_planner.py``); ``ibr_skip_tol`` IBR's ``skip_tol`` (0: every
+    level solved; the closed-loop default is 1e-3); ``baseline_max_wall_time`` [s] caps each
     baseline IPOPT call (None: no cap). The defaults T = 5, T_l = 3, T_g = 45 (4.5 s, fifteen
     decision stages) are a game in which the ambulance overtakes both cars (at T_g = 36 it had
     in 7 of 10 variations with IBR, K = 3; at 45 in all we tried) while a K = 3 baseline run
@@ -100,7 +101,10 @@ class StudyConfig:
     seed: int = 0
     baseline_max_wall_time: float | None = None
     ibr_solver: str = "ipopt"
+    ibr_skip_tol: float = 0.0
     baseline_warm_start: str = "shifted"
+    baseline_slacks: str = "squared"
+    baseline_inner_collisions: bool = True
 
     def __post_init__(self) -> None:
         for K in self.K_values:
@@ -114,6 +118,10 @@ class StudyConfig:
             raise ValueError(f"study T_l must be <= T = {self.T}, got {self.T_l!r}")
         if self.baseline_warm_start not in ("shifted", "zeros"):
             raise ValueError(f"study baseline_warm_start must be 'shifted' or 'zeros', got {self.baseline_warm_start!r}")
+        if not (isinstance(self.ibr_skip_tol, (int, float)) and self.ibr_skip_tol >= 0):
+            raise ValueError(f"study ibr_skip_tol must be a non-negative number, got {self.ibr_skip_tol!r}")
+        if self.baseline_slacks not in ("squared", "linear"):
+            raise ValueError(f"study baseline_slacks must be 'squared' or 'linear', got {self.baseline_slacks!r}")
         if self.ibr_solver not in ("ipopt", "fatrop"):
             raise ValueError(f"study ibr_solver must be 'ipopt' or 'fatrop', got {self.ibr_solver!r}")
         if self.baseline_max_wall_time is not None and not (
@@ -181,7 +189,8 @@ def run_one(spec: RunSpec, config: StudyConfig) -> dict[str, Any]:
 
             wall = {} if config.baseline_max_wall_time is None else {"max_wall_time": config.baseline_max_wall_time}
             planner: Any = BaselinePlanner(scenario, scenario.agents, BaselineConfig(
-                T=config.T, T_l=config.T_l, warm_start=config.baseline_warm_start, **wall), env=env)
+                T=config.T, T_l=config.T_l, warm_start=config.baseline_warm_start, slacks=config.baseline_slacks,
+                inner_collisions=config.baseline_inner_collisions, **wall), env=env)
             row["solver"] = "semismooth newton"
         elif spec.method == "ibr":
             planner = _ibr(scenario, config, int(spec.L), env, extra_iteration=True)
@@ -279,7 +288,7 @@ def _ibr(scenario: Any, config: StudyConfig, L: int, env: Any = None, extra_iter
     from agents.lexibr import LexIBRPlanner, PlannerConfig
 
     return LexIBRPlanner(scenario, scenario.agents, PlannerConfig(
-        T=config.T, T_l=config.T_l, L=L, epsilon=0.0, skip_tol=0.0, extra_iteration=extra_iteration,
+        T=config.T, T_l=config.T_l, L=L, epsilon=0.0, skip_tol=config.ibr_skip_tol, extra_iteration=extra_iteration,
         solver=config.ibr_solver), env=env)
 
 

@@ -148,6 +148,10 @@ def write_table(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> str:
             lines.append(f"| {name} | {K} | {_fmt_time(s['compile'])} | {_fmt_time(paper_c)} | "
                          f"{_fmt_time(s['stage'])} | {s['fallbacks']} | {s['collisions']} | {s['overtakes']} | {goals} | "
                          f"{prog} | {s['n']} |")
+    lines += ["", "Made by `nice goop benchmark --workers 2 --output-folder results/table1` (resumable: it runs only the "
+              "rows not yet in results.csv; `--with-1000` adds L = 1000; `--quick` is the reduced study; "
+              "`--report-only` rewrites this table from the CSV). Every column is defined in `goop/benchmark.py`; "
+              "why IBR's L1 distance levels off with the closed-loop settings: [planner.md](planner.md#convergence-of-ibr-over-time)."]
     errors = [r for r in rows if r.get("error")]
     if errors:
         lines += ["", f"{len(errors)} run(s) failed (see the `error` column of results.csv)."]

@@ -56,7 +56,10 @@ from goop_env.scenarios import Scenario
 from agents.baseline.mcp import solve_mcp
 from agents.lexibr.problem import player_pieces
 
-__all__ = ["FlatPlayer", "flatten_player", "CoupledGame", "GameSolution", "Residuals"]
+__all__ = ["FORMULATION_CHOICES", "FlatPlayer", "flatten_player", "CoupledGame", "GameSolution", "Residuals"]
+
+# the formulation choices where goop and the reference differ (docs/table1.md measures them; goop's first)
+FORMULATION_CHOICES = {"slacks": ("squared", "linear"), "inner_collisions": (True, False)}
 
 
 @dataclass
@@ -91,12 +94,18 @@ class FlatPlayer:
 
 def flatten_player(scenario: Scenario, name: str, T: int, eps: Any, others: Any | None = None,
                    n_others: int | None = None, radius: float | None = None, scales: Any | None = None,
-                   width: float | None = None) -> FlatPlayer:
+                   width: float | None = None, slacks: str = "squared", inner_collisions: bool = True) -> FlatPlayer:
     """Flatten player ``name``'s nested lexicographic problem over horizon ``T`` (see the module
     docstring). ``eps`` the (symbolic) relaxation of the inner complementarities; ``others``
     ``(2 * n_others, T)`` the other players' positions at steps ``1 .. T`` (expressions or a
     symbol); ``radius`` and ``width`` [m] the collision ellipse's semi-axes (default: the
-    scenario's ``collision_shape()``); ``scales`` ``(K,)`` the level scales ``w_k`` (default 1)."""
+    scenario's ``collision_shape()``); ``scales`` ``(K,)`` the level scales ``w_k`` (default 1).
+    Two choices of :data:`FORMULATION_CHOICES`: ``slacks`` ``"squared"`` (``w_k |s_k|^2``, IBR's
+    levels) or ``"linear"`` (``w_k sum s_k`` with ``s_k >= 0``, the reference's); ``inner_collisions``
+    the collision rows in every inner level (a player alone keeps clear at every level) or only in
+    the game's shared outer rows (the reference's)."""
+    if slacks not in FORMULATION_CHOICES["slacks"]:
+        raise ValueError(f"slacks must be one of {FORMULATION_CHOICES['slacks']}, got {slacks!r}")
     model = scenario.make_model()
     ctx = scenario.contexts(model)[name]
     spec = scenario.player(name)
@@ -126,16 +135,16 @@ def flatten_player(scenario: Scenario, name: str, T: int, eps: Any, others: Any 
     h_bounds = ca.vertcat(*bounds)
     h_col = ca.vertcat(*[-c for c in pieces.collision]) if n_others else ca.SX(0, 1)
     n_bounds, n_col = int(h_bounds.numel()), int(h_col.numel())
-    z, h = traj, ca.vertcat(h_bounds, h_col)
+    z, h = traj, ca.vertcat(h_bounds, h_col) if inner_collisions else h_bounds
     duals, rows, sizes, levels = [], [], [], []
     f = None
     for k in range(K):
         s_k = ca.SX.sym(f"{name}_s{k}", pieces.n_residuals(k) * T)
         r_k = ca.vertcat(*pieces.residuals[k])
         z = ca.vertcat(z, s_k)
-        h = ca.vertcat(h, s_k - r_k)
+        h = ca.vertcat(h, s_k - r_k) if slacks == "squared" else ca.vertcat(h, s_k - r_k, s_k)
         levels.append(ca.sumsqr(ca.fmax(0, r_k)))  # the level's value on the trajectory
-        f = scales[k] * ca.sumsqr(s_k)
+        f = scales[k] * (ca.sumsqr(s_k) if slacks == "squared" else ca.sum1(s_k))
         sizes.append(int(z.numel()))
         if k == K - 1:
             break
@@ -147,7 +156,7 @@ def flatten_player(scenario: Scenario, name: str, T: int, eps: Any, others: Any 
         g = ca.vertcat(g, ca.gradient(lagrangian, z))
         h = ca.vertcat(h, lam, eps - ca.dot(lam, h))
         z = ca.vertcat(z, lam, mu)
-    keep = [r for r in range(int(h.numel())) if not n_bounds <= r < n_bounds + n_col]
+    keep = [r for r in range(int(h.numel())) if not (inner_collisions and n_bounds <= r < n_bounds + n_col)]
     return FlatPlayer(name, z, f, g, h[keep], h_col,
                       ca.vertcat(*duals) if duals else ca.SX(0, 1), ca.vertcat(*rows) if rows else ca.SX(0, 1),
                       pieces.x, pieces.u, pieces.x0, n_dynamics, levels, sizes)
@@ -197,11 +206,13 @@ class GameSolution:
 class CoupledGame:
     """The coupled game of ordered preference of ``scenario`` over horizon ``T`` as one parametric
     MCP (see the module docstring), keeping the collision ellipse ``radius``/``width`` [m] between
-    players (default: the scenario's ``collision_shape()``). Built once (``build_time`` [s]);
+    players (default: the scenario's ``collision_shape()``), with the formulation choices ``slacks``
+    and ``inner_collisions`` of :func:`flatten_player`. Built once (``build_time`` [s]);
     :meth:`solve` solves it for the measured joint state ``x0`` ``(N, n)`` at relaxation ``eps``
     from a point ``w0``; :meth:`residuals` checks a point."""
 
-    def __init__(self, scenario: Scenario, T: int, *, radius: float | None = None, width: float | None = None):
+    def __init__(self, scenario: Scenario, T: int, *, radius: float | None = None, width: float | None = None,
+                 slacks: str = "squared", inner_collisions: bool = True):
         if not isinstance(T, int) or isinstance(T, bool) or T < 1:
             raise ValueError(f"baseline horizon T must be an integer >= 1, got {T!r}")
         t0 = time.perf_counter()
@@ -221,7 +232,8 @@ class CoupledGame:
         for i, name in enumerate(self.agents):
             others = ca.vertcat(*[pos[j] for j in range(N) if j != i]) if N > 1 else None
             players.append(flatten_player(scenario, name, T, eps, others=others, n_others=N - 1, radius=self.radius,
-                                          width=self.width, scales=scales[offsets[i]:offsets[i + 1]]))
+                                          width=self.width, scales=scales[offsets[i]:offsets[i + 1]], slacks=slacks,
+                                          inner_collisions=inner_collisions))
         actual = [ca.horzcat(*[ca.vertcat(*self.model.position(p.x[t + 1])) for t in range(T)]) for p in players]
         sub_from = ca.vertcat(*[ca.vec(q) for q in pos])
         sub_to = ca.vertcat(*[ca.vec(q) for q in actual])

@@ -50,7 +50,9 @@ class BaselineConfig(RecedingConfig):
     residual Newton iterates towards; ``solved_tol`` the natural residual at which a round counts as
     solved (the reference: PATH's convergence tolerance); ``max_iter`` Newton iterations and ``max_wall_time``
     [s] per round (None: unlimited); ``warm_start`` ``"shifted"`` or ``"zeros"`` (see the module
-    docstring); ``collision_margin`` [m] kept beyond the scenario's collision radius (the
+    docstring); ``slacks`` and ``inner_collisions`` the formulation choices of
+    :func:`agents.baseline.kkt.flatten_player` (goop's: ``"squared"``, True; the reference's:
+    ``"linear"``, False); ``collision_margin`` [m] kept beyond the scenario's collision radius (the
     planner's default, so both keep the same distance)."""
 
     eps0: float = 1.1
@@ -62,6 +64,8 @@ class BaselineConfig(RecedingConfig):
     max_iter: int = 150
     max_wall_time: float | None = 30.0
     warm_start: str = "shifted"
+    slacks: str = "squared"
+    inner_collisions: bool = True
 
     label: ClassVar[str] = "baseline config"
 
@@ -69,6 +73,8 @@ class BaselineConfig(RecedingConfig):
         for name in ("eps0", "acceptance", "tol", "solved_tol"):
             self._nonnegative(name)
         self._one_of("warm_start", WARM_STARTS)
+        self._one_of("slacks", ("squared", "linear"))
+        self._one_of("inner_collisions", (True, False))
         if not 0 < self.kappa < 1:
             raise ValueError(f"baseline config 'kappa' must be in (0, 1), got {self.kappa!r}")
         for name in ("max_rounds", "max_iter"):
@@ -102,7 +108,8 @@ class BaselinePlanner(RecedingHorizonPlanner):
         from agents.baseline.kkt import CoupledGame  # CasADi only when a baseline is built
 
         super().__init__(scenario, controlled, config, env)
-        self.game = CoupledGame(self.scenario, self.T, radius=self.radius, width=self.width)
+        self.game = CoupledGame(self.scenario, self.T, radius=self.radius, width=self.width, slacks=config.slacks,
+                                inner_collisions=config.inner_collisions)
         self.build_time = self.game.build_time
         self.reset()
 

@@ -43,8 +43,16 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--baseline-warm-start", choices=("shifted", "zeros"), default="shifted",
                    help="baseline rounds and stages start from the last point (shifted, default) or from zero "
                         "multipliers, as the reference restarts (zeros)")
+    p.add_argument("--baseline-slacks", choices=("squared", "linear"), default="squared",
+                   help="baseline level objectives: squared slacks, as IBR's levels (default), or linear, as the reference's")
+    p.add_argument("--baseline-outer-collisions", action="store_true",
+                   help="baseline collision rows only in the shared outer level, as the reference's (default: in "
+                        "every inner level too)")
     p.add_argument("--ibr-solver", choices=("ipopt", "fatrop"), default="ipopt",
                    help="NLP solver of IBR's levels (default: ipopt, the baseline's solver)")
+    p.add_argument("--ibr-skip-tol", type=float, default=0.0,
+                   help="IBR's skip_tol: a level its start meets within this is not solved (default 0: every level; "
+                        "the closed-loop planner's default is 1e-3)")
     add_backend_flags(p, "runs")
     p.add_argument("--output-folder", default="results/table1", help="where results.csv, table1.md, table1.png go (default: results/table1)")
     p.add_argument("--report-only", action="store_true",
@@ -68,7 +76,10 @@ def config_from_args(args: argparse.Namespace) -> study.StudyConfig:
     return study.StudyConfig(seed=args.seed, baseline=not args.no_baseline,
                              baseline_max_wall_time=args.baseline_max_wall_time,
                              baseline_warm_start=getattr(args, "baseline_warm_start", "shifted"),
-                             ibr_solver=getattr(args, "ibr_solver", "ipopt"), **base)
+                             baseline_slacks=getattr(args, "baseline_slacks", "squared"),
+                             baseline_inner_collisions=not getattr(args, "baseline_outer_collisions", False),
+                             ibr_solver=getattr(args, "ibr_solver", "ipopt"),
+                             ibr_skip_tol=getattr(args, "ibr_skip_tol", 0.0), **base)
 
 
 def run(args: argparse.Namespace) -> int:
