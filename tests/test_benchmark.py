@@ -33,6 +33,11 @@ def test_tiny_study_through_the_command_writes_rows_table_and_figure_and_resumes
         assert int(r["n_stages"]) == 1 and r["collision"] == "False"
     base, l1, l2 = rows
     assert base["l1"] == "" and float(l1["l1"]) > 0 and float(l2["l1"]) >= 0
+    # the baseline's checks against the sequential solution and IBR, from the point it executed
+    assert int(base["converged_stages"]) <= int(base["n_stages"]) and int(base["exact_stages"]) <= int(base["n_stages"])
+    assert float(base["inner_max"]) >= 0 and float(base["ibr_distance"]) >= 0
+    assert abs(float(base["lex_gap_1"])) < 1 and base["lex_gap_2"] != "" and base["lex_gap_3"] == ""  # K = 2
+    assert "| lex gap level 1 |" in (out / "table1.md").read_text()
     assert float(l2["iterations"]) > float(l1["iterations"])  # L = 2 ran a second IBR iteration (no wall-time
     # comparison here: timings are the benchmark's output, not something a test on a shared machine can assert)
     table = (out / "table1.md").read_text()
