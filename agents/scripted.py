@@ -36,7 +36,7 @@ import numpy as np
 from goop_env.actions import control_as_action
 from goop_env.env import measured_state
 
-__all__ = ["ScriptedDriver", "DriverConfig", "make_scripted", "BEHAVIOURS", "BatchedScriptedDrivers", "batched_scripted"]
+__all__ = ["ScriptedDriver", "ScriptedLaw", "DriverConfig", "make_scripted", "BEHAVIOURS", "BatchedScriptedDrivers", "batched_scripted"]
 
 BEHAVIOURS = ("constant", "lane", "yield")
 
@@ -60,123 +60,109 @@ class DriverConfig:
     headway: float = 1.0  # [s]
 
 
-class ScriptedDriver:
-    """One scripted agent of ``env`` with behaviour ``constant``, ``lane`` or ``yield``."""
+class ScriptedLaw:
+    """The control law of the scripted driver of ``agent`` in ``game`` (a
+    :class:`~goop_env.env.GoopEnv` or a :class:`~goop_env.vector.GoopVectorEnv`; module
+    docstring), written once for one game and for B games at once. It reads the vehicles' states
+    ``X[j][i]`` (vehicle ``j``, component ``i``): of one game as floats (``x.tolist()`` of the
+    joint state ``(N, n)``: what :class:`ScriptedDriver` drives by), then every per-game value is
+    a float; of B games as an array ``(N, n, B)`` (:class:`BatchedScriptedDrivers`), then every
+    per-game value is an array ``(B,)``."""
 
-    def __init__(self, env: Any, agent: str, behaviour: str = "lane", config: DriverConfig = DriverConfig()):
+    def __init__(self, game: Any, agent: str, behaviour: str = "lane", config: DriverConfig = DriverConfig()):
         if behaviour not in BEHAVIOURS:
             raise ValueError(f"unknown scripted behaviour {behaviour!r} for agent {agent!r}; expected one of {BEHAVIOURS}")
-        if agent not in env.possible_agents:
-            raise ValueError(f"unknown agent {agent!r}; expected one of {env.possible_agents}")
+        agents = list(game.possible_agents)
+        if agent not in agents:
+            raise ValueError(f"unknown agent {agent!r}; expected one of {agents}")
+        self.game, self.agent, self.behaviour, self.config = game, agent, behaviour, config
+        self.model, self.road = game.model, game.road
+        self.index = agents.index(agent)
+        players = {p.name: p for p in game.base_scenario.players}
+        self.lane = players[agent].lane
+        self.direction = float(self.road.directions[self.lane])
+        ambulance = next((p.name for p in game.base_scenario.players if p.role == "ambulance"), None)
+        self.ambulance = None if ambulance in (None, agent) else agents.index(ambulance)  # its index, if not me
+        self._ambulance_direction = None if self.ambulance is None else float(
+            self.road.directions[players[ambulance].lane])
+        road, lane = self.road, self.lane
+        self._meeting_offset = _outer_offset(road, lane, _keep_side(road, config, lane))  # [m] lateral
+        self._yielding_offset = _outer_offset(road, lane, _pull_over(road, config, lane))  # [m] lateral
+
+    def __call__(self, X: Any, target: Any) -> tuple[np.ndarray, Any, Any]:
+        """The controls (``(m,)`` of one game, ``(m, B)`` of B games) from the vehicles' states
+        ``X`` (class docstring), whether the driver yields and the target speed [m/s] per game.
+        ``target``: the target speed so far, NaN in a game that has none yet (it is then
+        ``target_speed``, else the speed now)."""
+        if self.behaviour == "constant":
+            return np.zeros((self.model.control_dim, *np.shape(X)[2:])), False, target
+        c, lane, direction = self.config, self.lane, self.direction
+        me = X[self.index]
+        vx, vy = self.model.velocity(me)
+        speed = direction * vx  # along the lane
+        start = c.target_speed if c.target_speed is not None else _max(speed, 0.0)
+        target = _where(np.isnan(target), start, target)
+        meeting, gap, lead_speed = False, np.inf, 0.0  # gap [m] to the nearest vehicle ahead in my lane, its speed
+        velocity, lane_at = self.model.velocity, self.road.lane_at
+        for j, other in enumerate(X):
+            if j == self.index:
+                continue
+            ahead = direction * (other[0] - me[0])
+            along = direction * velocity(other)[0]  # < 0: it comes towards me
+            in_front = 0.0 < ahead
+            meeting = meeting | (in_front & (ahead < c.meet_distance) & (along < 0.0))
+            nearer = in_front & (ahead < gap) & (lane_at(other[0], other[1]) == lane)  # ties: the first
+            gap, lead_speed = _where(nearer, ahead, gap), _where(nearer, along, lead_speed)
+        yielding = self._yielding(X, me)
+        target_offset = _where(yielding, self._yielding_offset, _where(meeting, self._meeting_offset, 0.0))
+        target_speed = _where(yielding, _min(target, c.yield_speed), target)
+        offset = self.road.lateral_offset(me[0], me[1], lane)
+        lateral_speed = vy * self.road.left_y(lane)
+        a_long = c.speed_gain * (target_speed - speed)
+        a_long = _where(target_speed < target, _max(a_long, -c.yield_decel), a_long)  # yielding: brake gently
+        desired = self.game.scenario.collision_radius + c.min_gap + c.headway * _max(speed, 0.0)
+        a_long = _where(gap < np.inf, _min(a_long, c.speed_gain * (gap - desired) + (lead_speed - speed)), a_long)
+        a_lat = c.lateral_gain * (target_offset - offset) - c.lateral_damping * lateral_speed
+        return self.model.control_from_acceleration(me, a_long, a_lat, direction), yielding, target
+
+    def _yielding(self, X: Any, me: Any) -> Any:
+        """Per game: a yielding driver with the ambulance behind it within ``yield_distance`` in
+        its lane, or coming at it head-on in its lane within that distance."""
+        if self.behaviour != "yield" or self.ambulance is None:
+            return False
+        amb = X[self.ambulance]
+        ahead = self.direction * (me[0] - amb[0])  # > 0: the ambulance is behind me
+        same_lane = self.road.lane_at(amb[0], amb[1]) == self.lane
+        if self._ambulance_direction == self.direction:
+            return same_lane & (0.0 < ahead) & (ahead < self.config.yield_distance)
+        return same_lane & (-self.config.yield_distance < ahead) & (ahead < 0.0)
+
+
+class ScriptedDriver:
+    """One scripted agent of ``env`` with behaviour ``constant``, ``lane`` or ``yield``: its
+    :class:`ScriptedLaw` on one game."""
+
+    def __init__(self, env: Any, agent: str, behaviour: str = "lane", config: DriverConfig = DriverConfig()):
+        self.law = ScriptedLaw(env, agent, behaviour, config)
         self.env, self.agent, self.behaviour, self.config = env, agent, behaviour, config
         self.agents = list(env.possible_agents)
-        self.index = self.agents.index(agent)
-        self.model = env.model
-        self.road = env.road
-        self.ambulance = next((p.name for p in env.base_scenario.players if p.role == "ambulance"), None)
-        self._target_speed: float | None = None
+        self._target = np.nan  # [m/s] the target speed, NaN until the first step
         self.yielding_steps = 0
 
     def reset(self, seed: int | None = None) -> None:
-        self._target_speed = None
+        self._target = np.nan
         self.yielding_steps = 0
 
     def act(self, observation: np.ndarray) -> Any:
         """The action for this step, in the environment's action type (module docstring)."""
-        if self.behaviour == "constant":
-            return control_as_action(self.env, self.agent, np.zeros(self.model.control_dim))
-        x, _ = measured_state(self.env, observation, self.agent, self.agents, self.model.state_dim, self.env.dt)
-        me = x[self.index]
-        lane = self.env.scenario.player(self.agent).lane
-        direction = float(self.road.directions[lane])
-        vx, vy = (float(v) for v in self.model.velocity(me))
-        speed = direction * vx  # along the lane
-        if self._target_speed is None:
-            self._target_speed = self.config.target_speed if self.config.target_speed is not None else max(speed, 0.0)
-        target_speed = self._target_speed
-        meeting = self._meeting(x, me, direction)
-        target_offset = _outer_offset(self.road, lane, _keep_side(self.road, self.config, lane)) if meeting else 0.0
-        if self.behaviour == "yield" and self._ambulance_close(x, me, lane, direction):
-            self.yielding_steps += 1
-            target_speed = min(target_speed, self.config.yield_speed)
-            target_offset = _outer_offset(self.road, lane, _pull_over(self.road, self.config, lane))
-        offset = float(self.road.lateral_offset(me[0], me[1], lane))
-        lateral_speed = vy * self.road.left_y(lane)
-        c = self.config
-        a_long = c.speed_gain * (target_speed - speed)
-        if self.behaviour == "yield" and target_speed < self._target_speed:  # yielding: brake gently
-            a_long = max(a_long, -c.yield_decel)
-        gap, lead_speed = self._leader(x, me, lane, direction)
-        if gap is not None:
-            desired = self.env.scenario.collision_radius + c.min_gap + c.headway * max(speed, 0.0)
-            a_long = min(a_long, c.speed_gain * (gap - desired) + (lead_speed - speed))
-        a_lat = c.lateral_gain * (target_offset - offset) - c.lateral_damping * lateral_speed
-        u = self.model.control_from_acceleration(me, a_long, a_lat, direction)
+        model = self.env.model
+        x, _ = measured_state(self.env, observation, self.agent, self.agents, model.state_dim, self.env.dt)
+        u, yielding, self._target = self.law(x.tolist(), self._target)
+        self.yielding_steps += int(yielding)
         return control_as_action(self.env, self.agent, u)
 
     def stats(self) -> dict[str, Any]:
         return {"behaviour": self.behaviour, "yielding_steps": self.yielding_steps}
-
-    # -- helpers ----------------------------------------------------------------------------
-
-    def _ambulance_close(self, x: np.ndarray, me: np.ndarray, lane: int, direction: float) -> bool:
-        if self.ambulance is None or self.ambulance == self.agent:
-            return False
-        amb = x[self.agents.index(self.ambulance)]
-        ahead = direction * (float(me[0]) - float(amb[0]))  # > 0: the ambulance is behind me
-        same_lane = self.road.lane_at(float(amb[0]), float(amb[1])) == lane
-        amb_direction = float(self.road.directions[self.env.scenario.player(self.ambulance).lane])
-        if amb_direction == direction:
-            return same_lane and 0.0 < ahead < self.config.yield_distance
-        return same_lane and -self.config.yield_distance < ahead < 0.0  # head-on in my lane
-
-    def _leader(self, x: np.ndarray, me: np.ndarray, lane: int, direction: float) -> tuple[float | None, float]:
-        """Gap [m] to the nearest vehicle ahead whose centre is in ``lane`` and its speed along
-        the lane [m/s]; ``(None, 0.0)`` when there is none."""
-        gap, lead_speed = None, 0.0
-        for j, other in enumerate(x):
-            if j == self.index or self.road.lane_at(float(other[0]), float(other[1])) != lane:
-                continue
-            ahead = direction * (float(other[0]) - float(me[0]))
-            if ahead > 0 and (gap is None or ahead < gap):
-                gap, lead_speed = ahead, direction * float(self.model.velocity(other)[0])
-        return gap, lead_speed
-
-    def _meeting(self, x: np.ndarray, me: np.ndarray, direction: float) -> bool:
-        """Whether another vehicle within ``meet_distance`` ahead drives towards this one."""
-        for j, other in enumerate(x):
-            ahead = direction * (float(other[0]) - float(me[0]))
-            towards = direction * float(self.model.velocity(other)[0]) < 0.0
-            if j != self.index and towards and 0.0 < ahead < self.config.meet_distance:
-                return True
-        return False
-
-
-def _keep_side(road: Any, config: DriverConfig, lane: int) -> float:
-    """How far [m] from ``lane``'s centre a driver keeps when meeting another: ``lane_margin``
-    inside the lane's edge (0 when the lane is narrower than twice the margin)."""
-    return max(float(road.widths[lane]) / 2 - config.lane_margin, 0.0)
-
-
-def _pull_over(road: Any, config: DriverConfig, lane: int) -> float:
-    """How far [m] from ``lane``'s centre the yielding driver pulls over: ``edge_offset``, at
-    most ``edge_margin`` inside the hard limit on the lane's road-edge side."""
-    low, high = road.lateral_limits()
-    centre = road.lane_centre(lane)
-    room = centre - low if _edge_side(road, lane) < 0 else high - centre
-    return max(min(config.edge_offset, room - config.edge_margin), 0.0)
-
-
-def _edge_side(road: Any, lane: int) -> float:
-    """-1 if ``lane``'s nearest road edge is at lower y, +1 if at higher y."""
-    centre = road.lane_centre(lane)
-    return -1.0 if centre - road.y_min <= road.y_max - centre else 1.0
-
-
-def _outer_offset(road: Any, lane: int, distance: float) -> float:
-    """Target lateral offset (in ``lane``'s lateral coordinate) of ``distance`` metres from the
-    lane centre towards the nearest road edge."""
-    return _edge_side(road, lane) * distance * road.left_y(lane)
 
 
 def make_scripted(env: Any, agents: list[str], option: str | None = None, **options: Any) -> dict[str, ScriptedDriver]:
@@ -191,8 +177,8 @@ make_scripted.options = frozenset(f.name for f in fields(DriverConfig))
 
 class BatchedScriptedDrivers:
     """The scripted drivers of ``agents`` in the B games of a
-    :class:`~goop_env.vector.GoopVectorEnv` at once: :class:`ScriptedDriver`'s control law
-    (same behaviours, same :class:`DriverConfig`) on arrays ``(B,)``, one per agent.
+    :class:`~goop_env.vector.GoopVectorEnv` at once: each agent's :class:`ScriptedLaw` (same
+    behaviours, same :class:`DriverConfig` as :class:`ScriptedDriver`) on arrays ``(B,)``.
 
     ``drivers(game)`` returns ``{agent: (B, ...) actions}`` in the game's action type from its
     joint states ``game.X``; ``reset(mask)`` starts a new episode in the games ``mask`` (the
@@ -205,17 +191,8 @@ class BatchedScriptedDrivers:
         behaviours = [behaviour] * len(agents) if isinstance(behaviour, str) else list(behaviour)
         if len(behaviours) != len(agents):
             raise ValueError(f"{len(behaviours)} scripted behaviours for {len(agents)} agents {agents}")
-        for agent, b in zip(agents, behaviours):
-            ScriptedDriver(game, agent, b, config)  # the same checks
+        self.laws = [ScriptedLaw(game, agent, b, config) for agent, b in zip(agents, behaviours)]
         self.game, self.agents, self.behaviours, self.config = game, list(agents), behaviours, config
-        self.model, self.road = game.model, game.road
-        players = {p.name: p for p in game.base_scenario.players}
-        self.index = [game.agent_index[a] for a in agents]
-        self.lanes = [players[a].lane for a in agents]
-        self.ambulance = next((game.agent_index[p.name] for p in game.base_scenario.players if p.role == "ambulance"),
-                              None)
-        self._amb_direction = None if self.ambulance is None else float(
-            self.road.directions[game.base_scenario.players[self.ambulance].lane])
         self._target = np.full((len(agents), game.num_envs), np.nan)
         self.yielding_steps = np.zeros((len(agents), game.num_envs), dtype=int)
 
@@ -225,78 +202,12 @@ class BatchedScriptedDrivers:
         self.yielding_steps[:, mask] = 0
 
     def __call__(self, game: Any) -> dict[str, Any]:
-        X = game.X
-        U = np.stack([np.zeros((self.model.control_dim, game.num_envs)) if b == "constant" else self._control(X, k)
-                      for k, b in enumerate(self.behaviours)], axis=1)
-        return game.action_type.from_control_batch(game, X, self.agents, U)
-
-    # -- helpers ----------------------------------------------------------------------------
-
-    def _control(self, X: np.ndarray, k: int) -> np.ndarray:
-        """Agent ``k``'s controls ``(m, B)``: :meth:`ScriptedDriver.act`'s law."""
-        c, i, lane = self.config, self.index[k], self.lanes[k]
-        direction = float(self.road.directions[lane])
-        me = X[:, i, :]
-        vx, vy = self.model.velocity(me)
-        speed = direction * vx
-        unset = np.isnan(self._target[k])
-        if unset.any():
-            start = np.full_like(speed, c.target_speed) if c.target_speed is not None else np.maximum(speed, 0.0)
-            self._target[k] = np.where(unset, start, self._target[k])
-        target_speed = self._target[k]
-        side = _outer_offset(self.road, lane, _keep_side(self.road, c, lane))
-        target_offset = np.where(self._meeting(X, me, direction, i), side, 0.0)
-        if self.behaviours[k] == "yield":
-            close = self._ambulance_close(X, me, lane, direction, i)
-            self.yielding_steps[k] += close
-            target_speed = np.where(close, np.minimum(target_speed, c.yield_speed), target_speed)
-            pull = _outer_offset(self.road, lane, _pull_over(self.road, c, lane))
-            target_offset = np.where(close, pull, target_offset)
-        offset = self.road.lateral_offset(me[0], me[1], lane)
-        lateral_speed = vy * self.road.left_y(lane)
-        a_long = c.speed_gain * (target_speed - speed)
-        if self.behaviours[k] == "yield":  # yielding: brake gently
-            a_long = np.where(target_speed < self._target[k], np.maximum(a_long, -c.yield_decel), a_long)
-        gap, lead_speed = self._leader(X, me, lane, direction, i)
-        desired = self.game.scenario.collision_radius + c.min_gap + c.headway * np.maximum(speed, 0.0)
-        a_long = np.where(np.isfinite(gap), np.minimum(a_long, c.speed_gain * (gap - desired) + (lead_speed - speed)),
-                          a_long)
-        a_lat = c.lateral_gain * (target_offset - offset) - c.lateral_damping * lateral_speed
-        return self.model.control_from_acceleration(me, a_long, a_lat, direction)
-
-    def _ambulance_close(self, X: np.ndarray, me: np.ndarray, lane: int, direction: float, i: int) -> np.ndarray:
-        if self.ambulance is None or self.ambulance == i:
-            return np.zeros(X.shape[2], dtype=bool)
-        amb = X[:, self.ambulance, :]
-        ahead = direction * (me[0] - amb[0])
-        same_lane = self.road.lane_at(amb[0], amb[1]) == lane
-        if self._amb_direction == direction:
-            return same_lane & (0.0 < ahead) & (ahead < self.config.yield_distance)
-        return same_lane & (-self.config.yield_distance < ahead) & (ahead < 0.0)
-
-    def _meeting(self, X: np.ndarray, me: np.ndarray, direction: float, i: int) -> np.ndarray:
-        """Per game, :meth:`ScriptedDriver._meeting`."""
-        out = np.zeros(X.shape[2], dtype=bool)
-        for j in range(X.shape[1]):
-            ahead = direction * (X[:, j, :][0] - me[0])
-            towards = direction * self.model.velocity(X[:, j, :])[0] < 0.0
-            out |= (j != i) & towards & (0.0 < ahead) & (ahead < self.config.meet_distance)
-        return out
-
-    def _leader(self, X: np.ndarray, me: np.ndarray, lane: int, direction: float, i: int
-                ) -> tuple[np.ndarray, np.ndarray]:
-        """Per game, the gap [m] to the nearest vehicle ahead in ``lane`` (inf: none) and its
-        speed along the lane (0.0: none); ties to the first in agent order, as the single driver."""
-        gap, lead_speed = np.full(X.shape[2], np.inf), np.zeros(X.shape[2])
-        for j in range(X.shape[1]):
-            if j == i:
-                continue
-            other = X[:, j, :]
-            ahead = direction * (other[0] - me[0])
-            nearer = (self.road.lane_at(other[0], other[1]) == lane) & (ahead > 0) & (ahead < gap)
-            gap = np.where(nearer, ahead, gap)
-            lead_speed = np.where(nearer, direction * self.model.velocity(other)[0], lead_speed)
-        return gap, lead_speed
+        vehicles, controls = game.X.transpose(1, 0, 2), []  # (N, n, B)
+        for k, law in enumerate(self.laws):
+            u, yielding, self._target[k] = law(vehicles, self._target[k])
+            self.yielding_steps[k] += yielding
+            controls.append(u)
+        return game.action_type.from_control_batch(game, game.X, self.agents, np.stack(controls, axis=1))
 
 
 def batched_scripted(learner: str, assignments: str | None = None, **options: Any) -> Any:
@@ -326,3 +237,43 @@ def batched_scripted(learner: str, assignments: str | None = None, **options: An
 
     build.batched_builder = True
     return build
+
+
+def _keep_side(road: Any, config: DriverConfig, lane: int) -> float:
+    """How far [m] from ``lane``'s centre a driver keeps when meeting another: ``lane_margin``
+    inside the lane's edge (0 when the lane is narrower than twice the margin)."""
+    return max(float(road.widths[lane]) / 2 - config.lane_margin, 0.0)
+
+
+def _pull_over(road: Any, config: DriverConfig, lane: int) -> float:
+    """How far [m] from ``lane``'s centre the yielding driver pulls over: ``edge_offset``, at
+    most ``edge_margin`` inside the hard limit on the lane's road-edge side."""
+    low, high = road.lateral_limits()
+    centre = road.lane_centre(lane)
+    room = centre - low if _edge_side(road, lane) < 0 else high - centre
+    return max(min(config.edge_offset, room - config.edge_margin), 0.0)
+
+
+def _edge_side(road: Any, lane: int) -> float:
+    """-1 if ``lane``'s nearest road edge is at lower y, +1 if at higher y."""
+    centre = road.lane_centre(lane)
+    return -1.0 if centre - road.y_min <= road.y_max - centre else 1.0
+
+
+def _outer_offset(road: Any, lane: int, distance: float) -> float:
+    """Target lateral offset (in ``lane``'s lateral coordinate) of ``distance`` metres from the
+    lane centre towards the nearest road edge."""
+    return _edge_side(road, lane) * distance * road.left_y(lane)
+
+
+def _where(condition: Any, a: Any, b: Any) -> Any:
+    """``a`` where ``condition`` holds, else ``b``: per game on arrays, else a float's choice."""
+    return np.where(condition, a, b) if isinstance(condition, np.ndarray) else (a if condition else b)
+
+
+def _min(a: Any, b: Any) -> Any:
+    return np.minimum(a, b) if isinstance(a, np.ndarray) or isinstance(b, np.ndarray) else min(a, b)
+
+
+def _max(a: Any, b: Any) -> Any:
+    return np.maximum(a, b) if isinstance(a, np.ndarray) or isinstance(b, np.ndarray) else max(a, b)

@@ -314,6 +314,33 @@ def test_batched_scripted_drivers_take_one_behaviour_per_agent():
     np.testing.assert_allclose(a, b, atol=1e-9)
 
 
+@pytest.mark.parametrize("scenario", ["highway-traffic", "overtake", "city"])
+def test_a_scripted_driver_is_one_row_of_the_batched_drivers(scenario, rng):
+    """One control law: on random joint states of B games (vehicles meeting, following, the
+    ambulance close), each game's ScriptedDriver gives the controls of its row of
+    BatchedScriptedDrivers to the last bit, step after step (the target speeds carry over)."""
+    from agents.scripted import BatchedScriptedDrivers, ScriptedDriver
+
+    game = GoopVectorEnv(scenario, B, perturb=True, action="continuous")
+    game.reset(seed=0)
+    single = GoopEnv(scenario, action="continuous")
+    single.reset(seed=0)
+    agents = list(game.possible_agents)
+    behaviours = ["lane"] + [("yield", "lane", "constant")[k % 3] for k in range(len(agents) - 1)]
+    batched = BatchedScriptedDrivers(game, agents, behaviours)
+    drivers = [[ScriptedDriver(single, a, b) for a, b in zip(agents, behaviours)] for _ in range(B)]
+    start, scale = game.X.copy(), np.array([30.0, 1.5, 0.2, 1.0])[:, None, None]  # [m, m, rad or m/s, m/s]
+    for _ in range(10):
+        game.X = start + scale * rng.uniform(-1, 1, start.shape)
+        actions = batched(game)
+        for g in range(B):
+            single.x = game.X[:, :, g].T.copy()
+            for k, driver in enumerate(drivers[g]):
+                np.testing.assert_array_equal(driver.act(None), actions[agents[k]][g])
+                assert driver.stats()["yielding_steps"] == batched.yielding_steps[k, g]
+    assert batched.yielding_steps.sum() > 0
+
+
 def _near_goal_highway():
     """The highway with the ambulance's goal line 30 m ahead and car_0 out of its way: reachable in 30 steps."""
     from dataclasses import replace
