@@ -4,52 +4,56 @@ policies that follow the :class:`~goop_env.policy.Policy` protocol (``reset(seed
 
 A *policy kind* is a factory ``make(env, agents, option, **options) -> dict[agent, Policy]`` that
 builds the policies of every agent assigned to it in one call, so that a planner serving several
-agents can share one computation between them. Kinds register in :data:`POLICY_KINDS`. A factory
-states the keyword options it takes in an ``options`` attribute (a set of names; else its
-keyword parameters are taken): :func:`make_policies` gives each factory only its own options and
-refuses an option no kind takes (a typo) with a ``ValueError`` naming it and the valid ones.
+agents can share one computation between them. Kinds register in :data:`POLICY_KINDS` (a
+:class:`PolicyKind` each, :func:`register_kind`): the factory and, for a kind that can drive every
+other agent of a batched learner view at once, its batched builder. A factory states the keyword
+options it takes in an ``options`` attribute (a set of names; else its keyword parameters are
+taken): :func:`make_policies` gives each factory only its own options and refuses an option no
+kind takes (a typo) with a ``ValueError`` naming it and the valid ones.
 """
 
 from __future__ import annotations
 
 import importlib
 import inspect
+from dataclasses import dataclass
 from typing import Any, Callable, Mapping
 
 from goop_env.policy import Policy
 
-__all__ = ["Policy", "POLICY_KINDS", "register_kind", "make_policies", "parse_assignments", "as_assignments", "others_from",
-           "batched_others_from",
-           "kind_options"]
+__all__ = ["Policy", "PolicyKind", "POLICY_KINDS", "register_kind", "make_policies", "parse_assignments", "as_assignments",
+           "others_from", "batched_others_from", "kind_options"]
 
 
-PolicyKind = Callable[..., dict[str, Policy]]
+Factory = Callable[..., dict[str, Policy]]
 
-# kind name -> "module:function" (imported on first use, so that e.g. CasADi or torch are only
-# loaded when a policy needs them)
-POLICY_KINDS: dict[str, str | PolicyKind] = {
-    "scripted": "agents.scripted:make_scripted",
-    "sb3": "agents.learned:make_sb3",
-    "distilled": "agents.distilled:make_distilled",
-    "lexibr": "agents.lexibr:make_lexibr",
-    "baseline": "agents.baseline:make_baseline",
+
+@dataclass(frozen=True)
+class PolicyKind:
+    """The registry entry of a policy kind. ``factory``: ``make(env, agents, option, **options)
+    -> {agent: Policy}``. ``batched`` (None: the kind has none): ``batched(learner, assignments,
+    **options) -> goop_env.vector.OthersBuilder``, the drivers of every agent but ``learner`` of
+    a batched learner view at once, from assignments text naming only this kind. Each is a
+    callable or its ``"module:function"`` path, imported on first use (so that e.g. CasADi or
+    torch are only loaded when a policy needs them)."""
+
+    factory: str | Factory
+    batched: str | Callable[..., Any] | None = None
+
+
+POLICY_KINDS: dict[str, PolicyKind] = {
+    "scripted": PolicyKind("agents.scripted:make_scripted", batched="agents.scripted:batched_scripted"),
+    "sb3": PolicyKind("agents.learned:make_sb3"),
+    "distilled": PolicyKind("agents.distilled:make_distilled"),
+    "lexibr": PolicyKind("agents.lexibr:make_lexibr"),
+    "baseline": PolicyKind("agents.baseline:make_baseline"),
 }
 
 
-def register_kind(name: str, factory: str | PolicyKind) -> None:
-    """Register a policy kind ``name`` (a factory, or its ``"module:function"`` path)."""
-    POLICY_KINDS[name] = factory
-
-
-def _factory(kind: str) -> PolicyKind:
-    if kind not in POLICY_KINDS:
-        raise ValueError(f"unknown policy {kind!r}; expected one of {sorted(POLICY_KINDS)}")
-    factory = POLICY_KINDS[kind]
-    if isinstance(factory, str):
-        module, _, function = factory.partition(":")
-        factory = getattr(importlib.import_module(module), function)
-        POLICY_KINDS[kind] = factory
-    return factory
+def register_kind(name: str, factory: str | Factory, batched: str | Callable[..., Any] | None = None) -> None:
+    """Register a policy kind ``name`` (:class:`PolicyKind`: its factory and, if it has one, its
+    batched builder, each a callable or its ``"module:function"`` path)."""
+    POLICY_KINDS[name] = PolicyKind(factory, batched)
 
 
 def as_assignments(text: str) -> str:
@@ -142,20 +146,21 @@ def others_from(spec: str | Mapping[str, Any], learner: str, **options: Any) -> 
 def batched_others_from(spec: str | Mapping[str, str], learner: str, **options: Any) -> Any:
     """The other agents of a batched learner view (:class:`goop_env.vector.GoopLearnerVecEnv`)
     from policy names, as :func:`others_from` (a mapping holds names only: a built policy drives
-    one game): when every other agent is scripted (``"scripted"``, ``"scripted:yield"``,
-    ``"car_0=scripted:yield,car_1=scripted:lane"``) they are batched drivers
-    (:class:`agents.scripted.BatchedScriptedDrivers`, one per behaviour); anything else runs per
-    game (the slow path, :class:`goop_env.vector.per_env`)."""
+    one game): when every other agent is of one kind that has a batched builder
+    (:class:`PolicyKind`; ``"scripted"``, ``"scripted:yield"``,
+    ``"car_0=scripted:yield,car_1=scripted:lane"``: :class:`agents.scripted.BatchedScriptedDrivers`)
+    they are driven by it; anything else runs per game (the slow path,
+    :class:`goop_env.vector.per_env`)."""
     text, built = _split_others(spec, learner)
     if built:
         raise ValueError(f"policies for agent(s) {sorted(built)} of a batched learner view must be policy names "
                          "(a built policy drives one game), got " + ", ".join(f"{a}={p!r}" for a, p in built.items()))
     kinds = {policy.partition(":")[0] for policy in _assigned(text)}
-    if kinds == {"scripted"}:
-        from agents.scripted import batched_scripted, make_scripted
-
-        own = {k: v for k, v in options.items() if v is not None and k in make_scripted.options}
-        return batched_scripted(learner, text, **own)
+    kind = kinds.pop() if len(kinds) == 1 else None
+    batched = POLICY_KINDS[kind].batched if kind in POLICY_KINDS else None
+    if batched is not None:
+        own = kind_options(kind)
+        return _resolve(batched)(learner, text, **{k: v for k, v in options.items() if v is not None and k in own})
     from goop_env.vector import per_env
 
     return per_env(others_from(text, learner, **options))
@@ -180,3 +185,17 @@ def _split_others(spec: str | Mapping[str, Any], learner: str) -> tuple[str, dic
 def _assigned(text: str) -> list[str]:
     """The policy names of assignments text (``"all=X"`` or ``"a=X,b=Y"``)."""
     return [item.partition("=")[2].strip() for item in text.split(",") if item.strip()]
+
+
+def _factory(kind: str) -> Factory:
+    if kind not in POLICY_KINDS:
+        raise ValueError(f"unknown policy {kind!r}; expected one of {sorted(POLICY_KINDS)}")
+    return _resolve(POLICY_KINDS[kind].factory)
+
+
+def _resolve(target: str | Callable[..., Any]) -> Callable[..., Any]:
+    """A registered callable, imported from its ``"module:function"`` path if it is one."""
+    if not isinstance(target, str):
+        return target
+    module, _, function = target.partition(":")
+    return getattr(importlib.import_module(module), function)

@@ -35,6 +35,9 @@ import numpy as np
 
 from goop_env.actions import control_as_action
 from goop_env.env import measured_state
+from goop_env.vector import OthersBuilder
+
+from agents.base import parse_assignments
 
 __all__ = ["ScriptedDriver", "ScriptedLaw", "DriverConfig", "make_scripted", "BEHAVIOURS", "BatchedScriptedDrivers", "batched_scripted"]
 
@@ -210,15 +213,14 @@ class BatchedScriptedDrivers:
         return game.action_type.from_control_batch(game, game.X, self.agents, np.stack(controls, axis=1))
 
 
-def batched_scripted(learner: str, assignments: str | None = None, **options: Any) -> Any:
-    """A builder ``game -> BatchedScriptedDrivers`` of every agent but ``learner``:
+def batched_scripted(learner: str, assignments: str | None = None, **options: Any) -> OthersBuilder:
+    """The builder of the :class:`BatchedScriptedDrivers` of every agent but ``learner`` (the
+    batched builder of policy kind ``scripted``, :class:`agents.base.PolicyKind`):
     ``assignments`` gives each its behaviour, as a bare behaviour for all (``"yield"``, default
     ``lane``) or as policy assignments of kind ``scripted`` (``"all=scripted:yield"``,
     ``"car_0=scripted:yield,car_1=scripted:lane"``, :func:`agents.base.parse_assignments`);
     ``options`` are :class:`DriverConfig` fields. What
     :class:`~goop_env.vector.GoopLearnerVecEnv` takes as ``others``."""
-    from agents.base import parse_assignments
-
     config = DriverConfig(**options)
     text = assignments or "lane"
     if "=" not in text:
@@ -235,8 +237,7 @@ def batched_scripted(learner: str, assignments: str | None = None, **options: An
             behaviours.append(behaviour or "lane")
         return BatchedScriptedDrivers(game, agents, behaviours, config)
 
-    build.batched_builder = True
-    return build
+    return OthersBuilder(build)
 
 
 def _keep_side(road: Any, config: DriverConfig, lane: int) -> float:

@@ -67,6 +67,7 @@ from __future__ import annotations
 
 import functools
 import time
+from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Sequence
 
 import gymnasium as gym
@@ -84,7 +85,7 @@ from goop_env.scenarios import Scenario
 from goop_env.wrappers import LEARNER_PERTURB
 
 __all__ = ["GoopVectorEnv", "GoopLearnerVecEnv", "GoopSharedVecEnv", "per_env", "sb3_vec_env", "sb3_shared_vec_env",
-           "BatchedOthers", "SB3_INFO_KEYS"]
+           "BatchedOthers", "OthersBuilder", "SB3_INFO_KEYS"]
 
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP,
           "disabled": AutoresetMode.DISABLED}
@@ -93,6 +94,19 @@ _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_
 # {agent: (B, ...) actions} in the game's action type; an optional reset(mask) is called with
 # the games (B,) that were reset
 BatchedOthers = Callable[["GoopVectorEnv"], Mapping[str, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class OthersBuilder:
+    """A learner view's ``others`` built from its batched game: ``build(game) -> BatchedOthers``
+    is called once, with the view's :class:`GoopVectorEnv` (e.g. batched scripted drivers, which
+    read the game's agents and road: ``agents.base.batched_others_from``). Like every
+    ``others``, it is a callable of the game: calling it builds."""
+
+    build: Callable[[GoopVectorEnv], BatchedOthers]
+
+    def __call__(self, game: GoopVectorEnv) -> BatchedOthers:
+        return self.build(game)
 
 
 class GoopVectorEnv:
@@ -446,8 +460,8 @@ class GoopLearnerVecEnv(VectorEnv):
             reset of a game, as every learner view; False: the exact start).
         agent: the learner's agent id.
         others: ``others(game) -> {agent: (B, ...) actions}`` for every other agent (optionally
-            with ``reset(mask)``; :class:`per_env` for per-game policies), or a callable building
-            one from the :class:`GoopVectorEnv` when it has a ``batched`` attribute set true.
+            with ``reset(mask)``; :class:`per_env` for per-game policies), or an
+            :class:`OthersBuilder` building one from the :class:`GoopVectorEnv`.
         progress_shaping, shaping_gamma, learner_action, goal_bonus: as
             :class:`~goop_env.wrappers.SingleAgentEnv`.
     """
@@ -456,7 +470,7 @@ class GoopLearnerVecEnv(VectorEnv):
         self,
         scenario: str | Scenario,
         agent: str,
-        others: BatchedOthers | Callable[[GoopVectorEnv], BatchedOthers],
+        others: BatchedOthers | OthersBuilder,
         num_envs: int = 1,
         *,
         perturb: bool = LEARNER_PERTURB,
@@ -662,7 +676,7 @@ class GoopSharedVecEnv(VectorEnv):
         self,
         scenario: str | Scenario,
         agents: Sequence[str],
-        others: BatchedOthers | Callable[[GoopVectorEnv], BatchedOthers] | None,
+        others: BatchedOthers | OthersBuilder | None,
         num_envs: int = 1,
         *,
         perturb: bool = LEARNER_PERTURB,
@@ -741,9 +755,9 @@ def sb3_shared_vec_env(scenario: str | Scenario, agents: Sequence[str], others: 
 
 
 def _built_others(others: Any, game: GoopVectorEnv) -> Any:
-    """A learner view's ``others``: as given, or built from the batched ``game`` when it is a
-    builder (a callable with a true ``batched_builder`` attribute)."""
-    return others(game) if getattr(others, "batched_builder", False) else others
+    """A learner view's ``others``: as given, or built from the batched ``game`` when it is an
+    :class:`OthersBuilder`."""
+    return others.build(game) if isinstance(others, OthersBuilder) else others
 
 
 def _others_actions(others: Any, game: GoopVectorEnv, other_agents: Sequence[str], learners: str) -> dict[str, Any]:

@@ -170,7 +170,7 @@ def test_a_failing_episode_leaves_no_half_written_files(in_tmp, monkeypatch, cap
                 raise ValueError("planner exploded at step 5")
             return np.zeros(2)
 
-    monkeypatch.setitem(base.POLICY_KINDS, "crash", lambda env, agents, option, **kw: {a: Crash() for a in agents})
+    monkeypatch.setitem(base.POLICY_KINDS, "crash", base.PolicyKind(lambda env, agents, option, **kw: {a: Crash() for a in agents}))
     argv = ["rollout", "--policy", "all=crash", "--quiet", "--video", "out/h.mp4", "--plot", "out/h.png",
             "--record", "out/h.json"]
     assert main(argv) == 2

@@ -8,7 +8,7 @@ import pytest
 from agents.base import batched_others_from, others_from
 from goop_env.env import GoopEnv
 from goop_env.scenarios import SCENARIOS
-from goop_env.vector import GoopLearnerVecEnv, GoopVectorEnv, per_env, sb3_vec_env
+from goop_env.vector import GoopLearnerVecEnv, GoopVectorEnv, OthersBuilder, per_env, sb3_vec_env
 from goop_env.wrappers import SingleAgentEnv
 
 TOL = 1e-12  # relative and absolute (a violation of 5e4 m^2 may differ in its last bit)
@@ -339,6 +339,27 @@ def test_a_scripted_driver_is_one_row_of_the_batched_drivers(scenario, rng):
                 np.testing.assert_array_equal(driver.act(None), actions[agents[k]][g])
                 assert driver.stats()["yielding_steps"] == batched.yielding_steps[k, g]
     assert batched.yielding_steps.sum() > 0
+
+
+def test_batched_others_come_from_the_registered_kinds_batched_builder(monkeypatch):
+    """batched_others_from asks the registry: a kind with a batched builder drives every other
+    agent of a batched view with it (given its own options only); a kind without one, per game."""
+    from agents import base
+    from agents.scripted import make_scripted
+
+    calls = []
+
+    def batched(learner, assignments, **options):
+        calls.append((learner, assignments, options))
+        return "built"
+
+    monkeypatch.setitem(base.POLICY_KINDS, "still", base.PolicyKind(make_scripted, batched=batched))
+    assert batched_others_from("still:constant", "ambulance", target_speed=3.0, L=2) == "built"
+    assert calls == [("ambulance", "all=still:constant", {"target_speed": 3.0})]
+    monkeypatch.setitem(base.POLICY_KINDS, "still", base.PolicyKind(make_scripted))
+    assert isinstance(batched_others_from("still:constant", "ambulance"), per_env)
+    assert isinstance(batched_others_from("scripted:yield", "ambulance"), OthersBuilder)
+    assert isinstance(batched_others_from("car_0=scripted:yield,car_1=still", "ambulance"), per_env)
 
 
 def _near_goal_highway():
