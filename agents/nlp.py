@@ -36,7 +36,7 @@ from typing import Any, Mapping
 import casadi as ca
 import numpy as np
 
-from agents.receding import SOLVERS
+from agents.options import SOLVERS
 
 __all__ = [
     "StageNLP",
@@ -207,7 +207,7 @@ class StageNLP:
     def build(self, name: str, solver: str, objective: Any, parameters: Any,
               options: Mapping[str, Any] | None = None) -> CompiledNLP:
         """The ``nlpsol`` of ``min objective`` over the variables with parameters ``parameters``
-        (an SX column), solved by ``solver`` (one of :data:`agents.receding.SOLVERS`), with
+        (an SX column), solved by ``solver`` (one of :data:`agents.options.SOLVERS`), with
         ``options`` merged over the defaults (see :func:`merge_options`)."""
         t0 = time.perf_counter()
         variables = self._variables()

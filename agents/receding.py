@@ -4,7 +4,7 @@ Light on purpose (numpy only): the CLI reads :data:`SOLVERS` and :data:`PADDINGS
 without loading CasADi.
 
 - :data:`SOLVERS`, :data:`PADDINGS`: the NLP solvers a planner's problems can use and the ways a
-  shifted plan is padded;
+  shifted plan is padded (defined in :mod:`agents.options`);
 - :func:`shift_and_pad`: the previous stage's controls shifted by the steps since and padded;
 - :func:`braking_controls`: the last-resort fallback, slowing down as hard as the model allows;
 - :class:`PlannerPolicy`: the ``Policy`` of one agent of a planner that serves several agents;
@@ -26,11 +26,10 @@ from goop_env.actions import control_as_action
 from goop_env.env import measured_state
 from goop_env.scenarios import FIRST_PREDICTIONS  # how a planned player is predicted at the first stage
 
+from agents.options import PADDINGS, SOLVERS
+
 __all__ = ["SOLVERS", "PADDINGS", "FIRST_PREDICTIONS", "shift_and_pad", "braking_controls", "PlannerPolicy", "RecedingConfig",
            "RecedingHorizonPlanner", "StagePlan"]
-
-SOLVERS = ("fatrop", "ipopt", "sqp")  # CasADi nlpsol plugins (sqp = sqpmethod)
-PADDINGS = ("null", "repeat")  # pad a shifted plan with the null action or its last action
 
 
 def shift_and_pad(U: np.ndarray, shift: int, padding: str, null_action: np.ndarray | None = None) -> np.ndarray:

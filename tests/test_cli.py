@@ -214,7 +214,8 @@ def test_solver_choices_are_the_planners():
     from goop.commands.common import SOLVERS
 
     from agents.lexibr import PlannerConfig
-    from agents.lexibr.problem import LevelProblem, player_pieces
+    from agents.lexibr.problem import LevelProblem
+    from agents.pieces import player_pieces
 
     problem = pytest.importorskip("agents.lexibr.problem")
     assert set(SOLVERS) == set(problem.SOLVERS)

@@ -17,7 +17,8 @@ from goop_env.scenarios import get_scenario, scenario_from_dict
 from agents.base import make_policies
 from agents.lexibr import (LexIBR, LexIBRPlanner, LexicographicBestResponse, PlannerConfig, make_lexibr,
                            shift_and_pad)
-from agents.lexibr.problem import LevelProblem, player_pieces
+from agents.lexibr.problem import LevelProblem
+from agents.pieces import player_pieces
 
 MODEL = DoubleIntegrator(dt=0.1, accel_max=4.0)
 ROAD = Road(RoadSpec(layout="two_way", length=250.0, lane_width=4.0))

@@ -15,7 +15,8 @@ from goop_env.scenarios import get_scenario
 
 from agents.baseline.kkt import flatten_player
 from agents.lexibr.best_response import LevelOutcome, LevelStatus
-from agents.lexibr.problem import LevelProblem, SafetyProblem, player_pieces
+from agents.lexibr.problem import LevelProblem, SafetyProblem
+from agents.pieces import player_pieces
 from agents.nlp import StageNLP, call_solver, default_solver_options, merge_options
 
 
@@ -148,7 +149,7 @@ def test_state_bounds_are_the_players_hard_bounds():
     """The player's hard state bounds (the bicycle's speed bound, and the drivable area for the
     lateral position, LIMIT_MARGIN inside it) are variable bounds of x_1 .. x_T in a level problem
     and a row per step and finite bound in the flattened baseline."""
-    from agents.lexibr.problem import LIMIT_MARGIN
+    from agents.pieces import LIMIT_MARGIN
 
     sc = replace(get_scenario("overtake-k2"), dynamics="kinematic_bicycle")
     sc = replace(sc, players=sc.players[:2])

@@ -71,11 +71,11 @@ import numpy as np
 from goop_env.preferences import collision_residual
 from goop_env.scenarios import Scenario
 
-from agents.baseline.planner import FORMULATIONS
+from agents.options import FORMULATIONS
 
 # how an inner level's complementarity is written into the next level (flatten_player's ``inner``)
 INNER = ("summed", "pairwise", "ks", "fb")
-from agents.lexibr.problem import player_pieces
+from agents.pieces import player_pieces
 from agents.nlp import StageNLP, merge_options
 
 __all__ = ["FORMULATIONS", "INNER", "FlatPlayer", "flatten_player", "CoupledGame", "GameSolution", "Residuals"]

@@ -31,10 +31,9 @@ import numpy as np
 
 from goop_env.scenarios import Scenario
 
+from agents.options import FORMULATIONS
 from agents.receding import RecedingConfig, RecedingHorizonPlanner, StagePlan
 
-# the complementarity formulations of agents.baseline.kkt (here: the config loads without CasADi)
-FORMULATIONS = ("summed", "pairwise", "penalty", "ks", "fb")
 # a point the solver did not call a success is still executed if its dynamics and constraints
 # hold to this (max-norm) while its KKT residuals do not
 USABLE_FEASIBILITY = 1e-4

@@ -16,8 +16,10 @@ per level, summed over iterations [s]), ``status`` (per level: the solver's stat
 from agents.lexibr.best_response import BestResponse, LexicographicBestResponse
 from agents.lexibr.ibr import IBRResult, LexIBR
 from agents.lexibr.planner import LexIBRPlanner, PlannerConfig, make_lexibr
-from agents.lexibr.problem import LevelProblem, player_pieces
-from agents.receding import PADDINGS, SOLVERS, shift_and_pad
+from agents.lexibr.problem import LevelProblem
+from agents.options import PADDINGS, SOLVERS
+from agents.pieces import player_pieces
+from agents.receding import shift_and_pad
 
 __all__ = [
     "BestResponse", "IBRResult", "LevelProblem", "LexIBR", "LexIBRPlanner",

@@ -43,7 +43,8 @@ from goop_env.dynamics import Model
 from goop_env.preferences import Context, Preference, collision_residual
 
 from agents.nlp import NumericFunction, merge_options
-from agents.lexibr.problem import FEASIBILITY_TOL, LevelProblem, LevelResult, SafetyProblem, player_pieces
+from agents.lexibr.problem import FEASIBILITY_TOL, LevelProblem, LevelResult, SafetyProblem
+from agents.pieces import player_pieces
 
 __all__ = ["BestResponse", "LexicographicBestResponse", "LevelOutcome", "LevelStatus", "contingency_collision"]
 

@@ -48,7 +48,8 @@ import numpy as np
 from goop_env.scenarios import Scenario
 
 from agents.lexibr.best_response import BestResponse, LexicographicBestResponse, contingency_collision
-from agents.receding import PADDINGS, shift_and_pad
+from agents.options import PADDINGS
+from agents.receding import shift_and_pad
 
 __all__ = ["IBRResult", "LexIBR", "shift_and_pad", "PADDINGS", "HYPOTHESES"]
 
@@ -308,10 +309,10 @@ class LexIBR:
                                 np.concatenate([X_next[a].ravel() for a in self.planned]),
                                 np.concatenate([U_next[a].ravel() for a in self.planned]))
         return IBRResult(
-            X, U, iterations, converged, float(change), l1_next, elapsed, level_times,
-            {a: br.status for a, br in last.items()}, {a: br.values for a, br in last.items()},
-            {a: br.feasible for a, br in last.items()}, skipped, {a: br.least_violation for a, br in last.items()},
-            predicted)
+            X=X, U=U, iterations=iterations, converged=converged, change=float(change), l1_next=l1_next, time=elapsed,
+            level_times=level_times, status={a: br.status for a, br in last.items()},
+            values={a: br.values for a, br in last.items()}, feasible={a: br.feasible for a, br in last.items()},
+            skipped=skipped, least_violation={a: br.least_violation for a, br in last.items()}, predicted=predicted)
 
     def _iterate(self, x0: np.ndarray, index: dict[str, int], X: dict, U: dict,
                  start: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None) -> dict[str, BestResponse]:

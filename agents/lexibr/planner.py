@@ -31,8 +31,8 @@ import numpy as np
 from goop_env.scenarios import Scenario, contingency_times
 
 from agents.lexibr.ibr import HYPOTHESES, LexIBR
-from agents.receding import (FIRST_PREDICTIONS, PADDINGS, SOLVERS, RecedingConfig, RecedingHorizonPlanner, StagePlan,
-                             braking_controls)
+from agents.options import PADDINGS, SOLVERS
+from agents.receding import FIRST_PREDICTIONS, RecedingConfig, RecedingHorizonPlanner, StagePlan, braking_controls
 
 __all__ = ["PlannerConfig", "LexIBRPlanner", "make_lexibr", "FIRST_PREDICTIONS"]
 

@@ -1,39 +1,30 @@
 """Parametric NLPs of one player's lexicographic levels, built once and re-solved.
 
-A player's trajectory over the horizon ``T`` is the states ``x_0 .. x_T`` (``x_0`` pinned to the
-measured state) and the controls ``u_0 .. u_{T-1}``; stage ``t`` is scored on the state it
-reaches, ``x_{t+1} = f(x_t, u_t)``, and the control ``u_t`` it applies, exactly as the
-environment scores a step (:mod:`goop_env.preferences`).
+:class:`LevelProblem` turns a player's symbolic pieces (:func:`agents.pieces.player_pieces`: the
+trajectory over the horizon ``T``, its dynamics defects, collision residuals and every level's
+stage residuals) into the NLP of level ``k`` (0-based)::
 
-Two layers:
+    min   w_k sum_t |s_{k,t}|^2
+    s.t.  x_0 = x0,  x_{t+1} = f(x_t, u_t),  u_low <= u_t <= u_high   (speed bounds if any)
+          |p(x_{t+1}) - q^j_{t+1}|^2 >= radius^2          for every other player j
+          s_{j,t} >= r_j(x_{t+1}, u_t)                  for every level j <= k
+          c_{j,0} = 0,  c_{j,t+1} = c_{j,t} + w_j |s_{j,t}|^2,  c_{j,T} <= w_j (y_j* + tol_j)   (j < k)
 
-- :func:`player_pieces` returns the *symbolic pieces* of one player (trajectory variables,
-  dynamics defects, collision residuals against the other players' positions, and every level's
-  stage residuals), written with the scenario's own model, road and objectives. It is what a
-  coupled solver (the baseline) reuses: it can pass its own symbols for the others' positions.
-- :class:`LevelProblem` turns the pieces into the NLP of level ``k`` (0-based)::
+``w_j > 0`` are scale parameters (``1 / max(1, typical value)``): a level such as
+``reach_goal`` has values ~1e5 [m^2] while ``stay_in_lane`` has ~1; scaling every level to O(1)
+is what keeps IPOPT's convergence test and the bound constraints well conditioned. They change
+no optimum: the level value reported is the unscaled violation.
 
-      min   w_k sum_t |s_{k,t}|^2
-      s.t.  x_0 = x0,  x_{t+1} = f(x_t, u_t),  u_low <= u_t <= u_high   (speed bounds if any)
-            |p(x_{t+1}) - q^j_{t+1}|^2 >= radius^2          for every other player j
-            s_{j,t} >= r_j(x_{t+1}, u_t)                  for every level j <= k
-            c_{j,0} = 0,  c_{j,t+1} = c_{j,t} + w_j |s_{j,t}|^2,  c_{j,T} <= w_j (y_j* + tol_j)   (j < k)
+The slack form ``min s^2 s.t. s >= r`` is the smooth form of the squared hinge
+``max(0, r)^2`` (its optimum is the hinge), so the level's objective is twice differentiable
+and its optimum is the environment's violation. The earlier levels' bounds are written with
+running sums ``c_j`` carried as extra states, so that every constraint couples only neighbouring
+stages: the problem has the stage structure of an optimal control problem, which fatrop
+exploits and which keeps IPOPT's KKT matrix banded.
 
-  ``w_j > 0`` are scale parameters (``1 / max(1, typical value)``): a level such as
-  ``reach_goal`` has values ~1e5 [m^2] while ``stay_in_lane`` has ~1; scaling every level to O(1)
-  is what keeps IPOPT's convergence test and the bound constraints well conditioned. They change
-  no optimum: the level value reported is the unscaled violation.
-
-  The slack form ``min s^2 s.t. s >= r`` is the smooth form of the squared hinge
-  ``max(0, r)^2`` (its optimum is the hinge), so the level's objective is twice differentiable
-  and its optimum is the environment's violation. The earlier levels' bounds are written with
-  running sums ``c_j`` carried as extra states, so that every constraint couples only neighbouring
-  stages: the problem has the stage structure of an optimal control problem, which fatrop
-  exploits and which keeps IPOPT's KKT matrix banded.
-
-  The parameters ``p = [x0 (n), others (2 * n_others * T), w (k + 1)]`` are the measured state,
-  the other players' positions at steps ``1 .. T`` [m] and the scales; the bounds ``y_j* + tol_j`` enter as the
-  constraint bounds ``ubg``, so a level problem is built once and solved with any of them.
+The parameters ``p = [x0 (n), others (2 * n_others * T), w (k + 1)]`` are the measured state,
+the other players' positions at steps ``1 .. T`` [m] and the scales; the bounds ``y_j* + tol_j`` enter as the
+constraint bounds ``ubg``, so a level problem is built once and solved with any of them.
 
 Variable layout (stage-major, as fatrop expects; assembled by :class:`agents.nlp.StageNLP`): for
 ``t = 0 .. T-1`` the block ``[x_t (n), c_t (k), u_t (m), s_t (ns)]``, then ``[x_T (n), c_T (k)]``.
@@ -41,7 +32,7 @@ The last state must satisfy the player's terminal conditions (``Context.terminal
 it can still stop moving sideways inside the drivable area), so that the next stage's problem
 keeps a feasible point. The state bounds ``x_low``/``x_high`` are the player's hard bounds
 (:meth:`goop_env.preferences.Context.state_bounds`: the model's, e.g. the bicycle's speed, and the
-road's drivable area for the lateral position, ``LIMIT_MARGIN`` inside its limits).
+road's drivable area for the lateral position, :data:`agents.pieces.LIMIT_MARGIN` inside its limits).
 """
 
 from __future__ import annotations
@@ -53,15 +44,11 @@ from typing import Any, Mapping, Sequence
 import casadi as ca
 import numpy as np
 
-from goop_env.dynamics import Model
-from goop_env.preferences import Context, Preference, collision_residual
-
 from agents.nlp import StageNLP, first_level_solver_options, merge_options, warm_solver_options
-from agents.receding import SOLVERS
+from agents.options import SOLVERS
+from agents.pieces import PlayerPieces
 
 __all__ = [
-    "PlayerPieces",
-    "player_pieces",
     "LevelProblem",
     "SafetyProblem",
     "LevelResult",
@@ -69,146 +56,6 @@ __all__ = [
 ]
 
 FEASIBILITY_TOL = 1e-4  # largest constraint violation accepted as feasible (scaled units)
-# [m] the planner keeps inside the drivable area's hard limits, ten times FEASIBILITY_TOL: the
-# environment tests the limits exactly, so a plan on a limit within the solver's tolerances
-# (1e-8 m beyond it, say) would be a crash
-LIMIT_MARGIN = 1e-3
-
-
-# -- symbolic pieces -------------------------------------------------------------------------
-
-
-@dataclass
-class PlayerPieces:
-    """The symbolic trajectory problem of one player over ``T`` steps (CasADi SX).
-
-    Attributes:
-        x: ``T + 1`` state columns ``(n, 1)``; ``x[0]`` is the initial state.
-        u: ``T`` control columns ``(m, 1)``.
-        x0: parameter ``(n, 1)``: the measured initial state.
-        others: ``(2 * n_others, T + len(tail_times))``: column ``t < T`` holds the others'
-            positions at step ``t + 1`` as ``[px_1, py_1, px_2, py_2, ...]`` [m], column ``T + k``
-            their positions ``tail_times[k]`` after step ``T`` (a parameter unless given).
-        next_states: ``T`` columns ``f(x_t, u_t)`` (the state reached by stage ``t``).
-        defects: ``T`` columns ``x_{t+1} - f(x_t, u_t)`` (zero on a dynamically feasible trajectory).
-        collision: ``T`` columns ``(n_others, 1)``: ``radius^2 - |p(f(x_t,u_t)) - q_{t+1}|^2``
-            (``<= 0`` is safe).
-        residuals: ``residuals[k][t]``: column ``(R_k, 1)`` of level ``k``'s residuals at stage
-            ``t``, evaluated at ``(f(x_t, u_t), u_t)`` (``<= 0`` is satisfied).
-        tail_times: [s] after the horizon at which the contingency is checked (empty: none).
-        tail: column ``(len(tail_others) * len(tail_times), 1)`` (time-major): the collision
-            residuals of the contingency from ``f(x_{T-1}, u_{T-1}) = x_T``
-            (``model.contingency_position``) against the tail positions of the others
-            ``tail_others`` (indices; ``<= 0`` is safe).
-        state_low, state_high: ``(n,)`` the player's hard state bounds (``ctx.state_bounds()``).
-    """
-
-    model: Model
-    ctx: Context
-    preference: Preference
-    T: int
-    n_others: int
-    radius: float
-    width: float | None
-    x: list[Any]
-    u: list[Any]
-    x0: Any
-    others: Any
-    next_states: list[Any]
-    defects: list[Any]
-    collision: list[Any]
-    residuals: list[list[Any]]
-    state_low: np.ndarray
-    state_high: np.ndarray
-    tail_times: tuple[float, ...] = ()
-    tail: Any = None
-    tail_others: tuple[int, ...] = ()
-
-    @property
-    def columns(self) -> int:
-        """Columns of ``others``: the horizon's steps and the contingency's times."""
-        return self.T + len(self.tail_times)
-
-    @property
-    def K(self) -> int:
-        return self.preference.K
-
-    def n_residuals(self, k: int) -> int:
-        """Number of residuals of level ``k`` per stage."""
-        return int(self.residuals[k][0].shape[0])
-
-
-def player_pieces(
-    model: Model,
-    ctx: Context,
-    preference: Preference,
-    T: int,
-    n_others: int,
-    radius: float,
-    *,
-    others: Any | None = None,
-    name: str = "",
-    width: float | None = None,
-    tail_times: Sequence[float] = (),
-    tail_others: Sequence[int] | None = None,
-) -> PlayerPieces:
-    """Symbolic pieces of one player's problem (see :class:`PlayerPieces`).
-
-    ``radius`` and ``width`` [m] are the semi-axes (along and across the road) of the collision
-    ellipse the player keeps every other player's centre out of (a disc when ``width`` is None,
-    see :func:`goop_env.preferences.collision_residual`); ``others``
-    (``(2 * n_others, T + len(tail_times))`` SX) replaces the others' position parameter, e.g. by
-    another player's own position expressions in a coupled formulation. ``tail_times`` [s]: when
-    the contingency (``model.contingency_position`` from ``x_T``) is checked against the others'
-    positions then (see :class:`PlayerPieces`), against the others ``tail_others`` (indices; None:
-    all of them)."""
-    if T < 1:
-        raise ValueError(f"horizon T must be >= 1, got {T!r}")
-    n, m = model.state_dim, model.control_dim
-    x = [ca.SX.sym(f"{name}x{t}", n) for t in range(T + 1)]
-    u = [ca.SX.sym(f"{name}u{t}", m) for t in range(T)]
-    x0 = ca.SX.sym(f"{name}x0p", n)
-    tail_times = tuple(float(t) for t in tail_times)
-    if others is None:
-        others = ca.SX.sym(f"{name}others", 2 * n_others, T + len(tail_times))
-    # one stage written once with the scenario's model and objectives, as CasADi Functions, then
-    # applied to every stage's symbols (one call per stage instead of one per operation: fast builds).
-    # The collision and level residuals are functions of the next state: the stage's step
-    # f(x_t, u_t) is written once and shared by them and the defect (calling them on (x_t, u_t)
-    # would inline a copy of the step into each; 10-20 % more instructions in the solver's functions)
-    xs, us, qs, xns = ca.SX.sym("x", n), ca.SX.sym("u", m), ca.SX.sym("q", 2 * n_others), ca.SX.sym("xn", n)
-    step_fn = ca.Function("step", [xs, us], [model.step(xs, us)])
-    p_s = model.position(xns)
-    col_s = [collision_residual(p_s, (qs[2 * j], qs[2 * j + 1]), radius, width) for j in range(n_others)]
-    col_fn = ca.Function("collision", [xns, qs], [ca.vertcat(*col_s) if col_s else ca.SX(0, 1)])
-    res_fns = [ca.Function(f"res{k}", [xns, us], [ca.vertcat(*objective.residuals(ctx, xns, us))])
-               for k, objective in enumerate(preference.objectives)]
-    next_states, defects, collision = [], [], []
-    residuals: list[list[Any]] = [[] for _ in preference.objectives]
-    for t in range(T):
-        xn = step_fn(x[t], u[t])
-        next_states.append(xn)
-        defects.append(x[t + 1] - xn)
-        collision.append(col_fn(xn, others[:, t]) if n_others else ca.SX(0, 1))
-        for k, fn in enumerate(res_fns):
-            residuals[k].append(fn(xn, u[t]))
-    state_low, state_high = ctx.state_bounds(LIMIT_MARGIN)
-    tail = None
-    tail_others = tuple(range(n_others)) if tail_others is None else tuple(tail_others)
-    if not tail_others:
-        tail_times = ()
-    if tail_times:
-        xT = next_states[T - 1]
-        rows = []
-        for k, t in enumerate(tail_times):
-            p = model.contingency_position(xT, t)
-            rows += [collision_residual(p, (others[2 * j, T + k], others[2 * j + 1, T + k]), radius, width)
-                     for j in tail_others]
-        tail = ca.vertcat(*rows)
-    return PlayerPieces(model, ctx, preference, T, n_others, float(radius), None if width is None else float(width),
-                        x, u, x0, others,
-                        next_states, defects, collision, residuals, state_low, state_high, tail_times, tail,
-                        tail_others if tail_times else ())
 
 
 # -- one level's NLP ---------------------------------------------------------------------------
