@@ -1,9 +1,10 @@
-"""The architecture's rules, held by tests: imports run one way (goop -> agents -> goop_env),
-``import goop_env`` stays light, and each rule has one definition (model semantics, road
-geometry, collisions, atomic writing, planner options and errors)."""
+"""The architecture's rules, held by tests: imports run one way (goop -> agents -> goop_env) and
+in no circle inside a package, ``import goop_env`` stays light, and each rule has one definition
+(model semantics, road geometry, collisions, atomic writing, planner options and errors)."""
 
 import ast
 import os
+from collections import deque
 import subprocess
 import sys
 from pathlib import Path
@@ -21,16 +22,76 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYERS = {"goop_env": 0, "agents": 1, "goop": 2}  # a package may import only lower layers
 
 
-def _imports(path: Path) -> list[tuple[int, str]]:
-    """Every module an ``import`` statement of ``path`` names (module level or inside any
-    function), with its line."""
+def _import_statements(path: Path, package: str | None = None) -> list[tuple[int, str, list[str]]]:
+    """Every import statement of ``path`` (module level or inside any function): its line, the
+    module it names and the names it imports from it (``[]`` for ``import m``). A relative import
+    is resolved in ``package`` (the package ``path`` is in), and left out without it."""
     out = []
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.Import):
-            out += [(node.lineno, alias.name) for alias in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.append((node.lineno, node.module))
+            out += [(node.lineno, alias.name, []) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and (node.level == 0 or package is not None):
+            parts = [] if node.level == 0 else package.split(".")[:len(package.split(".")) - node.level + 1]
+            module = ".".join(parts + ([node.module] if node.module else []))
+            out.append((node.lineno, module, [alias.name for alias in node.names]))
     return out
+
+
+def _imports(path: Path) -> list[tuple[int, str]]:
+    """Every module an absolute ``import`` statement of ``path`` names (module level or inside
+    any function), with its line (a relative import stays inside its package)."""
+    return [(line, module) for line, module, _ in _import_statements(path)]
+
+
+def _import_graph(root: Path, packages: list[str]) -> dict[str, set[str]]:
+    """``{module: the modules of packages it imports}`` for every module of ``packages`` (folders
+    of ``root``; a package's ``__init__.py`` is the package's own name). ``from m import a``
+    imports ``m.a`` when that is a module, else ``m``."""
+    paths = {}
+    for package in packages:
+        for path in sorted((root / package).rglob("*.py")):
+            parts = path.relative_to(root).with_suffix("").parts
+            paths[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    graph = {}
+    for module, path in paths.items():
+        package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+        graph[module] = set()
+        for _, imported, names in _import_statements(path, package):
+            submodules = {f"{imported}.{name}" for name in names} & paths.keys()
+            graph[module] |= submodules if names and len(submodules) == len(names) else submodules | {imported}
+        graph[module] = {name for name in graph[module] if name in paths and name != module}
+    return graph
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The import cycles of ``graph``, each once as ``[a, b, ..., a]`` from its first module in
+    sorted order: the shortest cycle through each module that is on one."""
+    found = set()
+    for start in sorted(graph):
+        path = _path(graph, sorted(graph[start]), start)
+        if path is not None:
+            ring = [start] + path[:-1]
+            first = ring.index(min(ring))
+            found.add(tuple(ring[first:] + ring[:first]))
+    return [[*ring, ring[0]] for ring in sorted(found)]
+
+
+def _path(graph: dict[str, set[str]], sources: list[str], target: str) -> list[str] | None:
+    """A shortest chain of imports from one of ``sources`` to ``target`` (both ends included), or None."""
+    came_from: dict[str, str | None] = {source: None for source in sources}
+    queue = deque(sources)
+    while queue:
+        module = queue.popleft()
+        if module == target:
+            chain = [module]
+            while came_from[chain[-1]] is not None:
+                chain.append(came_from[chain[-1]])
+            return chain[::-1]
+        for name in sorted(graph[module]):
+            if name not in came_from:
+                came_from[name] = module
+                queue.append(name)
+    return None
 
 
 def test_imports_run_one_way():
@@ -49,6 +110,26 @@ def test_the_layer_test_sees_an_import_hidden_in_a_function(tmp_path):
     hidden = tmp_path / "m.py"
     hidden.write_text("def f():\n    from agents.base import make_policies\n    return make_policies\n")
     assert (2, "agents.base") in _imports(hidden)
+
+
+def test_no_import_cycle_inside_the_packages():
+    cycles = _cycles(_import_graph(ROOT, list(LAYERS)))
+    assert not cycles, "import cycles:\n" + "\n".join(" -> ".join(cycle) for cycle in cycles)
+
+
+def test_the_cycle_test_sees_a_cycle_through_a_relative_import_in_a_function(tmp_path):
+    package = tmp_path / "pkg"
+    (package / "sub").mkdir(parents=True)
+    (package / "__init__.py").write_text("")
+    (package / "sub" / "__init__.py").write_text("")
+    (package / "a.py").write_text("from pkg.sub import b\n")
+    (package / "sub" / "b.py").write_text("def f():\n    from ..a import x\n    return x\n")
+    (package / "c.py").write_text("import pkg.a\nfrom . import a\n")  # into the cycle, not on it
+    graph = _import_graph(tmp_path, ["pkg"])
+    assert graph["pkg.c"] == {"pkg.a"} and graph["pkg.sub.b"] == {"pkg.a"}
+    assert _cycles(graph) == [["pkg.a", "pkg.sub.b", "pkg.a"]]
+    (package / "sub" / "b.py").write_text("x = 1\n")
+    assert _cycles(_import_graph(tmp_path, ["pkg"])) == []
 
 
 def test_import_goop_env_is_light():
