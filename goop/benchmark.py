@@ -60,6 +60,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
+from agents.options import SLACKS, WARM_STARTS
 from goop.results import ResultsCSV
 
 __all__ = ["StudyConfig", "RunSpec", "SCENARIOS_BY_K", "FULL_L", "QUICK", "COLUMNS", "plan_runs", "run_one",
@@ -116,12 +117,12 @@ class StudyConfig:
                 raise ValueError(f"study {name!r} must be a positive integer, got {value!r}")
         if self.T_l > self.T:
             raise ValueError(f"study T_l must be <= T = {self.T}, got {self.T_l!r}")
-        if self.baseline_warm_start not in ("shifted", "zeros"):
-            raise ValueError(f"study baseline_warm_start must be 'shifted' or 'zeros', got {self.baseline_warm_start!r}")
+        if self.baseline_warm_start not in WARM_STARTS:
+            raise ValueError(f"study baseline_warm_start must be one of {WARM_STARTS}, got {self.baseline_warm_start!r}")
         if not (isinstance(self.ibr_skip_tol, (int, float)) and self.ibr_skip_tol >= 0):
             raise ValueError(f"study ibr_skip_tol must be a non-negative number, got {self.ibr_skip_tol!r}")
-        if self.baseline_slacks not in ("squared", "linear"):
-            raise ValueError(f"study baseline_slacks must be 'squared' or 'linear', got {self.baseline_slacks!r}")
+        if self.baseline_slacks not in SLACKS:
+            raise ValueError(f"study baseline_slacks must be one of {SLACKS}, got {self.baseline_slacks!r}")
         if self.ibr_solver not in ("ipopt", "fatrop"):
             raise ValueError(f"study ibr_solver must be 'ipopt' or 'fatrop', got {self.ibr_solver!r}")
         if self.baseline_max_wall_time is not None and not (

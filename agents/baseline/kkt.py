@@ -54,12 +54,10 @@ from goop_env.preferences import collision_residual
 from goop_env.scenarios import Scenario
 
 from agents.baseline.mcp import solve_mcp
-from agents.lexibr.problem import player_pieces
+from agents.options import SLACKS
+from agents.pieces import player_pieces
 
-__all__ = ["FORMULATION_CHOICES", "FlatPlayer", "flatten_player", "CoupledGame", "GameSolution", "Residuals"]
-
-# the formulation choices where goop and the reference differ (docs/table1.md measures them; goop's first)
-FORMULATION_CHOICES = {"slacks": ("squared", "linear"), "inner_collisions": (True, False)}
+__all__ = ["FlatPlayer", "flatten_player", "CoupledGame", "GameSolution", "Residuals"]
 
 
 @dataclass
@@ -100,12 +98,12 @@ def flatten_player(scenario: Scenario, name: str, T: int, eps: Any, others: Any 
     ``(2 * n_others, T)`` the other players' positions at steps ``1 .. T`` (expressions or a
     symbol); ``radius`` and ``width`` [m] the collision ellipse's semi-axes (default: the
     scenario's ``collision_shape()``); ``scales`` ``(K,)`` the level scales ``w_k`` (default 1).
-    Two choices of :data:`FORMULATION_CHOICES`: ``slacks`` ``"squared"`` (``w_k |s_k|^2``, IBR's
+    Two choices where goop and the reference differ (measured in docs/table1.md): ``slacks`` ``"squared"`` (``w_k |s_k|^2``, IBR's
     levels) or ``"linear"`` (``w_k sum s_k`` with ``s_k >= 0``, the reference's); ``inner_collisions``
     the collision rows in every inner level (a player alone keeps clear at every level) or only in
     the game's shared outer rows (the reference's)."""
-    if slacks not in FORMULATION_CHOICES["slacks"]:
-        raise ValueError(f"slacks must be one of {FORMULATION_CHOICES['slacks']}, got {slacks!r}")
+    if slacks not in SLACKS:
+        raise ValueError(f"slacks must be one of {SLACKS}, got {slacks!r}")
     model = scenario.make_model()
     ctx = scenario.contexts(model)[name]
     spec = scenario.player(name)

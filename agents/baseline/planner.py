@@ -34,11 +34,10 @@ import numpy as np
 
 from goop_env.scenarios import Scenario
 
+from agents.options import SLACKS, WARM_STARTS
 from agents.receding import RecedingConfig, RecedingHorizonPlanner, StagePlan
 
-WARM_STARTS = ("shifted", "zeros")
-
-__all__ = ["WARM_STARTS", "BaselineConfig", "BaselinePlanner", "make_baseline"]
+__all__ = ["BaselineConfig", "BaselinePlanner", "make_baseline"]
 
 
 @dataclass(frozen=True)
@@ -73,7 +72,7 @@ class BaselineConfig(RecedingConfig):
         for name in ("eps0", "acceptance", "tol", "solved_tol"):
             self._nonnegative(name)
         self._one_of("warm_start", WARM_STARTS)
-        self._one_of("slacks", ("squared", "linear"))
+        self._one_of("slacks", SLACKS)
         self._one_of("inner_collisions", (True, False))
         if not 0 < self.kappa < 1:
             raise ValueError(f"baseline config 'kappa' must be in (0, 1), got {self.kappa!r}")

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import goop.benchmark as study
+from agents.options import SLACKS, WARM_STARTS
 from goop.commands.common import add_backend_flags, add_planner_flags, positive_int
 
 __all__ = ["add_parser", "run", "config_from_args"]
@@ -40,10 +41,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo variations (default: 0)")
     p.add_argument("--baseline-max-wall-time", type=float, default=None,
                    help="cap [s] on each baseline round's Newton solve (default: the baseline's, 30 s)")
-    p.add_argument("--baseline-warm-start", choices=("shifted", "zeros"), default="shifted",
+    p.add_argument("--baseline-warm-start", choices=WARM_STARTS, default="shifted",
                    help="baseline rounds and stages start from the last point (shifted, default) or from zero "
                         "multipliers, as the reference restarts (zeros)")
-    p.add_argument("--baseline-slacks", choices=("squared", "linear"), default="squared",
+    p.add_argument("--baseline-slacks", choices=SLACKS, default="squared",
                    help="baseline level objectives: squared slacks, as IBR's levels (default), or linear, as the reference's")
     p.add_argument("--baseline-outer-collisions", action="store_true",
                    help="baseline collision rows only in the shared outer level, as the reference's (default: in "
