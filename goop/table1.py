@@ -119,35 +119,27 @@ def write_table(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> str:
     lines.append("| Method | K | converged stages | exact stages | largest inner product (mean over runs) | "
                  "lex gap level 1 | lex gap level 2 | lex gap level 3 | distance to IBR (L=20) | L1 mean | L1 median | n |")
     lines.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for lab in labels:
-        for K in Ks:
-            s = summary.get((K, lab))
-            if not s:
-                continue
-            base = lab == "baseline"
-            cells = ["Baseline" if base else f"IBR L={lab}", str(K),
-                     _fmt_pct(s["converged"]) if base else "--", _fmt_pct(s["exact"]) if base else "--",
-                     _fmt_sci(s["inner_max"]) if base else "--",
-                     *[(_fmt_sci(s[f"lex_gap_{k}"]) if base and k <= K else "--") for k in (1, 2, 3)],
-                     _fmt_sci(s["ibr_distance"]) if base else "--",
-                     "--" if base else _fmt_sci(s["l1"]), "--" if base else _fmt_sci(s["l1_median"]), str(s["n"])]
-            lines.append("| " + " | ".join(cells) + " |")
+    for lab, K, s in _cells(summary, labels, Ks):
+        base = lab == "baseline"
+        cells = ["Baseline" if base else f"IBR L={lab}", str(K),
+                 _fmt_pct(s["converged"]) if base else "--", _fmt_pct(s["exact"]) if base else "--",
+                 _fmt_sci(s["inner_max"]) if base else "--",
+                 *[(_fmt_sci(s[f"lex_gap_{k}"]) if base and k <= K else "--") for k in (1, 2, 3)],
+                 _fmt_sci(s["ibr_distance"]) if base else "--",
+                 "--" if base else _fmt_sci(s["l1"]), "--" if base else _fmt_sci(s["l1_median"]), str(s["n"])]
+        lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "## Compile time, per-stage time, outcomes", ""]
     lines.append("| Method | K | compile (ours) | compile (paper) | t_solve per stage | "
                  "stages with fallback | collisions | overtakes | goals reached (mean players) | ambulance progress [m] | n |")
     lines.append("|---|---|---|---|---|---|---|---|---|---|---|")
-    for lab in labels:
-        for K in Ks:
-            s = summary.get((K, lab))
-            if not s:
-                continue
-            paper_c = PAPER["compile"].get(K, {}).get("baseline" if lab == "baseline" else "ibr")
-            name = "Baseline" if lab == "baseline" else f"IBR L={lab}"
-            goals = "n/a" if s["goals"] is None else f"{s['goals']:.2f}"
-            prog = "n/a" if s["progress"] is None else f"{s['progress']:.1f}"
-            lines.append(f"| {name} | {K} | {_fmt_time(s['compile'])} | {_fmt_time(paper_c)} | "
-                         f"{_fmt_time(s['stage'])} | {s['fallbacks']} | {s['collisions']} | {s['overtakes']} | {goals} | "
-                         f"{prog} | {s['n']} |")
+    for lab, K, s in _cells(summary, labels, Ks):
+        paper_c = PAPER["compile"].get(K, {}).get("baseline" if lab == "baseline" else "ibr")
+        name = "Baseline" if lab == "baseline" else f"IBR L={lab}"
+        goals = "n/a" if s["goals"] is None else f"{s['goals']:.2f}"
+        prog = "n/a" if s["progress"] is None else f"{s['progress']:.1f}"
+        lines.append(f"| {name} | {K} | {_fmt_time(s['compile'])} | {_fmt_time(paper_c)} | "
+                     f"{_fmt_time(s['stage'])} | {s['fallbacks']} | {s['collisions']} | {s['overtakes']} | {goals} | "
+                     f"{prog} | {s['n']} |")
     lines += ["", "Made by `nice goop benchmark --workers 2 --output-folder results/table1` (resumable: it runs only the "
               "rows not yet in results.csv; `--with-1000` adds L = 1000; `--quick` is the reduced study; "
               "`--report-only` rewrites this table from the CSV). Every column is defined in `goop/benchmark.py`; "
@@ -196,6 +188,14 @@ def write_plot(rows: Sequence[dict[str, Any]], path: str | os.PathLike) -> None:
 
 
 # -- helpers ---------------------------------------------------------------------------------------
+
+
+def _cells(summary: dict, labels: Sequence[Any], Ks: Sequence[int]):
+    """``(label, K, summary)`` of every method and K with runs, methods first."""
+    for lab in labels:
+        for K in Ks:
+            if summary.get((K, lab)):
+                yield lab, K, summary[(K, lab)]
 
 
 def _float(value: Any) -> float | None:
