@@ -108,3 +108,12 @@ def test_bad_input_is_a_value_error():
         solve_mcp(F, J, np.zeros(2), np.zeros(2), penalty=0.0)
     with pytest.raises(ValueError, match="lower bound"):
         solve_mcp(F, J, np.zeros(2), np.array([0.0, INF]))
+
+
+def test_a_huge_newton_step_is_not_an_error():
+    # J = 1e-150 I: Newton's step is ~1e150 and |d|^2.1 overflows a Python float (an OverflowError
+    # once stopped a baseline stage); the solver must return a result instead
+    F = lambda w: 1e-150 * w + 1.0  # noqa: E731
+    J = lambda w: sp.identity(2, format="csc") * 1e-150  # noqa: E731
+    result = solve_mcp(F, J, np.zeros(2), np.full(2, -np.inf), max_iter=20)
+    assert isinstance(result.solved, bool) and result.iterations <= 20

@@ -146,7 +146,9 @@ def _newton_step(H: sp.csc_matrix, Db: np.ndarray, Phi: np.ndarray, grad: np.nda
             d = splu(matrix, permc_spec="COLAMD").solve(-Phi)
         except RuntimeError:  # singular
             continue
-        if np.all(np.isfinite(d)) and grad @ d <= -1e-10 * float(d @ d) ** 1.05:
+        with np.errstate(over="ignore"):  # a huge step: |d|^2.1 is inf (not descent), never an OverflowError
+            descent = np.all(np.isfinite(d)) and grad @ d <= -1e-10 * np.float64(d @ d) ** 1.05
+        if descent:
             return d, rung
     return -grad, len(ladder) - 1
 
