@@ -19,7 +19,7 @@ against the largest of its last ``memory`` values; a gradient step when Newton's
 
 ``solved`` means the natural residual ``max_i |min(w_i - lower_i, F_i)|`` (``|F_i|`` for a free
 row) is at most ``tol``; otherwise the status says why not (``iteration cap``, ``stalled``: no step
-decreases the merit, the usual sign of a problem without a solution; ``not finite``), with the last
+decreases the merit, the usual sign of a problem without a solution; ``time cap``; ``not finite``), with the last
 iterate and its residual. It never raises on a problem it cannot solve.
 """
 
@@ -61,12 +61,12 @@ def natural_residual(w: np.ndarray, F: np.ndarray, lower: np.ndarray) -> float:
 
 def solve_mcp(F: Callable[[np.ndarray], np.ndarray], J: Callable[[np.ndarray], sp.spmatrix], w0: np.ndarray,
               lower: np.ndarray, *, tol: float = 1e-8, max_iter: int = 200, penalty: float = 0.95, memory: int = 5,
-              sigma: float = 1e-4) -> MCPResult:
+              sigma: float = 1e-4, max_time: float | None = None) -> MCPResult:
     """Solve ``F(w) ⊥ w - lower`` from ``w0`` (see the module docstring). ``F``: ``(n,) -> (n,)``;
     ``J``: its Jacobian at ``w``, a scipy sparse matrix ``(n, n)``; ``lower`` ``(n,)``, ``-inf`` for a
     free variable (no other infinite bound); ``penalty``: ``lam`` of the penalized
     Fischer-Burmeister function (1: the plain one); ``memory``: merit values the line search
-    compares with."""
+    compares with; ``max_time`` [s]: no new iteration after this long (status ``time cap``)."""
     lower = np.asarray(lower, float).reshape(-1)
     w = np.array(w0, float).reshape(-1)
     if w.shape != lower.shape:
@@ -102,7 +102,7 @@ def solve_mcp(F: Callable[[np.ndarray], np.ndarray], J: Callable[[np.ndarray], s
     Phi, Fw = merit(w)
     psi = 0.5 * float(Phi @ Phi)
     history = [psi]
-    status, iterations = "iteration cap", 0
+    status, iterations, rung = "iteration cap", 0, 0
     for iterations in range(max_iter + 1):
         if not np.all(np.isfinite(Phi)):
             status = "not finite"
@@ -112,9 +112,12 @@ def solve_mcp(F: Callable[[np.ndarray], np.ndarray], J: Callable[[np.ndarray], s
             break
         if iterations == max_iter:
             break
+        if max_time is not None and time.perf_counter() - t0 > max_time:
+            status = "time cap"
+            break
         H, Db = newton_matrix(w, Fw)
         grad = H.T @ Phi
-        step = _newton_step(H, Db, Phi, grad)
+        step, rung = _newton_step(H, Db, Phi, grad, max(rung - 1, 0))
         w_new = _line_search(merit, w, step, grad, max(history[-memory:]), sigma)
         if w_new is None:  # no descent along Newton's step: a gradient step, monotone
             w_new = _line_search(merit, w, -grad, grad, psi, sigma)
@@ -128,18 +131,26 @@ def solve_mcp(F: Callable[[np.ndarray], np.ndarray], J: Callable[[np.ndarray], s
                      time.perf_counter() - t0)
 
 
-def _newton_step(H: sp.csc_matrix, Db: np.ndarray, Phi: np.ndarray, grad: np.ndarray) -> np.ndarray:
-    """``-H^{-1} Phi``, with ``H + delta D_b`` for the first ``delta`` of the ladder (0 first) that
-    factorizes and gives a descent direction of the merit; the gradient's opposite otherwise."""
-    for delta in (0.0, *_REGULARIZATION):
+def _newton_step(H: sp.csc_matrix, Db: np.ndarray, Phi: np.ndarray, grad: np.ndarray, first: int = 0
+                 ) -> tuple[np.ndarray, int]:
+    """``-H^{-1} Phi``, with ``H + delta D_b`` for the first ``delta`` of the ladder ``(0, 1e-8 ..
+    1)`` from rung ``first`` on that factorizes and gives a descent direction of the merit, and that
+    rung; the gradient's opposite otherwise (rung: the last). The caller starts the next step one
+    rung below the last one that worked: near a singular point most rungs fail, and each is a
+    factorization."""
+    ladder = (0.0, *_REGULARIZATION)
+    for rung in range(first, len(ladder)):
+        delta = ladder[rung]
         try:
             matrix = H if delta == 0.0 else (H + sp.diags(delta * Db)).tocsc()
             d = splu(matrix, permc_spec="COLAMD").solve(-Phi)
         except RuntimeError:  # singular
             continue
-        if np.all(np.isfinite(d)) and grad @ d <= -1e-10 * float(d @ d) ** 1.05:
-            return d
-    return -grad
+        with np.errstate(over="ignore"):  # a huge step: |d|^2.1 is inf (not descent), never an OverflowError
+            descent = np.all(np.isfinite(d)) and grad @ d <= -1e-10 * np.float64(d @ d) ** 1.05
+        if descent:
+            return d, rung
+    return -grad, len(ladder) - 1
 
 
 def _line_search(merit: Callable, w: np.ndarray, d: np.ndarray, grad: np.ndarray, reference: float, sigma: float,

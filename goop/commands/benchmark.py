@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 import goop.benchmark as study
+from agents.options import SLACKS, WARM_STARTS
 from goop.commands.common import add_backend_flags, add_planner_flags, positive_int
 
 __all__ = ["add_parser", "run", "config_from_args"]
@@ -39,9 +40,20 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-baseline", action="store_true", help="IBR only")
     p.add_argument("--seed", type=int, default=0, help="seed of the Monte Carlo variations (default: 0)")
     p.add_argument("--baseline-max-wall-time", type=float, default=None,
-                   help="cap [s] on each baseline IPOPT call (a capped call counts as failed)")
+                   help="cap [s] on each baseline round's Newton solve (default: the baseline's, 30 s)")
+    p.add_argument("--baseline-warm-start", choices=WARM_STARTS, default="shifted",
+                   help="baseline rounds and stages start from the last point (shifted, default) or from zero "
+                        "multipliers, as the reference restarts (zeros)")
+    p.add_argument("--baseline-slacks", choices=SLACKS, default="squared",
+                   help="baseline level objectives: squared slacks, as IBR's levels (default), or linear, as the reference's")
+    p.add_argument("--baseline-outer-collisions", action="store_true",
+                   help="baseline collision rows only in the shared outer level, as the reference's (default: in "
+                        "every inner level too)")
     p.add_argument("--ibr-solver", choices=("ipopt", "fatrop"), default="ipopt",
                    help="NLP solver of IBR's levels (default: ipopt, the baseline's solver)")
+    p.add_argument("--ibr-skip-tol", type=float, default=0.0,
+                   help="IBR's skip_tol: a level its start meets within this is not solved (default 0: every level; "
+                        "the closed-loop planner's default is 1e-3)")
     add_backend_flags(p, "runs")
     p.add_argument("--output-folder", default="results/table1", help="where results.csv, table1.md, table1.png go (default: results/table1)")
     p.add_argument("--report-only", action="store_true",
@@ -64,7 +76,11 @@ def config_from_args(args: argparse.Namespace) -> study.StudyConfig:
     base["L_values"] = L_values
     return study.StudyConfig(seed=args.seed, baseline=not args.no_baseline,
                              baseline_max_wall_time=args.baseline_max_wall_time,
-                             ibr_solver=getattr(args, "ibr_solver", "ipopt"), **base)
+                             baseline_warm_start=getattr(args, "baseline_warm_start", "shifted"),
+                             baseline_slacks=getattr(args, "baseline_slacks", "squared"),
+                             baseline_inner_collisions=not getattr(args, "baseline_outer_collisions", False),
+                             ibr_solver=getattr(args, "ibr_solver", "ipopt"),
+                             ibr_skip_tol=getattr(args, "ibr_skip_tol", 0.0), **base)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -70,13 +70,13 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from goop_env.vector.game import GoopVectorEnv
-from goop_env.vector.learners import BatchedOthers, GoopLearnerVecEnv, GoopSharedVecEnv, per_env
+from goop_env.vector.learners import BatchedOthers, GoopLearnerVecEnv, GoopSharedVecEnv, OthersBuilder, per_env
 
 if TYPE_CHECKING:  # (at run time __getattr__ imports them, and stable-baselines3 with them, on first use)
     from goop_env.vector.sb3 import SB3_INFO_KEYS, sb3_shared_vec_env, sb3_vec_env
 
 __all__ = ["GoopVectorEnv", "GoopLearnerVecEnv", "GoopSharedVecEnv", "per_env", "sb3_vec_env", "sb3_shared_vec_env",
-           "BatchedOthers", "SB3_INFO_KEYS"]
+           "BatchedOthers", "OthersBuilder", "SB3_INFO_KEYS"]
 
 _SB3_NAMES = ("sb3_vec_env", "sb3_shared_vec_env", "SB3_INFO_KEYS")  # goop_env.vector.sb3's, loaded on first use
 
