@@ -53,7 +53,7 @@ import numpy as np
 from goop_env.preferences import collision_residual
 from goop_env.scenarios import Scenario
 
-from agents.baseline.mcp import solve_mcp
+from agents.baseline.mcp import MCPResult, solve_mcp
 from agents.options import SLACKS
 from agents.pieces import player_pieces
 
@@ -185,20 +185,14 @@ class Residuals:
 
 
 @dataclass(frozen=True)
-class GameSolution:
-    """One MCP solve: ``X[agent]`` ``(T + 1, n)``, ``U[agent]`` ``(T, m)``, the point ``w``;
-    ``solved`` (the MCP's natural residual at its ``eps`` at most the tolerance), ``status`` in words,
-    ``residual`` that natural residual, ``iterations``, ``time`` [s]; ``residuals`` at ``eps = 0``."""
+class GameSolution(MCPResult):
+    """One MCP solve: the solver's result (``w``, ``solved``, ``status``, ``residual`` the natural
+    residual at its ``eps``, ``iterations``, ``time`` [s]) with the trajectories ``X[agent]``
+    ``(T + 1, n)``, ``U[agent]`` ``(T, m)`` and the ``residuals`` at ``eps = 0``."""
 
-    X: dict[str, np.ndarray]
-    U: dict[str, np.ndarray]
-    w: np.ndarray
-    solved: bool
-    status: str
-    residual: float
-    iterations: int
-    time: float
-    residuals: Residuals
+    X: dict[str, np.ndarray] = field(default_factory=dict)
+    U: dict[str, np.ndarray] = field(default_factory=dict)
+    residuals: Residuals | None = None
 
 
 class CoupledGame:
@@ -335,8 +329,7 @@ class CoupledGame:
         result = solve_mcp(lambda v: np.asarray(self._F(v, p)).ravel(), lambda v: _csc(self._J(v, p)), w0, self.lower,
                            tol=tol, max_iter=max_iter, max_time=max_time)
         X, U = self.trajectories(result.w)
-        return GameSolution(X, U, result.w, result.solved, result.status, result.residual, result.iterations,
-                            result.time, self.residuals(result.w, x0, scales))
+        return GameSolution(**vars(result), X=X, U=U, residuals=self.residuals(result.w, x0, scales))
 
 
 def _csc(matrix: Any) -> Any:
