@@ -130,9 +130,9 @@ class DistilledPolicy:
         self.low = np.asarray(env.model.control_low, dtype=float)
         self.high = np.asarray(env.model.control_high, dtype=float)
         _check_fit(env, agent, self.path, self.layers, self.features.dim, self.config)
-        from agents.learned import _warn_if_another_game
+        from agents.learned import warn_if_another_game
 
-        _warn_if_another_game(env, self.path, self.config, what="distilled model", command="goop distill")
+        warn_if_another_game(env, self.path, self.config, what="distilled model", command="goop distill")
         self.decisions = 0
 
     def reset(self, seed: int | None = None) -> None:

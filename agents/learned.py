@@ -42,7 +42,7 @@ import numpy as np
 from goop_env.actions import META_ACTIONS, OwnActions, control_as_action, from_unit_action
 from goop_env.observations import make_observation
 
-__all__ = ["ALGOS", "SB3Policy", "load_model", "model_file", "make_sb3", "config_path"]
+__all__ = ["ALGOS", "SB3Policy", "load_model", "model_file", "make_sb3", "config_path", "warn_if_another_game"]
 
 # algorithm name -> SB3 class name
 ALGOS = {"ppo": "PPO", "sac": "SAC", "dqn": "DQN"}
@@ -115,7 +115,7 @@ class SB3Policy:
         self._own = OwnActions("discrete", env) if self.actions == "own" else None
         self._fresh = True
         self.unit_actions = self.actions == "unit"
-        _warn_if_another_game(env, self.path, config)
+        warn_if_another_game(env, self.path, config)
         norm = config.get("obs_normalization")
         self._mean = self._scale = None
         if norm:
@@ -165,7 +165,7 @@ def make_sb3(env: Any, agents: list[str], option: str | None = None) -> dict[str
 # -- helpers --------------------------------------------------------------------------------
 
 
-def _warn_if_another_game(env: Any, path: str, config: dict[str, Any], what: str = "sb3 model",
+def warn_if_another_game(env: Any, path: str, config: dict[str, Any], what: str = "sb3 model",
                           command: str = "goop train") -> None:
     """Warn when the model was trained on another game than ``env``'s scenario: the config
     records the scenario (``scenario_spec``, written by ``goop train`` and ``goop distill``); models
