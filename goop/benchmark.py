@@ -297,9 +297,9 @@ def _residual_columns(stages: list[dict[str, Any]]) -> dict[str, Any]:
     """The baseline's residual columns from its stage records (see the module docstring)."""
     inf = float("inf")
     keys = ("stationarity", "feasibility", "complementarity", "inner")
-    per = [s.get("residuals") or dict.fromkeys(keys, inf) for s in stages]
+    per = [s.get("residuals") or dict.fromkeys((*keys, "exact"), inf) for s in stages]
     out: dict[str, Any] = {f"{k}_max": max((r[k] for r in per), default="") for k in keys}
-    exact = [max(r["stationarity"], r["feasibility"], r["complementarity"]) for r in per]
+    exact = [r["exact"] for r in per]  # Residuals.exact, recorded by the baseline
     out["exact_stages"] = sum(e <= EXACT for e in exact)
     out["stage_residuals"] = ";".join(f"{e:.2e}" for e in exact)
     return out

@@ -272,7 +272,7 @@ class CoupledGame:
         ind, inr = ca.vertcat(*inner_duals), ca.vertcat(*inner_rows)
         outd, outr = ca.vertcat(*outer_duals), ca.vertcat(*outer_rows)
         self._residuals = ca.Function("residuals", [w, params], [
-            ca.vertcat(*stationarity), ca.vertcat(*dynamics), ca.vertcat(outr, outd, inr, ind), ind, inr, outd, outr])
+            ca.vertcat(*stationarity), ca.vertcat(*dynamics), ind, inr, outd, outr])
         traj = ca.vertcat(*[ca.vertcat(*p.x, *p.u) for p in players])
         self._levels = ca.Function("levels", [traj], [ca.vertcat(*levels)])
         self.level_sizes = {p.name: p.sizes for p in players}
@@ -312,8 +312,9 @@ class CoupledGame:
     def residuals(self, w: np.ndarray, x0: np.ndarray, scales: np.ndarray | None = None) -> Residuals:
         """The residuals of ``w`` at ``eps = 0`` (see :class:`Residuals`), with the level ``scales``
         the point was solved with."""
-        stat, dyn, signs, ind, inr, outd, outr = (np.asarray(v).ravel() for v in
-                                                  self._residuals(w, self.params(x0, 0.0, scales)))
+        stat, dyn, ind, inr, outd, outr = (np.asarray(v).ravel() for v in
+                                           self._residuals(w, self.params(x0, 0.0, scales)))
+        signs = np.concatenate([outr, outd, inr, ind])  # every inequality row and multiplier: >= 0
         inner = _max_abs(np.maximum(ind, 0.0) * np.maximum(inr, 0.0))
         outer = _max_abs(np.maximum(outd, 0.0) * np.maximum(outr, 0.0))
         return Residuals(stationarity=_max_abs(stat), feasibility=max(_max_abs(dyn), float(np.max(-signs, initial=0.0))),

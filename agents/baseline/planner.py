@@ -95,7 +95,7 @@ class BaselinePlanner(RecedingHorizonPlanner):
     here, once), :meth:`policies`, :meth:`reset`, :meth:`plan`, :meth:`stats`, :meth:`overlays`.
     Each stage record has ``solve_time`` (the Newton solves [s]), ``iterations``, ``converged`` (the
     reference's test), ``residuals`` of the executed point at ``eps = 0`` (``stationarity``,
-    ``feasibility``, ``complementarity``, ``inner``), ``eps``, ``rounds``, ``status``
+    ``feasibility``, ``complementarity``, ``inner``, ``exact``), ``eps``, ``rounds``, ``status``
     (``change``/``l1_next`` are None: no IBR iterations); ``stats()`` adds ``n_variables`` and
     ``level_sizes``. :attr:`history` keeps every stage's measured state and executed joint plan
     (``step``, ``x0`` ``(N, n)``, ``X``, ``U`` by agent), for checks against the sequential solution."""
@@ -123,8 +123,7 @@ class BaselinePlanner(RecedingHorizonPlanner):
         cfg = self.config
         rounds: list[dict[str, Any]] = []
         best, converged = None, False
-        cold = self.game.initial_guess(x0)
-        w = cold if cfg.warm_start == "zeros" else self._warm_start(x0, t)
+        w = self.game.initial_guess(x0) if cfg.warm_start == "zeros" else self._warm_start(x0, t)
         scales = self.game.scales(w)
         for eps in cfg.schedule:
             sol = self.game.solve(x0, eps, w, scales, tol=cfg.tol, max_iter=cfg.max_iter, max_time=cfg.max_wall_time)
@@ -159,7 +158,8 @@ class BaselinePlanner(RecedingHorizonPlanner):
             stats={"solve_time": float(sum(r["time"] for r in rounds)),
                    "iterations": int(sum(r["iterations"] for r in rounds)), "converged": converged,
                    "change": None, "l1_next": None, "level_times": {}, "status": {a: [status] for a in self.controlled},
-                   "residuals": None if best is None else {k: float(v) for k, v in vars(best.residuals).items()},
+                   "residuals": None if best is None else
+                   {**{k: float(v) for k, v in vars(best.residuals).items()}, "exact": best.residuals.exact},
                    "eps": rounds[-1]["eps"] if rounds else None, "rounds": rounds})
 
     def _warm_start(self, x0: np.ndarray, t: int) -> np.ndarray:
