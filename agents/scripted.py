@@ -19,6 +19,17 @@ meta-action for discrete ones).
   When a vehicle comes towards it within ``meet_distance`` [m] ahead, it keeps to the outer side
   of its lane (``lane_margin`` [m] inside the lane's outer edge) until it has passed: on a narrow
   two-way road two cars at their lane centres would touch.
+- ``overtake``: drives like ``lane`` at its top speed (``target_speed``, else the player's
+  ``max_speed``, else its initial speed) and passes a slower vehicle ahead in its lane within
+  ``pass_distance`` [m] in the adjacent lane on its left (the oncoming lane of a two-way road), on
+  that lane's outer side (``lane_margin`` inside its edge), when the lane is clear: every vehicle
+  coming the other way in it has gone by (``gone_by`` [m] behind the overtaker) or is far enough
+  ahead not to reach its collision radius within ``pass_time`` [s], and no slower vehicle of its
+  own direction is there within ``pass_distance``. Behind the vehicle it is about to pass it keeps
+  ``pass_gap`` + ``pass_headway`` * speed beyond the collision radius, then pulls out to a metre
+  beyond it. It keeps to the passing lane (lateral gain ``pass_lateral_gain``) until the vehicles
+  it passes are ``return_gap`` beyond the collision radius behind it, then returns to its lane.
+  Once it has started a pass it does not abort it.
 - ``yield``: drives like ``lane`` until the ambulance is behind it within ``yield_distance``
   [m] in the same lane (or coming at it head-on in its lane), then pulls over towards the road
   edge (``edge_offset`` [m] from the lane centre, but at most to ``edge_margin`` [m] inside the
@@ -41,7 +52,7 @@ from agents.base import parse_assignments
 
 __all__ = ["ScriptedDriver", "ScriptedLaw", "DriverConfig", "make_scripted", "BEHAVIOURS", "BatchedScriptedDrivers", "batched_scripted"]
 
-BEHAVIOURS = ("constant", "lane", "yield")
+BEHAVIOURS = ("constant", "lane", "yield", "overtake")
 
 
 @dataclass(frozen=True)
@@ -61,6 +72,13 @@ class DriverConfig:
     lane_margin: float = 0.3  # [m] inside the lane's outer edge, where a driver keeps when meeting another
     min_gap: float = 3.5  # [m] kept to the vehicle ahead in the lane beyond the collision radius, plus ``headway`` * speed
     headway: float = 1.0  # [s]
+    pass_distance: float = 30.0  # [m] ahead, a slower vehicle in its lane that ``overtake`` passes
+    pass_time: float = 6.0  # [s] the time a pass must have before an oncoming vehicle arrives
+    gone_by: float = 2.0  # [m] behind the overtaker's centre, an oncoming vehicle has gone by
+    return_gap: float = 8.0  # [m] beyond the collision radius behind it, a passed vehicle lets it return
+    pass_lateral_gain: float = 3.0  # [1/s^2] towards the passing lane (critically damped)
+    pass_gap: float = 1.0  # [m] ``overtake``'s min_gap behind the vehicle it is about to pass
+    pass_headway: float = 0.5  # [s] and its headway
 
 
 class ScriptedLaw:
@@ -91,6 +109,13 @@ class ScriptedLaw:
         road, lane = self.road, self.lane
         self._meeting_offset = _outer_offset(road, lane, _keep_side(road, config, lane))  # [m] lateral
         self._yielding_offset = _outer_offset(road, lane, _pull_over(road, config, lane))  # [m] lateral
+        self.top_speed = players[agent].max_speed  # [m/s] or None
+        self.passing_lane = _left_lane(road, lane) if behaviour == "overtake" else None
+        self._passing_offset = None  # [m] lateral, in my lane's coordinate: the passing lane's outer side
+        if self.passing_lane is not None:
+            p = self.passing_lane
+            y = road.lane_centre(p) + _outer_offset(road, p, _keep_side(road, config, p)) * road.left_y(p)
+            self._passing_offset = (y - road.lane_centre(lane)) * road.left_y(lane)
 
     def __call__(self, X: Any, target: Any) -> tuple[np.ndarray, Any, Any]:
         """The controls (``(m,)`` of one game, ``(m, B)`` of B games) from the vehicles' states
@@ -104,29 +129,68 @@ class ScriptedLaw:
         vx, vy = self.model.velocity(me)
         speed = direction * vx  # along the lane
         start = c.target_speed if c.target_speed is not None else _max(speed, 0.0)
+        if self.behaviour == "overtake" and c.target_speed is None and self.top_speed is not None:
+            start = self.top_speed
         target = _where(np.isnan(target), start, target)
         meeting, gap, lead_speed = False, np.inf, 0.0  # gap [m] to the nearest vehicle ahead in my lane, its speed
         velocity, lane_at = self.model.velocity, self.road.lane_at
+        others = []  # (ahead [m], speed along my direction [m/s], lane) of every other vehicle
         for j, other in enumerate(X):
             if j == self.index:
                 continue
             ahead = direction * (other[0] - me[0])
             along = direction * velocity(other)[0]  # < 0: it comes towards me
+            others.append((ahead, along, lane_at(other[0], other[1])))
             in_front = 0.0 < ahead
             meeting = meeting | (in_front & (ahead < c.meet_distance) & (along < 0.0))
-            nearer = in_front & (ahead < gap) & (lane_at(other[0], other[1]) == lane)  # ties: the first
+            nearer = in_front & (ahead < gap) & (others[-1][2] == lane)  # ties: the first
             gap, lead_speed = _where(nearer, ahead, gap), _where(nearer, along, lead_speed)
         yielding = self._yielding(X, me)
         target_offset = _where(yielding, self._yielding_offset, _where(meeting, self._meeting_offset, 0.0))
         target_speed = _where(yielding, _min(target, c.yield_speed), target)
         offset = self.road.lateral_offset(me[0], me[1], lane)
         lateral_speed = vy * self.road.left_y(lane)
+        lateral_gain, lateral_damping = c.lateral_gain, c.lateral_damping
+        if self.passing_lane is not None:
+            passing = self._passing(me, speed, target, gap, lead_speed, others)
+            in_passing_lane = lane_at(me[0], me[1]) == self.passing_lane
+            target_offset = _where(passing, self._passing_offset, target_offset)
+            # in the passing lane the gap is to the nearest vehicle ahead there going my way
+            p_gap, p_speed = np.inf, 0.0
+            for ahead, along, at in others:
+                nearer = (0.0 < ahead) & (ahead < p_gap) & (at == self.passing_lane) & (along > 0.0)
+                p_gap, p_speed = _where(nearer, ahead, p_gap), _where(nearer, along, p_speed)
+            gap, lead_speed = _where(in_passing_lane, p_gap, gap), _where(in_passing_lane, p_speed, lead_speed)
+            lateral_gain = _where(passing, c.pass_lateral_gain, lateral_gain)
+            lateral_damping = _where(passing, 2.0 * np.sqrt(c.pass_lateral_gain), lateral_damping)
         a_long = c.speed_gain * (target_speed - speed)
         a_long = _where(target_speed < target, _max(a_long, -c.yield_decel), a_long)  # yielding: brake gently
-        desired = self.game.scenario.collision_radius + c.min_gap + c.headway * _max(speed, 0.0)
+        radius = self.game.scenario.collision_radius
+        desired = radius + c.min_gap + c.headway * _max(speed, 0.0)
+        if self.passing_lane is not None:  # pulling out: close up to the radius and a metre, no headway
+            desired = _where(passing, radius + 1.0, radius + c.pass_gap + c.pass_headway * _max(speed, 0.0))
         a_long = _where(gap < np.inf, _min(a_long, c.speed_gain * (gap - desired) + (lead_speed - speed)), a_long)
-        a_lat = c.lateral_gain * (target_offset - offset) - c.lateral_damping * lateral_speed
+        a_lat = lateral_gain * (target_offset - offset) - lateral_damping * lateral_speed
         return self.model.control_from_acceleration(me, a_long, a_lat, direction), yielding, target
+
+    def _passing(self, me: Any, speed: Any, target: Any, gap: Any, lead_speed: Any, others: list) -> Any:
+        """Per game: ``overtake`` heads for (or keeps to) the passing lane (module docstring).
+        ``others``: (ahead [m], speed along my direction [m/s], lane) of every other vehicle."""
+        c = self.config
+        radius = self.game.scenario.collision_radius
+        gone_by, passed = -c.gone_by, -(radius + c.return_gap)  # [m] ahead (< 0: behind me)
+        in_passing_lane = self.road.lane_at(me[0], me[1]) == self.passing_lane
+        wants = (gap < c.pass_distance) & (lead_speed < target - 0.5)
+        clear, beside = True, False
+        for ahead, along, at in others:
+            oncoming = (at == self.passing_lane) & (along < 0.0)
+            closing = _max(speed, 0.0) - along  # [m/s] > 0 when oncoming
+            clear = clear & np.logical_not(oncoming & (ahead > gone_by) & (ahead < closing * c.pass_time + radius))
+            slower = (at == self.passing_lane) & (along >= 0.0) & (along < target - 0.5)
+            clear = clear & np.logical_not(slower & (ahead > gone_by) & (ahead < c.pass_distance))
+            # a vehicle of my lane not yet gone by: keep passing it
+            beside = beside | ((at == self.lane) & (ahead > passed) & (ahead < c.pass_distance) & (along < target - 0.5))
+        return (wants & clear & np.logical_not(in_passing_lane)) | (in_passing_lane & beside)
 
     def _yielding(self, X: Any, me: Any) -> Any:
         """Per game: a yielding driver with the ambulance behind it within ``yield_distance`` in
@@ -238,6 +302,13 @@ def batched_scripted(learner: str, assignments: str | None = None, **options: An
         return BatchedScriptedDrivers(game, agents, behaviours, config)
 
     return OthersBuilder(build)
+
+
+def _left_lane(road: Any, lane: int) -> int | None:
+    """The lane next to ``lane`` on its left in its direction of travel (either direction), or None."""
+    centre = road.lane_centre(lane) + road.left_y(lane) * float(road.widths[lane])
+    nearest = int(np.argmin(np.abs(road.centres_y - centre)))
+    return nearest if nearest != lane and abs(road.lane_centre(nearest) - centre) < 0.5 * float(road.widths[lane]) else None
 
 
 def _keep_side(road: Any, config: DriverConfig, lane: int) -> float:

@@ -71,6 +71,8 @@ class Entry:
 ENTRIES: tuple[Entry, ...] = (
     Entry("ceiling", "ceiling", note="the ambulance alone at its limits (computed, not played)"),
     Entry("scripted", "scripted:lane", note="lane keeping at its top speed behind the car ahead"),
+    Entry("scripted-overtake", "scripted:overtake",
+          note="lane keeping at its top speed, passing in the oncoming lane once it is clear"),
     Entry("planner", "lexibr", note="lexicographic IBR over time, the scenario's planner settings"),
     Entry("ppo", "sb3:{model}", models=("models/ambulance_ppo.zip",), note="goop train --algo ppo (models/README.md)"),
     Entry("dqn", "sb3:{model}", models=("models/ambulance_dqn.zip", "models/ambulance_dqn_seed1.zip",

@@ -57,7 +57,7 @@ import copy
 import importlib.util
 import json
 import tempfile
-from dataclasses import dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -122,6 +122,14 @@ class TrainConfig:
     init: str | None = flag(None, "start from this goop train model (.zip, with its .json: its weights and "
                              "observation statistics) instead of a fresh one: fine-tuning, e.g. a curriculum "
                              "from an easier task; same algorithm, observation and action type")
+    bc_expert: str | None = flag(None, "before PPO, clone this scripted driver of the learner (scripted:BEHAVIOUR, "
+                                  "e.g. scripted:overtake) into the fresh policy: a warm start (goop.imitation; "
+                                  "unit actions)")
+    bc_steps: int = flag(200_000, "learner steps the --bc-expert drives in the training games", int)
+    bc_rounds: int = flag(4, "DAgger rounds after the expert's: the policy drives --bc-steps more, the expert "
+                           "labels them", int)
+    bc_epochs: int = flag(10, "passes of behaviour cloning over the states so far, after every round", int)
+    bc_std: float = flag(0.2, "the policy's standard deviation after cloning (PPO's exploration)", float)
     keep: str = flag("last", "which model to save: last (the end of training) or best (the periodic evaluation "
                       "with the highest goal rate minus collision rate, ties to the higher return; on the validation "
                       "seeds, never the held-out ones)")
@@ -259,6 +267,17 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
                     **hyper)
     else:
         model = _fine_tuned(cls, config, venv, hyper)
+    cloned = None
+    if config.bc_expert is not None:
+        from goop.imitation import clone_expert
+
+        cloned = clone_expert(model, venv, config.agent, config.bc_expert, config.bc_steps, config.bc_epochs,
+                              config.bc_std, rounds=config.bc_rounds)
+        if not config.quiet:
+            _write(f"cloned {cloned.expert} from {cloned.samples} samples, {cloned.rounds} DAgger rounds (expert success "
+                   f"{cloned.expert_success:.2f} over {cloned.episodes} episodes): action loss {cloned.action_loss:.4f}, value loss "
+                   f"{cloned.value_loss:.4f}, {cloned.wall_time:.0f} s")
+        validate(0)
     model.learn(total_timesteps=config.timesteps, callback=CallbackList(callbacks),
                 tb_log_name=f"{config.agent}_{config.algo}")
     wall = run.elapsed()
@@ -307,6 +326,8 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         "control_high": probe.high.tolist(),
         "obs_normalization": _normalization(venv),
         "init": config.init,
+        "behaviour_cloning": None if cloned is None else {**asdict(cloned), "steps": config.bc_steps,
+                                                          "epochs": config.bc_epochs},
         "keep": config.keep,
         "selected_timesteps": selected,
         "evaluations": history,
@@ -394,6 +415,18 @@ def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
     action = _learner_action(config)
     if config.algo == "dqn" and action != "discrete":
         raise ValueError(f"--algo dqn needs --action discrete (the meta-actions), got --action {action!r}")
+    if config.bc_expert is not None:
+        from goop.imitation import expert_behaviour
+
+        expert_behaviour(config.bc_expert)
+        if config.algo != "ppo" or action != "unit" or config.vec != "batched" or config.init is not None:
+            raise ValueError(f"--bc-expert {config.bc_expert!r} clones into a fresh PPO policy with unit actions on "
+                             f"the batched games: got --algo {config.algo!r}, --action {action!r}, --vec "
+                             f"{config.vec!r}, --init {config.init!r}")
+        check_integers(config, ("bc_steps", "bc_epochs"))
+        check_integers(config, ("bc_rounds",), minimum=0)
+        if not (0.0 < config.bc_std < float("inf")):
+            raise ValueError(f"--bc-std must be a finite number > 0, got {config.bc_std!r}")
     if config.algo == "sac" and action != "unit":
         raise ValueError(f"--algo sac needs --action unit (a Box), got --action {action!r}")
     if config.tensorboard is not None and importlib.util.find_spec("tensorboard") is None:

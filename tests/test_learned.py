@@ -164,7 +164,10 @@ def test_train_bad_input_exit_2(tmp_path, capsys):
     for extra in (["--algo", "a2c"], ["--agent", "truck"], ["--timesteps", "0"], ["--others", "nope"],
                   ["--observation", "pixels"], ["--action", "keyboard"], ["--algo", "dqn", "--action", "unit"],
                   ["--algo", "sac", "--action", "discrete"], ["--seed", str(HELD_OUT_SEED)], ["--final-episodes", "0"],
-                  ["--final-episodes", "1001"], ["--keep", "first"]):
+                  ["--final-episodes", "1001"], ["--keep", "first"], ["--bc-expert", "lexibr"],
+                  ["--bc-expert", "scripted:fly"], ["--bc-expert", "scripted:overtake", "--algo", "dqn"],
+                  ["--bc-expert", "scripted:overtake", "--vec", "dummy"], ["--bc-expert", "scripted", "--bc-std", "0"],
+                  ["--bc-expert", "scripted", "--bc-rounds", "-1"], ["--bc-expert", "scripted", "--bc-steps", "0"]):
         assert main(["train", "--output-folder", str(tmp_path), "--quiet", *extra]) == 2
         assert "goop: error:" in capsys.readouterr().err
 
@@ -362,3 +365,22 @@ def test_init_fine_tunes_a_saved_model_on_another_task(tiny_model, tmp_path):
     assert all(torch.equal(before[k], after[k]) for k in before)  # learning rate 0: the weights it started from
     with pytest.raises(ValueError, match="--init.*algo 'ppo'.*'dqn'"):
         train(TrainConfig(algo="dqn", init=str(tiny_model), output_folder=str(tmp_path / "d")))
+
+
+def test_behaviour_cloning_warm_starts_ppo_from_the_overtaking_driver(tmp_path):
+    """goop train --bc-expert: the scripted overtaking ambulance drives the training games, then
+    the policy in a DAgger round; the policy's mean is fitted to its actions (the loss falls well
+    below a fresh policy's), the evaluation after cloning is the curve's first row, the JSON says
+    what was cloned, and PPO goes on from there."""
+    code = main(["train", "--scenario", "highway", "--others", "car_0=scripted:yield,car_1=scripted:lane",
+                 "--timesteps", "512", "--n-envs", "16", "--eval-freq", "512", "--eval-episodes", "1",
+                 "--final-episodes", "1", "--output-folder", str(tmp_path), "--bc-expert", "scripted:overtake",
+                 "--bc-steps", "3200", "--bc-rounds", "1", "--bc-epochs", "40", "--bc-std", "0.3", "--quiet"])
+    assert code == 0
+    config = json.loads((tmp_path / "ambulance_ppo.json").read_text())
+    cloned = config["behaviour_cloning"]
+    assert cloned["expert"] == "scripted:overtake" and cloned["rounds"] == 1 and cloned["std"] == 0.3
+    assert cloned["samples"] == 2 * 3200  # the expert's round and one DAgger round, 200 steps of 16 games each
+    assert cloned["action_loss"] < 0.3 * cloned["initial_action_loss"]
+    assert config["evaluations"][0]["timesteps"] == 0 and config["evaluations"][-1]["final"] is True
+    assert "--bc-expert scripted:overtake" in config["command"]

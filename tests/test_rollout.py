@@ -42,6 +42,21 @@ def test_yielding_car_pulls_over_for_the_ambulance():
     assert target - 1e-6 < y.min() < target + 0.05 and not any(record.collision.values())
 
 
+@pytest.mark.parametrize("name", ["highway", "city"])
+def test_overtaking_ambulance_passes_after_the_oncoming_car_has_gone_by(name):
+    """scripted:overtake with the scripted cars (car_0 yields, car_1 keeps its lane) on five
+    validation variations: no crash, the goal line crossed every time, and the ambulance pulls
+    out into the oncoming lane only once car_1 is behind it."""
+    env = GoopEnv(name, perturb=True)
+    team = parse_assignments("ambulance=scripted:overtake,car_0=scripted:yield,car_1=scripted:lane", env.possible_agents)
+    for seed in range(11_000, 11_005):
+        record = rollout(env, make_policies(env, team), seed=seed)
+        assert not record.terminated and record.outcome["ambulance"] == "success", seed
+        X = record.states_array  # (T + 1, N, n)
+        out = int(np.argmax(X[:, 0, 1] > env.road.widths[0] / 2))  # its centre first over the lane line
+        assert out > 0 and X[out, 2, 0] < X[out, 0, 0], seed
+
+
 def test_record_round_trips_through_json(tmp_path):
     record, _ = run("city", seed=1)
     path = tmp_path / "r.json"

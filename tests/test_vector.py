@@ -314,8 +314,9 @@ def test_batched_scripted_drivers_take_one_behaviour_per_agent():
     np.testing.assert_allclose(a, b, atol=1e-9)
 
 
-@pytest.mark.parametrize("scenario", ["highway-traffic", "overtake", "city"])
-def test_a_scripted_driver_is_one_row_of_the_batched_drivers(scenario, rng):
+@pytest.mark.parametrize("scenario, ambulance", [("highway-traffic", "lane"), ("overtake", "lane"), ("city", "lane"),
+                                                 ("highway", "overtake"), ("highway-traffic", "overtake")])
+def test_a_scripted_driver_is_one_row_of_the_batched_drivers(scenario, ambulance, rng):
     """One control law: on random joint states of B games (vehicles meeting, following, the
     ambulance close), each game's ScriptedDriver gives the controls of its row of
     BatchedScriptedDrivers to the last bit, step after step (the target speeds carry over)."""
@@ -326,7 +327,7 @@ def test_a_scripted_driver_is_one_row_of_the_batched_drivers(scenario, rng):
     single = GoopEnv(scenario, action="continuous")
     single.reset(seed=0)
     agents = list(game.possible_agents)
-    behaviours = ["lane"] + [("yield", "lane", "constant")[k % 3] for k in range(len(agents) - 1)]
+    behaviours = [ambulance] + [("yield", "lane", "constant")[k % 3] for k in range(len(agents) - 1)]
     batched = BatchedScriptedDrivers(game, agents, behaviours)
     drivers = [[ScriptedDriver(single, a, b) for a, b in zip(agents, behaviours)] for _ in range(B)]
     start, scale = game.X.copy(), np.array([30.0, 1.5, 0.2, 1.0])[:, None, None]  # [m, m, rad or m/s, m/s]

@@ -1,0 +1,155 @@
+"""Behaviour cloning of a scripted expert into a fresh PPO policy before training (``goop train
+--bc-expert``): a warm start for a task whose first successes are too rare for PPO to find.
+
+The expert (a batched scripted driver, e.g. ``scripted:overtake``) drives the learner in the
+training games themselves for ``steps`` learner steps; the observations (normalised by the
+``VecNormalize`` statistics at the end of the collection, which it warms up), the expert's unit
+actions and the normalised rewards are kept. The policy's mean is fitted to the actions (mean
+squared error), its value to the discounted returns of the finished episodes, for ``epochs``
+passes; then the policy's standard deviation is set to ``std`` (the exploration PPO starts with).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["CloneReport", "clone_expert", "expert_behaviour"]
+
+
+@dataclass
+class CloneReport:
+    """What :func:`clone_expert` did: samples fitted, the fresh policy's action loss and the final
+    losses, the expert's own success rate over the episodes it finished, and the wall time [s]."""
+
+    expert: str
+    samples: int
+    rounds: int
+    episodes: int
+    expert_success: float
+    initial_action_loss: float
+    action_loss: float
+    value_loss: float
+    std: float
+    wall_time: float
+
+
+def expert_behaviour(spec: str) -> str:
+    """The scripted behaviour of an expert policy name (``"scripted:overtake"`` -> ``"overtake"``);
+    a ``ValueError`` naming it for any other kind."""
+    from agents.scripted import BEHAVIOURS
+
+    kind, _, behaviour = spec.partition(":")
+    if kind != "scripted" or (behaviour or "lane") not in BEHAVIOURS:
+        raise ValueError(f"--bc-expert {spec!r}: expected a scripted driver, scripted:BEHAVIOUR with BEHAVIOUR one "
+                         f"of {BEHAVIOURS}")
+    return behaviour or "lane"
+
+
+def clone_expert(model: Any, venv: Any, agent: str, expert: str, steps: int, epochs: int, std: float,
+                 rounds: int = 0, batch_size: int = 512, learning_rate: float = 1e-3) -> CloneReport:
+    """Fit ``model`` (a fresh SB3 PPO with unit actions on ``venv``, a ``VecNormalize`` over
+    :func:`goop_env.vector.sb3_vec_env`) to the scripted ``expert`` driving ``agent`` (module
+    docstring). ``steps`` learner steps in all, ``epochs`` passes, minibatches of ``batch_size``."""
+    from agents.scripted import BatchedScriptedDrivers
+
+    start = time.perf_counter()
+    game = venv.venv.learner.game
+    drivers = BatchedScriptedDrivers(game, [agent], expert_behaviour(expert))
+    gamma = float(model.gamma)
+    raw, actions, returns, finished, successes = [], [], [], [], []
+    for round_ in range(rounds + 1):  # round 0: the expert drives; then the policy, the expert labels
+        r_raw, r_actions, r_returns, r_finished, r_successes = _collect(
+            venv, game, drivers, agent, steps, None if round_ == 0 else model, gamma)
+        for kept, new in zip((raw, actions, returns, finished), (r_raw, r_actions, r_returns, r_finished)):
+            kept.append(new)
+        if round_ == 0:
+            successes = r_successes
+            initial = _action_loss(model, venv.normalize_obs(r_raw).astype(np.float32), r_actions)
+        action_loss, value_loss = _fit(model, venv.normalize_obs(np.concatenate(raw)).astype(np.float32),
+                                       np.concatenate(actions), np.concatenate(returns), np.concatenate(finished),
+                                       epochs, batch_size, learning_rate)
+    import torch as th
+
+    with th.no_grad():
+        model.policy.log_std.fill_(math.log(std))
+    venv.reset()
+    return CloneReport(expert=expert, samples=sum(len(r) for r in raw), rounds=rounds, episodes=len(successes),
+                       expert_success=float(np.mean(successes)) if successes else math.nan,
+                       initial_action_loss=initial, action_loss=action_loss, value_loss=value_loss, std=std,
+                       wall_time=time.perf_counter() - start)
+
+
+def _collect(venv: Any, game: Any, drivers: Any, agent: str, steps: int, actor: Any, gamma: float):
+    """``steps`` learner steps driven by ``actor`` (a model, deterministic) or by the expert
+    (None), labelled by the expert: raw observations, expert actions, returns, whether each
+    step's episode finished, and the finished episodes' successes."""
+    raw, actions, rewards, dones, successes = [], [], [], [], []
+    observation = venv.reset()
+    drivers.reset()
+    for _ in range(max(1, steps // venv.num_envs)):
+        raw.append(venv.get_original_obs().copy())
+        label = np.clip(drivers(game)[agent], -1.0, 1.0).astype(np.float32)
+        act = label if actor is None else actor.predict(observation, deterministic=True)[0]
+        observation, reward, done, infos = venv.step(act)
+        drivers.reset(game.last_reset)
+        actions.append(label)
+        rewards.append(reward)
+        dones.append(done)
+        successes += [bool(infos[g]["is_success"]) for g in np.flatnonzero(done)]
+    returns, finished = _returns(np.array(rewards), np.array(dones), gamma)
+    return np.concatenate(raw), np.concatenate(actions), returns.reshape(-1), finished.reshape(-1), successes
+
+
+def _action_loss(model: Any, observations: np.ndarray, actions: np.ndarray) -> float:
+    """The mean squared error of the policy's mean to ``actions``."""
+    import torch as th
+
+    with th.no_grad():
+        mean = model.policy.get_distribution(th.as_tensor(observations)).distribution.mean
+    return float(((mean - th.as_tensor(actions)) ** 2).mean())
+
+
+def _fit(model: Any, observations: np.ndarray, actions: np.ndarray, returns: np.ndarray, finished: np.ndarray,
+         epochs: int, batch_size: int, learning_rate: float) -> tuple[float, float]:
+    """Fit the policy's mean to ``actions`` and its value to ``returns`` (where ``finished``);
+    the last minibatch's losses."""
+    import torch as th
+
+    policy = model.policy
+    obs_t, act_t = th.as_tensor(observations), th.as_tensor(actions)
+    ret_t, fin_t = th.as_tensor(returns, dtype=th.float32), th.as_tensor(finished)
+    optimiser = th.optim.Adam(policy.parameters(), lr=learning_rate)
+    generator = np.random.default_rng(model.seed)
+    action_loss = value_loss = math.nan
+    for _ in range(epochs):
+        order = generator.permutation(len(observations))
+        for chunk in np.array_split(order, max(1, len(order) // batch_size)):
+            idx = th.as_tensor(chunk)
+            features = policy.extract_features(obs_t[idx], policy.pi_features_extractor)
+            latent_pi, latent_vf = policy.mlp_extractor(features)
+            loss_pi = ((policy.action_net(latent_pi) - act_t[idx]) ** 2).mean()
+            keep = fin_t[idx]
+            values = policy.value_net(latent_vf).squeeze(-1)
+            loss_vf = ((values[keep] - ret_t[idx][keep]) ** 2).mean() if bool(keep.any()) else th.zeros(())
+            optimiser.zero_grad()
+            (loss_pi + 0.5 * loss_vf).backward()
+            optimiser.step()
+            action_loss, value_loss = float(loss_pi.detach()), float(loss_vf.detach())
+    return action_loss, value_loss
+
+
+def _returns(rewards: np.ndarray, dones: np.ndarray, gamma: float) -> tuple[np.ndarray, np.ndarray]:
+    """Discounted returns ``(T, B)`` of rewards ``(T, B)`` with episode ends ``dones``, and whether
+    each step's episode finished within the collection (only those have a return)."""
+    returns, finished = np.zeros_like(rewards, dtype=np.float64), np.zeros(rewards.shape, dtype=bool)
+    running, ended = np.zeros(rewards.shape[1]), np.zeros(rewards.shape[1], dtype=bool)
+    for t in range(len(rewards) - 1, -1, -1):
+        running = np.where(dones[t], 0.0, gamma * running) + rewards[t]
+        ended = ended | dones[t]
+        returns[t], finished[t] = running, ended
+    return returns, finished
