@@ -1,9 +1,11 @@
 """Training one agent with Stable-Baselines3 while the others follow fixed policies (``goop train``).
 
     goop train --scenario highway --agent ambulance --algo ppo --others car_0=scripted:yield,car_1=scripted:lane \\
-        --timesteps 6000000 --n-envs 64 --progress-shaping 0.2 --goal-bonus 20 --keep best --output-folder out/
+        --timesteps 2000000 --n-envs 64 --progress-shaping 0.05 --goal-bonus 20 --keep best \\
+        --bc-expert scripted:overtake --output-folder out/
 
-(the recipe that learned the task in 6 of 6 seeds, ``models/README.md``, "Seed robustness").
+(the shipped PPO ambulance's recipe, ``models/README.md``; without ``--bc-expert`` PPO never
+finds the pass, ``docs/learning.md``).
 
 The learner plays :class:`~goop_env.wrappers.SingleAgentEnv`'s game in ``--n-envs`` copies,
 batched in one process by default (``--vec batched``: :mod:`goop_env.vector`, the other agents'
@@ -14,6 +16,10 @@ rewards are normalised with ``VecNormalize``.
 - **Starts**: every reset samples a Monte Carlo variation of the initial states (the default,
   ``--perturb``); ``--no-perturb`` trains on the paper's exact start. The training games are
   seeded with ``--seed + i`` (game ``i``), below :data:`goop.evaluation.HELD_OUT_SEED`.
+- **Warm start**: ``--bc-expert scripted:BEHAVIOUR`` first clones a scripted driver of the
+  learner into the fresh PPO policy (behaviour cloning on ``--bc-steps`` of its own driving, then
+  ``--bc-rounds`` DAgger rounds; :mod:`goop.imitation`); the evaluation after it is the learning
+  curve's first row (0 steps) and ``behaviour_cloning`` in the JSON says what was cloned.
 - **Spaces**: ``--observation`` is the game's observation type (:mod:`goop_env.observations`,
   default ``kinematics``); ``--action`` the learner's action type: ``unit`` (``[-1, 1]``
   mapped to the control box; PPO and SAC) or ``discrete`` (the meta-actions of
