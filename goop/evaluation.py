@@ -68,9 +68,9 @@ final evaluation and the published ``goop evaluate`` tables use seeds ``HELD_OUT
 HELD_OUT_EPISODES = 50
 """Held-out variations of a published evaluation (``goop evaluate --perturb``'s default)."""
 
-AMBULANCE_MODEL = "models/ambulance_dqn.zip"
-"""The shipped learned ambulance, the ``learned`` teams' default (``--ambulance-model``): the DQN on
-the meta-actions, the one that succeeds on v1 (docs/leaderboard.md)."""
+AMBULANCE_MODEL = "models/ambulance_ppo.zip"
+"""The shipped learned ambulance, the ``learned`` teams' default (``--ambulance-model``): PPO
+warm-started by cloning ``scripted:overtake`` (docs/learning.md, docs/leaderboard.md)."""
 
 TEAM_PRESETS = ("standard",)
 
