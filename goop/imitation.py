@@ -1,12 +1,16 @@
-"""Behaviour cloning of a scripted expert into a fresh PPO policy before training (``goop train
---bc-expert``): a warm start for a task whose first successes are too rare for PPO to find.
+"""Behaviour cloning and DAgger of a scripted driver into a fresh PPO policy before training
+(``goop train --bc-expert``): a warm start for a task whose first successes are too rare for PPO
+to find (docs/learning.md#research).
 
-The expert (a batched scripted driver, e.g. ``scripted:overtake``) drives the learner in the
-training games themselves for ``steps`` learner steps; the observations (normalised by the
-``VecNormalize`` statistics at the end of the collection, which it warms up), the expert's unit
-actions and the normalised rewards are kept. The policy's mean is fitted to the actions (mean
-squared error), its value to the discounted returns of the finished episodes, for ``epochs``
-passes; then the policy's standard deviation is set to ``std`` (the exploration PPO starts with).
+Round 0: the driver (a batched scripted driver of the learner, e.g. ``scripted:overtake``) drives
+the learner in the training games themselves for ``steps`` learner steps. Each of ``rounds``
+DAgger rounds: the policy (its mean) drives another ``steps`` and the driver labels every state it
+visits (a scripted driver reads the game's state, so it can label any). After every round the
+policy's mean is fitted to the driver's unit actions over all the states so far (mean squared
+error, ``epochs`` passes; observations normalised by the ``VecNormalize`` statistics, which the
+collection warms up), and its value to the discounted (normalised) returns of the episodes that
+finished within a round. At the end the policy's standard deviation is set to ``std``: the
+exploration PPO starts with.
 """
 
 from __future__ import annotations
@@ -54,7 +58,9 @@ def clone_expert(model: Any, venv: Any, agent: str, expert: str, steps: int, epo
                  rounds: int = 0, batch_size: int = 512, learning_rate: float = 1e-3) -> CloneReport:
     """Fit ``model`` (a fresh SB3 PPO with unit actions on ``venv``, a ``VecNormalize`` over
     :func:`goop_env.vector.sb3_vec_env`) to the scripted ``expert`` driving ``agent`` (module
-    docstring). ``steps`` learner steps in all, ``epochs`` passes, minibatches of ``batch_size``."""
+    docstring): ``steps`` learner steps per round (over all the games), ``rounds`` DAgger rounds
+    after the driver's own, ``epochs`` passes after each, minibatches of ``batch_size``, Adam at
+    ``learning_rate``. The model's value and policy networks are trained in place."""
     from agents.scripted import BatchedScriptedDrivers
 
     start = time.perf_counter()
