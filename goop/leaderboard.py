@@ -82,10 +82,15 @@ ENTRIES: tuple[Entry, ...] = (
                                         "models/ambulance_dqn_seed2.zip", "models/ambulance_dqn_seed3.zip",
                                         "models/ambulance_dqn_seed4.zip"),
           note="goop train --algo dqn, meta-actions (training seeds 0 to 4)"),
-    Entry("distilled", "distilled:{model}", models=("models/ambulance_distilled.pt",),
-          note="goop distill: the planner distilled into a network"),
-    Entry("planner+ppo-cars", "lexibr", cars="sb3:{model}", models=("models/cars_ppo.zip",),
-          note="the planner ambulance among the shared-PPO cars (goop train-shared)"),
+    Entry("distilled", "distilled:{model}", models=("models/ambulance_distilled.pt", "models/ambulance_distilled_seed1.pt",
+                                                    "models/ambulance_distilled_seed2.pt",
+                                                    "models/ambulance_distilled_seed3.pt",
+                                                    "models/ambulance_distilled_seed4.pt"),
+          note="goop distill: the planner distilled into a network (--seed 0, 1500, 3000, 4500, 6000: disjoint episodes)"),
+    Entry("planner+ppo-cars", "lexibr", cars="sb3:{model}",
+          models=("models/cars_ppo.zip", "models/cars_ppo_seed1.zip", "models/cars_ppo_seed2.zip",
+                  "models/cars_ppo_seed3.zip", "models/cars_ppo_seed4.zip"),
+          note="the planner ambulance among the shared-PPO cars (goop train-shared, training seeds 0 to 4)"),
 )
 """The entries, in the page's order."""
 

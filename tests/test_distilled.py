@@ -121,8 +121,12 @@ def test_one_network_shared_by_several_agents(tmp_path):
     assert record.steps > 0
 
 
-SHIPPED_MODELS = [ROOT / "models" / name for name in
-                  ("ambulance_distilled.pt", "ambulance_distilled_mixed.pt", "cars_distilled.pt")]
+SHIPPED_MODELS = sorted((ROOT / "models").glob("*.pt"))
+
+
+def test_the_distilled_models_are_shipped():
+    names = {p.name for p in SHIPPED_MODELS}
+    assert {"ambulance_distilled.pt", "ambulance_distilled_mixed.pt", "cars_distilled.pt"} <= names
 
 
 @pytest.mark.parametrize("path", [p for p in SHIPPED_MODELS if p.is_file()], ids=lambda p: p.name)
