@@ -132,7 +132,7 @@ class ScriptedLaw:
         if self.behaviour == "overtake" and c.target_speed is None and self.top_speed is not None:
             start = self.top_speed
         target = _where(np.isnan(target), start, target)
-        meeting, gap, lead_speed = False, np.inf, 0.0  # gap [m] to the nearest vehicle ahead in my lane, its speed
+        meeting = False
         velocity, lane_at = self.model.velocity, self.road.lane_at
         others = []  # (ahead [m], speed along my direction [m/s], lane) of every other vehicle
         for j, other in enumerate(X):
@@ -141,31 +141,26 @@ class ScriptedLaw:
             ahead = direction * (other[0] - me[0])
             along = direction * velocity(other)[0]  # < 0: it comes towards me
             others.append((ahead, along, lane_at(other[0], other[1])))
-            in_front = 0.0 < ahead
-            meeting = meeting | (in_front & (ahead < c.meet_distance) & (along < 0.0))
-            nearer = in_front & (ahead < gap) & (others[-1][2] == lane)  # ties: the first
-            gap, lead_speed = _where(nearer, ahead, gap), _where(nearer, along, lead_speed)
+            meeting = meeting | ((0.0 < ahead) & (ahead < c.meet_distance) & (along < 0.0))
+        gap, lead_speed = _nearest_ahead(others, lane)  # [m] to the nearest vehicle ahead in my lane, its speed
         yielding = self._yielding(X, me)
         target_offset = _where(yielding, self._yielding_offset, _where(meeting, self._meeting_offset, 0.0))
         target_speed = _where(yielding, _min(target, c.yield_speed), target)
         offset = self.road.lateral_offset(me[0], me[1], lane)
         lateral_speed = vy * self.road.left_y(lane)
         lateral_gain, lateral_damping = c.lateral_gain, c.lateral_damping
+        radius = self.game.scenario.collision_radius
         if self.passing_lane is not None:
-            passing = self._passing(me, speed, target, gap, lead_speed, others)
             in_passing_lane = lane_at(me[0], me[1]) == self.passing_lane
+            passing = self._passing(speed, target, gap, lead_speed, others, in_passing_lane)
             target_offset = _where(passing, self._passing_offset, target_offset)
             # in the passing lane the gap is to the nearest vehicle ahead there going my way
-            p_gap, p_speed = np.inf, 0.0
-            for ahead, along, at in others:
-                nearer = (0.0 < ahead) & (ahead < p_gap) & (at == self.passing_lane) & (along > 0.0)
-                p_gap, p_speed = _where(nearer, ahead, p_gap), _where(nearer, along, p_speed)
+            p_gap, p_speed = _nearest_ahead(others, self.passing_lane, same_direction=True)
             gap, lead_speed = _where(in_passing_lane, p_gap, gap), _where(in_passing_lane, p_speed, lead_speed)
             lateral_gain = _where(passing, c.pass_lateral_gain, lateral_gain)
             lateral_damping = _where(passing, 2.0 * np.sqrt(c.pass_lateral_gain), lateral_damping)
         a_long = c.speed_gain * (target_speed - speed)
         a_long = _where(target_speed < target, _max(a_long, -c.yield_decel), a_long)  # yielding: brake gently
-        radius = self.game.scenario.collision_radius
         desired = radius + c.min_gap + c.headway * _max(speed, 0.0)
         if self.passing_lane is not None:  # pulling out: close up to the radius and a metre, no headway
             desired = _where(passing, radius + 1.0, radius + c.pass_gap + c.pass_headway * _max(speed, 0.0))
@@ -173,13 +168,14 @@ class ScriptedLaw:
         a_lat = lateral_gain * (target_offset - offset) - lateral_damping * lateral_speed
         return self.model.control_from_acceleration(me, a_long, a_lat, direction), yielding, target
 
-    def _passing(self, me: Any, speed: Any, target: Any, gap: Any, lead_speed: Any, others: list) -> Any:
+    def _passing(self, speed: Any, target: Any, gap: Any, lead_speed: Any, others: list,
+                 in_passing_lane: Any) -> Any:
         """Per game: ``overtake`` heads for (or keeps to) the passing lane (module docstring).
-        ``others``: (ahead [m], speed along my direction [m/s], lane) of every other vehicle."""
+        ``others``: (ahead [m], speed along my direction [m/s], lane) of every other vehicle;
+        ``in_passing_lane``: whether its centre is in the passing lane now."""
         c = self.config
         radius = self.game.scenario.collision_radius
         gone_by, passed = -c.gone_by, -(radius + c.return_gap)  # [m] ahead (< 0: behind me)
-        in_passing_lane = self.road.lane_at(me[0], me[1]) == self.passing_lane
         wants = (gap < c.pass_distance) & (lead_speed < target - 0.5)
         clear, beside = True, False
         for ahead, along, at in others:
@@ -302,6 +298,19 @@ def batched_scripted(learner: str, assignments: str | None = None, **options: An
         return BatchedScriptedDrivers(game, agents, behaviours, config)
 
     return OthersBuilder(build)
+
+
+def _nearest_ahead(others: list, lane: int, same_direction: bool = False) -> tuple[Any, Any]:
+    """The gap [m] to the nearest of ``others`` (ahead [m], speed along my direction [m/s], lane)
+    ahead of me in ``lane`` (with ``same_direction``: only those driving my way) and its speed;
+    ``inf`` and 0 where there is none. Ties: the first."""
+    gap, speed = np.inf, 0.0
+    for ahead, along, at in others:
+        nearer = (0.0 < ahead) & (ahead < gap) & (at == lane)
+        if same_direction:
+            nearer = nearer & (along > 0.0)
+        gap, speed = _where(nearer, ahead, gap), _where(nearer, along, speed)
+    return gap, speed
 
 
 def _left_lane(road: Any, lane: int) -> int | None:
