@@ -50,7 +50,8 @@ from goop_env.vector import OthersBuilder
 
 from agents.base import parse_assignments
 
-__all__ = ["ScriptedDriver", "ScriptedLaw", "DriverConfig", "make_scripted", "BEHAVIOURS", "BatchedScriptedDrivers", "batched_scripted"]
+__all__ = ["ScriptedDriver", "ScriptedLaw", "DriverConfig", "make_scripted", "BEHAVIOURS", "BatchedScriptedDrivers", "batched_scripted",
+           "scripted_behaviour"]
 
 BEHAVIOURS = ("constant", "lane", "yield", "overtake")
 
@@ -273,6 +274,14 @@ class BatchedScriptedDrivers:
         return game.action_type.from_control_batch(game, game.X, self.agents, np.stack(controls, axis=1))
 
 
+def scripted_behaviour(policy: str) -> str | None:
+    """The behaviour a policy name of kind ``scripted`` asks for (``"scripted:yield"`` ->
+    ``"yield"``, a bare ``"scripted"`` -> ``"lane"``), None for a policy of another kind. The
+    behaviour is not checked here (:class:`ScriptedLaw` does)."""
+    kind, _, behaviour = policy.partition(":")
+    return (behaviour or "lane") if kind == "scripted" else None
+
+
 def batched_scripted(learner: str, assignments: str | None = None, **options: Any) -> OthersBuilder:
     """The builder of the :class:`BatchedScriptedDrivers` of every agent but ``learner`` (the
     batched builder of policy kind ``scripted``, :class:`agents.base.PolicyKind`):
@@ -291,10 +300,10 @@ def batched_scripted(learner: str, assignments: str | None = None, **options: An
         policies = parse_assignments(text, agents)
         behaviours = []
         for agent in agents:
-            kind, _, behaviour = policies[agent].partition(":")
-            if kind != "scripted":
+            behaviour = scripted_behaviour(policies[agent])
+            if behaviour is None:
                 raise ValueError(f"policy {policies[agent]!r} for agent {agent!r} is not scripted; batched drivers are")
-            behaviours.append(behaviour or "lane")
+            behaviours.append(behaviour)
         return BatchedScriptedDrivers(game, agents, behaviours, config)
 
     return OthersBuilder(build)

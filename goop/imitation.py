@@ -45,13 +45,13 @@ class CloneReport:
 def expert_behaviour(spec: str) -> str:
     """The scripted behaviour of an expert policy name (``"scripted:overtake"`` -> ``"overtake"``);
     a ``ValueError`` naming it for any other kind."""
-    from agents.scripted import BEHAVIOURS
+    from agents.scripted import BEHAVIOURS, scripted_behaviour
 
-    kind, _, behaviour = spec.partition(":")
-    if kind != "scripted" or (behaviour or "lane") not in BEHAVIOURS:
+    behaviour = scripted_behaviour(spec)
+    if behaviour not in BEHAVIOURS:
         raise ValueError(f"--bc-expert {spec!r}: expected a scripted driver, scripted:BEHAVIOUR with BEHAVIOUR one "
                          f"of {BEHAVIOURS}")
-    return behaviour or "lane"
+    return behaviour
 
 
 def clone_expert(model: Any, venv: Any, agent: str, expert: str, steps: int, epochs: int, std: float,
