@@ -68,28 +68,26 @@ class Entry:
         return bool(self.models)
 
 
+def _five_seeds(first: str) -> tuple[str, ...]:
+    """A learned entry's model files: ``first`` (training seed 0) and its ``_seed1`` .. ``_seed4``
+    beside it (``models/ambulance_ppo.zip`` -> ``models/ambulance_ppo_seed1.zip``, ...)."""
+    path = Path(first)
+    return (first, *(str(path.with_name(f"{path.stem}_seed{k}{path.suffix}")) for k in range(1, 5)))
+
+
 ENTRIES: tuple[Entry, ...] = (
     Entry("ceiling", "ceiling", note="the ambulance alone at its limits (computed, not played)"),
     Entry("scripted", "scripted:lane", note="lane keeping at its top speed behind the car ahead"),
     Entry("scripted-overtake", "scripted:overtake",
           note="lane keeping at its top speed, passing in the oncoming lane once it is clear"),
     Entry("planner", "lexibr", note="lexicographic IBR over time, the scenario's planner settings"),
-    Entry("ppo", "sb3:{model}", models=("models/ambulance_ppo.zip", "models/ambulance_ppo_seed1.zip",
-                                        "models/ambulance_ppo_seed2.zip", "models/ambulance_ppo_seed3.zip",
-                                        "models/ambulance_ppo_seed4.zip"),
+    Entry("ppo", "sb3:{model}", models=_five_seeds("models/ambulance_ppo.zip"),
           note="goop train --algo ppo --bc-expert scripted:overtake (training seeds 0 to 4)"),
-    Entry("dqn", "sb3:{model}", models=("models/ambulance_dqn.zip", "models/ambulance_dqn_seed1.zip",
-                                        "models/ambulance_dqn_seed2.zip", "models/ambulance_dqn_seed3.zip",
-                                        "models/ambulance_dqn_seed4.zip"),
+    Entry("dqn", "sb3:{model}", models=_five_seeds("models/ambulance_dqn.zip"),
           note="goop train --algo dqn, meta-actions (training seeds 0 to 4)"),
-    Entry("distilled", "distilled:{model}", models=("models/ambulance_distilled.pt", "models/ambulance_distilled_seed1.pt",
-                                                    "models/ambulance_distilled_seed2.pt",
-                                                    "models/ambulance_distilled_seed3.pt",
-                                                    "models/ambulance_distilled_seed4.pt"),
+    Entry("distilled", "distilled:{model}", models=_five_seeds("models/ambulance_distilled.pt"),
           note="goop distill: the planner distilled into a network (--seed 0, 1500, 3000, 4500, 6000: disjoint episodes)"),
-    Entry("planner+ppo-cars", "lexibr", cars="sb3:{model}",
-          models=("models/cars_ppo.zip", "models/cars_ppo_seed1.zip", "models/cars_ppo_seed2.zip",
-                  "models/cars_ppo_seed3.zip", "models/cars_ppo_seed4.zip"),
+    Entry("planner+ppo-cars", "lexibr", cars="sb3:{model}", models=_five_seeds("models/cars_ppo.zip"),
           note="the planner ambulance among the shared-PPO cars (goop train-shared, training seeds 0 to 4)"),
 )
 """The entries, in the page's order."""
