@@ -23,6 +23,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Sequence
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -56,7 +57,8 @@ def _stage_stats(record) -> tuple[int, int, list[float]]:
     return players, fallen, cpu
 
 
-def run(out: Path, label: str, episodes: int, options: dict, first_seed: int = FIRST_SEED) -> None:
+def run(out: Path, label: str, episodes: int, options: dict, first_seed: int = FIRST_SEED,
+        teams: Sequence[str] = tuple(TEAMS), tasks: Sequence[str] | None = None) -> None:
     from agents.base import make_policies, parse_assignments
     from goop.episodes import play
     from goop_env.env import GoopEnv
@@ -70,8 +72,11 @@ def run(out: Path, label: str, episodes: int, options: dict, first_seed: int = F
                 continue
             done.add((row["label"], row["team"], row["task"], row["seed"]))
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
-    for team, (assignments, tasks) in TEAMS.items():
-        for task in tasks:
+    for team in teams:
+        assignments, team_tasks = TEAMS[team]
+        for task in team_tasks:
+            if tasks is not None and task not in tasks:
+                continue
             seeds = [s for s in range(first_seed, first_seed + episodes) if (label, team, task, s) not in done]
             if not seeds:
                 continue
@@ -123,7 +128,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="results/planner_safety.jsonl")
     parser.add_argument("--doc", default="docs/planner-safety-table.md")
     parser.add_argument("--quick", action="store_true", help="5 episodes per team and task; no table written")
+    parser.add_argument("--teams", default=None,
+                        help="comma-separated numbers (1 ..) of the teams of TEAMS to play (default: all)")
+    parser.add_argument("--tasks", default=None, help="comma-separated tasks to play (default: each team's)")
     args = parser.parse_args(argv)
+    names = list(TEAMS)
+    teams = names
+    if args.teams is not None:
+        try:
+            teams = [names[int(k) - 1] for k in args.teams.split(",")]
+            if any(int(k) < 1 for k in args.teams.split(",")):
+                raise IndexError
+        except (ValueError, IndexError):
+            listing = "; ".join(f"{k}: {n}" for k, n in enumerate(names, 1))
+            raise SystemExit(f"--teams must be numbers of teams 1 .. {len(names)} ({listing}), got {args.teams!r}")
+    tasks = None if args.tasks is None else args.tasks.split(",")
     try:
         options = json.loads(args.planner_options)
     except json.JSONDecodeError as err:
@@ -134,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.quick:
         out = out.with_name(out.stem + "_quick.jsonl")
     out.parent.mkdir(parents=True, exist_ok=True)
-    run(out, args.label, 5 if args.quick else args.episodes, options, args.first_seed)
+    run(out, args.label, 5 if args.quick else args.episodes, options, args.first_seed, teams, tasks)
     text = table(out)
     print(text)
     if not args.quick:

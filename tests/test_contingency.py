@@ -4,6 +4,8 @@ fallback and the margins along and across the road."""
 
 from __future__ import annotations
 
+import re
+
 from dataclasses import replace
 
 import casadi as ca
@@ -89,6 +91,45 @@ def test_the_scenario_names_its_contingency_and_a_file_can_change_it():
     data["planner"]["contingency"] = "soon"
     with pytest.raises(ValueError, match="planner.contingency"):
         scenario_from_dict(data)
+
+
+def test_the_scenario_names_the_hypotheses_of_the_others_and_a_file_can_change_them():
+    """The highway family but its dense level keeps clear of a vehicle that drives on straight as
+    well; the others of its observed action only (docs/planner-safety.md: measured per scenario). A
+    file's list is read back; a bad one names the field and the value."""
+    for name in ("highway", "highway-wide", "highway-traffic"):
+        assert get_scenario(name).planner.hypotheses == ("keep", "straight")
+    for name in ("highway-dense", "city", "overtake"):
+        assert get_scenario(name).planner.hypotheses == ("keep",)
+    data = get_scenario("city").to_dict()
+    assert "hypotheses" not in data["planner"]
+    data["planner"]["hypotheses"] = ["brake", "keep"]
+    assert scenario_from_dict(data).planner.hypotheses == ("brake", "keep")
+    for bad in ("keep", [], ["keep", "keep"], ["fly"]):
+        data["planner"]["hypotheses"] = bad
+        with pytest.raises(ValueError, match=r"planner.hypotheses.*" + re.escape(repr(bad))):
+            scenario_from_dict(data)
+    planner = LexIBRPlanner("highway", ["car_0", "car_1"])
+    assert planner.ibr.tracks["car_0"] == [("ambulance", "keep"), ("ambulance", "straight"), ("car_1", None)]
+    assert LexIBRPlanner("highway", ["car_0"], PlannerConfig(hypotheses=("keep",))).ibr.hypotheses == ("keep",)
+
+
+def test_straight_drives_on_along_the_road_where_keep_turns_on():
+    """A vehicle not planned, heading 0.1 rad off the road: ``keep`` (its null action) drifts
+    sideways with that heading, ``straight`` holds its lateral position at its speed's share along
+    the road; both from the measured state (steps 1 .. T, then the contingency's times)."""
+    sc = get_scenario("highway")
+    ibr = LexIBR(sc, ["car_0"], 6, hypotheses=("keep", "straight"), tail_times=CONTINGENCY)
+    model = sc.make_model()
+    x0 = sc.initial_states()
+    x0[0] = model.state_from_velocity(0.0, -0.3, 10.0 * np.cos(0.1), 10.0 * np.sin(0.1))
+    X = {a: model.roll_out(x0[i], np.zeros((6, model.control_dim)))[0] for i, a in enumerate(sc.agents)}
+    ibr._predict_hypotheses(x0, X)
+    keep, straight = ibr._hypothesis["ambulance", "keep"], ibr._hypothesis["ambulance", "straight"]
+    times = np.concatenate([np.arange(1, 7) * model.dt, 0.6 + np.asarray(CONTINGENCY)])
+    assert straight[:, 1] == pytest.approx(np.full(len(times), -0.3))
+    assert straight[:, 0] == pytest.approx(10.0 * np.cos(0.1) * times, rel=1e-6)
+    assert keep[5, 1] > -0.3 + 0.5  # 0.6 s at 1 m/s sideways
 
 
 def test_the_contingency_is_kept_only_from_the_vehicles_not_planned():

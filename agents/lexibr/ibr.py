@@ -24,7 +24,9 @@ planned player keeps clear of each of their *hypotheses* (:data:`HYPOTHESES`), o
 ``"keep"`` their prediction (the observed or null action; after the horizon its speed kept along
 the road, the lateral position held), ``"brake"`` braking at the
 model's limit with the lateral position held (``model.contingency_position`` from the measured
-state). A planned teammate is one track: its latest trajectory.
+state), ``"straight"`` its measured speed kept along the road with the lateral position held
+(the same, ``brake=False``: a vehicle that stops turning, where ``keep`` continues its heading;
+a follower drifting away that steers back). A planned teammate is one track: its latest trajectory.
 
 With ``tail_times`` every plan also ends in a *contingency*: from its last state ``x_T``, braking at
 the limit with the lateral position held, clear of every track at those times [s] after the
@@ -45,7 +47,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from goop_env.scenarios import Scenario
+from goop_env.scenarios import HYPOTHESES, Scenario, hypothesis_names
 
 from agents.lexibr.best_response import BestResponse, LexicographicBestResponse, contingency_collision
 from agents.options import PADDINGS
@@ -54,7 +56,6 @@ from agents.receding import shift_and_pad
 __all__ = ["IBRResult", "LexIBR", "shift_and_pad", "PADDINGS", "HYPOTHESES"]
 
 _FAR = 1.0e3  # [m] beside the road: where the others are put for a solo plan
-HYPOTHESES = ("keep", "brake")  # what a vehicle the planner does not control may do (see the module doc)
 
 
 @dataclass
@@ -142,12 +143,7 @@ class LexIBR:
         self.model = scenario.make_model()
         contexts = scenario.contexts(self.model)
         self._clip_bounds = {a: ctx.clip_bounds() for a, ctx in contexts.items()}
-        for h in hypotheses:
-            if h not in HYPOTHESES:
-                raise ValueError(f"unknown hypothesis {h!r}; expected some of {HYPOTHESES}")
-        if not hypotheses:
-            raise ValueError(f"at least one hypothesis of {HYPOTHESES} is needed for the players not planned")
-        self.hypotheses = tuple(hypotheses)
+        self.hypotheses = hypothesis_names("hypotheses", hypotheses)
         self.tail_times = np.asarray(sorted(float(t) for t in tail_times), float)
         if np.any(self.tail_times <= 0):
             raise ValueError(f"contingency times must be positive [s], got {list(tail_times)}")
@@ -204,7 +200,7 @@ class LexIBR:
             if hypothesis is None:  # a teammate: no contingency is checked against it (the tail unused)
                 Xo = X[other]
                 rows.append(np.vstack([Xo[1:, :2], np.tile(Xo[-1, :2], (len(self.tail_times), 1))]))
-            elif hypothesis == "keep" and other in self._their_duty[agent] and len(self.tail_times):
+            elif other in self._their_duty[agent] and len(self.tail_times):
                 track = self._hypothesis[other, hypothesis].copy()
                 track[self.T:, 1] += _FAR  # its tail beside the road: not checked
                 rows.append(track)
@@ -260,8 +256,8 @@ class LexIBR:
                     Xa = predicted[a]
                     px, py = self.model.contingency_position(Xa[T], self.tail_times, brake=False)
                     self._hypothesis[a, h] = np.vstack([Xa[1:, :2], np.stack([px, py], axis=1)])
-                else:
-                    px, py = self.model.contingency_position(x0[i], times)
+                else:  # "brake", "straight": from the measured state, the lateral position held
+                    px, py = self.model.contingency_position(x0[i], times, brake=h == "brake")
                     self._hypothesis[a, h] = np.stack([px, py], axis=1)
 
     def solve(

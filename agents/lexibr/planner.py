@@ -28,9 +28,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from goop_env.scenarios import Scenario, contingency_times
+from goop_env.scenarios import Scenario, contingency_times, hypothesis_names
 
-from agents.lexibr.ibr import HYPOTHESES, LexIBR
+from agents.lexibr.ibr import LexIBR
 from agents.options import PADDINGS, SOLVERS
 from agents.receding import FIRST_PREDICTIONS, RecedingConfig, RecedingHorizonPlanner, StagePlan, braking_controls
 
@@ -56,8 +56,9 @@ class PlannerConfig(RecedingConfig):
     :class:`~agents.lexibr.best_response.LexicographicBestResponse`); ``first_prediction`` how a
     controlled player is predicted at the first stage, before it has a plan (see
     :data:`FIRST_PREDICTIONS`; None: the scenario's ``planner.first_prediction``); ``hypotheses``
-    what the agents it does not control may do, each kept clear of (see
-    :data:`agents.lexibr.ibr.HYPOTHESES`); ``contingency`` the times [s] after the horizon at which
+    what the agents it does not control may do, each kept clear of (some of
+    :data:`goop_env.scenarios.HYPOTHESES`, see :mod:`agents.lexibr.ibr`; None: the scenario's
+    ``planner.hypotheses``); ``contingency`` the times [s] after the horizon at which
     every plan's braking contingency is checked against the agents it does not control (empty:
     none; None: the scenario's ``planner.contingency``; see :mod:`agents.lexibr.ibr`); for speed
     (see :class:`~agents.lexibr.best_response.LexicographicBestResponse`): ``restore_first`` a first
@@ -81,7 +82,7 @@ class PlannerConfig(RecedingConfig):
     backup_solver: str | None = None
     restore: bool = True
     first_prediction: str | None = None
-    hypotheses: tuple[str, ...] = ("keep",)
+    hypotheses: tuple[str, ...] | None = None
     contingency: tuple[float, ...] | None = None
     restore_first: bool = False
     restore_iterations: int | None = None
@@ -101,11 +102,8 @@ class PlannerConfig(RecedingConfig):
         self._one_of("first_prediction", (*FIRST_PREDICTIONS, None))
         if self.order is not None:
             object.__setattr__(self, "order", tuple(self.order))
-        object.__setattr__(self, "hypotheses", tuple(self.hypotheses))
-        for h in self.hypotheses:
-            self._one_of_each("hypotheses", h, HYPOTHESES)
-        if not self.hypotheses:
-            raise ValueError(f"{self.label} 'hypotheses' must name at least one of {HYPOTHESES}, got ()")
+        if self.hypotheses is not None:
+            object.__setattr__(self, "hypotheses", hypothesis_names(f"{self.label} 'hypotheses'", self.hypotheses))
         if self.contingency is not None:
             object.__setattr__(self, "contingency", contingency_times(f"{self.label} 'contingency'", self.contingency))
 
@@ -137,7 +135,8 @@ class LexIBRPlanner(RecedingHorizonPlanner):
             solver=config.solver, options=config.solver_options, rtol=config.rtol, atol=config.atol,
             skip_satisfied=config.skip_satisfied, warm_duals=config.warm_duals,
             collision_margin=config.collision_margin, lateral_margin=config.lateral_margin,
-            backup_solver=config.backup_solver, restore=config.restore, hypotheses=config.hypotheses,
+            backup_solver=config.backup_solver, restore=config.restore,
+            hypotheses=self.scenario.planner.hypotheses if config.hypotheses is None else config.hypotheses,
             tail_times=self.scenario.planner.contingency if config.contingency is None else config.contingency,
             restore_first=config.restore_first, restore_iterations=config.restore_iterations, zero_tol=config.skip_tol,
             comfort_iterations=config.comfort_iterations)

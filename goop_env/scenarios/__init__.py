@@ -20,14 +20,15 @@ one TOML file each in ``builtin/``, and the task levels :data:`LEVELS`).
 
 from goop_env.scenarios.catalogue import LEVELS, SCENARIOS, get_scenario
 from goop_env.scenarios.scenario import Scenario
-from goop_env.scenarios.schema import (CONTINGENCY, FIRST_PREDICTIONS, ROLES, Perturbation, PlannerDefaults,
-                                       PlayerSpec, contingency_times)
+from goop_env.scenarios.schema import (CONTINGENCY, FIRST_PREDICTIONS, HYPOTHESES, ROLES, Perturbation,
+                                       PlannerDefaults, PlayerSpec, contingency_times, hypothesis_names)
 from goop_env.scenarios.toml_io import load_scenario, scenario_from_dict
 from goop_env.scenarios.traffic import Traffic
 
 __all__ = [
     "CONTINGENCY",
     "FIRST_PREDICTIONS",
+    "HYPOTHESES",
     "LEVELS",
     "ROLES",
     "Perturbation",
@@ -37,6 +38,7 @@ __all__ = [
     "SCENARIOS",
     "Traffic",
     "contingency_times",
+    "hypothesis_names",
     "get_scenario",
     "load_scenario",
     "scenario_from_dict",

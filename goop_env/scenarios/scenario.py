@@ -240,7 +240,9 @@ class Scenario:
                         **({} if self.planner.first_prediction == "null"
                            else {"first_prediction": self.planner.first_prediction}),
                         **({} if self.planner.contingency == CONTINGENCY
-                           else {"contingency": list(self.planner.contingency)})},
+                           else {"contingency": list(self.planner.contingency)}),
+                        **({} if self.planner.hypotheses == ("keep",)
+                           else {"hypotheses": list(self.planner.hypotheses)})},
             "perturbation": {"position": list(self.perturbation.position), "speed": self.perturbation.speed},
             # the interface defaults, written only when not the environment's defaults
             **({} if self.observation == "full" else {"observation": self.observation}),

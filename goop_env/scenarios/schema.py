@@ -1,5 +1,6 @@
 """The parts of a scenario and their field checks: a player (:class:`PlayerSpec`), the planner
-defaults (:class:`PlannerDefaults`, with its braking contingency :data:`CONTINGENCY`) and the Monte
+defaults (:class:`PlannerDefaults`, with its braking contingency :data:`CONTINGENCY` and the
+:data:`HYPOTHESES` of the vehicles it does not control) and the Monte
 Carlo perturbation (:class:`Perturbation`).
 
 Every check raises a ``ValueError`` naming the field (``scenario field 'players[car_0].lane' ...``).
@@ -14,8 +15,8 @@ from typing import Any
 
 from goop_env.preferences import Preference
 
-__all__ = ["CONTINGENCY", "FIRST_PREDICTIONS", "ROLES", "Perturbation", "PlannerDefaults", "PlayerSpec",
-           "contingency_times"]
+__all__ = ["CONTINGENCY", "FIRST_PREDICTIONS", "HYPOTHESES", "ROLES", "Perturbation", "PlannerDefaults", "PlayerSpec",
+           "contingency_times", "hypothesis_names"]
 
 ROLES = ("ambulance", "car")
 _NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
@@ -89,6 +90,20 @@ class PlayerSpec:
 FIRST_PREDICTIONS = ("null", "solo")
 
 
+# what a vehicle the planner does not control may do, each a track it keeps clear of
+# (agents.lexibr.ibr: "keep" its observed action, "brake" at its limit, "straight" its speed along the road)
+HYPOTHESES = ("keep", "brake", "straight")
+
+
+def hypothesis_names(what: str, names: Any) -> tuple[str, ...]:
+    """``names`` as a tuple of :data:`HYPOTHESES`, at least one, each once; a ``ValueError``
+    naming ``what`` and the value otherwise."""
+    if isinstance(names, (str, bytes)) or not names or not all(isinstance(h, str) and h in HYPOTHESES for h in names) \
+            or len(set(names)) != len(names):
+        raise ValueError(f"{what} must be a list of some of {HYPOTHESES}, each once, got {names!r}")
+    return tuple(names)
+
+
 # [s] after the planner's horizon: where its braking contingency is checked (every 0.5 s until
 # the ambulance stops from its top speed, 14 m/s at 4 m/s^2)
 CONTINGENCY = (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5)
@@ -111,13 +126,15 @@ class PlannerDefaults:
     :data:`FIRST_PREDICTIONS`). The order and the first prediction decide which equilibrium IBR
     over time finds when several exist. ``contingency``: the times [s] after the horizon at which
     a plan's braking contingency is kept clear of the vehicles the planner does not control
-    (empty: none; see ``agents.lexibr.ibr``)."""
+    (empty: none; see ``agents.lexibr.ibr``); ``hypotheses``: what those vehicles may do, each kept
+    clear of (some of :data:`HYPOTHESES`)."""
 
     T: int = 15
     T_l: int = 5
     order: tuple[str, ...] | None = None
     first_prediction: str = "null"
     contingency: tuple[float, ...] = CONTINGENCY
+    hypotheses: tuple[str, ...] = ("keep",)
 
     def __post_init__(self) -> None:
         _int("planner.T", self.T, 1)
@@ -133,6 +150,7 @@ class PlannerDefaults:
                              f"got {self.first_prediction!r}")
         object.__setattr__(self, "contingency", contingency_times("scenario field 'planner.contingency'",
                                                                  self.contingency))
+        object.__setattr__(self, "hypotheses", hypothesis_names("scenario field 'planner.hypotheses'", self.hypotheses))
 
 
 @dataclass(frozen=True)
