@@ -41,6 +41,7 @@ import numpy as np
 
 from goop_env.actions import META_ACTIONS, OwnActions, control_as_action, from_unit_action
 from goop_env.observations import make_observation
+from goop_env.scenarios import game_differences
 
 __all__ = ["ALGOS", "SB3Policy", "load_model", "model_file", "make_sb3", "config_path", "warn_if_another_game"]
 
@@ -168,7 +169,8 @@ def make_sb3(env: Any, agents: list[str], option: str | None = None) -> dict[str
 def warn_if_another_game(env: Any, path: str, config: dict[str, Any], what: str = "sb3 model",
                           command: str = "goop train") -> None:
     """Warn when the model was trained on another game than ``env``'s scenario: the config
-    records the scenario (``scenario_spec``, written by ``goop train`` and ``goop distill``); models
+    records the scenario (``scenario_spec``, written by ``goop train`` and ``goop distill``), compared
+    as games (``goop_env.scenarios.game_differences``: the planner defaults are not the game); models
     trained before it was recorded are warned about too, since the game may have changed since.
     ``what`` names the model in the warning, ``command`` the command that retrains it."""
     if not config:
@@ -179,7 +181,7 @@ def warn_if_another_game(env: Any, path: str, config: dict[str, Any], what: str 
                       f"{config.get('goop_version', '?')}); the game may have changed since (road, limits, "
                       f"objectives): retrain it with `{command}`", stacklevel=3)
         return
-    differing = sorted(k for k in set(spec) | set(current) if k != "description" and spec.get(k) != current.get(k))
+    differing = game_differences(spec, current)
     if differing:
         warnings.warn(f"{what} {path!r} was trained on another game than scenario {current['name']!r}: "
                       f"fields {differing} differ; its behaviour here is not what it learned", stacklevel=3)

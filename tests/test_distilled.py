@@ -11,7 +11,7 @@ from goop.distillation import DistillConfig, distill
 from goop.runs import PROVENANCE
 from goop_env.env import GoopEnv
 from goop_env.rollout import rollout
-from goop_env.scenarios import get_scenario
+from goop_env.scenarios import game_differences, get_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--bc-episodes", "2", "--dagger-iterations", "1", "--dagger-episodes", "1", "--final-episodes", "1",
@@ -136,7 +136,8 @@ def test_shipped_model_records_the_current_scenario_and_acts(path):
     from agents.distilled import make_distilled
 
     config = json.loads(path.with_suffix(".json").read_text())
-    assert config["scenario_spec"] == get_scenario(config["scenario"]).to_dict()
+    # the game it learned (its teacher's planner defaults are recorded too, and may be older ones)
+    assert not game_differences(config["scenario_spec"], get_scenario(config["scenario"]).to_dict())
     env = GoopEnv(config["scenario"], perturb=True)
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -10,6 +10,7 @@ import pytest
 from goop.evaluation import HELD_OUT_SEED
 from goop.scenarios import resolve_scenario
 from goop_env.env import GoopEnv
+from goop_env.scenarios import game_differences
 
 MODELS = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.zip"))
 
@@ -23,7 +24,7 @@ def test_shipped_model_records_the_current_scenario(path):
     config = json.loads(path.with_suffix(".json").read_text())
     current = resolve_scenario(config["scenario"]).to_dict()
     recorded = config["scenario_spec"]
-    differing = sorted(k for k in set(recorded) | set(current) if recorded.get(k) != current.get(k))
+    differing = game_differences(recorded, current)
     assert not differing, f"{path.name} was trained on another game (fields {differing}): retrain it with goop train"
     assert config["perturb"] is True
     if "agents" in config:  # goop train-shared (one policy, several agents): evaluated by goop evaluate only

@@ -19,7 +19,7 @@ one TOML file each in ``builtin/``, and the task levels :data:`LEVELS`).
 """
 
 from goop_env.scenarios.catalogue import LEVELS, SCENARIOS, get_scenario
-from goop_env.scenarios.scenario import Scenario
+from goop_env.scenarios.scenario import Scenario, game_differences
 from goop_env.scenarios.schema import (CONTINGENCY, FIRST_PREDICTIONS, HYPOTHESES, ROLES, Perturbation,
                                        PlannerDefaults, PlayerSpec, contingency_times, hypothesis_names)
 from goop_env.scenarios.toml_io import load_scenario, scenario_from_dict
@@ -38,6 +38,7 @@ __all__ = [
     "SCENARIOS",
     "Traffic",
     "contingency_times",
+    "game_differences",
     "hypothesis_names",
     "get_scenario",
     "load_scenario",

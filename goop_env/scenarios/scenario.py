@@ -16,7 +16,18 @@ from goop_env.road import Road, RoadSpec
 from goop_env.scenarios.schema import CONTINGENCY, Perturbation, PlannerDefaults, PlayerSpec, _finite, _int
 from goop_env.scenarios.traffic import Traffic
 
-__all__ = ["Scenario"]
+__all__ = ["Scenario", "game_differences"]
+
+# the fields of Scenario.to_dict() that are not the game a policy plays: its description, and the
+# settings a planner starts from (horizon, order, contingency, hypotheses)
+NOT_THE_GAME = ("description", "planner")
+
+
+def game_differences(recorded: Mapping[str, Any], current: Mapping[str, Any]) -> list[str]:
+    """The fields (sorted) in which two scenarios' ``to_dict()`` differ as games: every field but
+    :data:`NOT_THE_GAME` (a model trained on ``recorded`` learned another game where this is not
+    empty)."""
+    return sorted(k for k in set(recorded) | set(current) if k not in NOT_THE_GAME and recorded.get(k) != current.get(k))
 
 @dataclass(frozen=True)
 class Scenario:
