@@ -12,7 +12,9 @@ player-stages with a fallback and the planner's CPU per stage):
 
 Another version of the code is measured with ``PYTHONPATH=<its tree>`` and its own ``--label``
 (the table of docs/planner-safety.md has the commit before the contingency planner beside the
-current one). ``--quick``: 5 episodes per team and task, nothing written to ``--doc``.
+current one). ``--quick``: 5 episodes per team and task, nothing written to ``--doc``. ``--teams``
+(their numbers in :data:`TEAMS`, from 1) and ``--tasks`` play a part of them, e.g. to tune on the
+tuning variations (``--first-seed 0``) with their own ``--out`` and ``--doc``.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ import pytest
 
 from goop_env.dynamics import make_model
 from goop_env.env import GoopEnv
-from goop_env.scenarios import CONTINGENCY, get_scenario, scenario_from_dict
+from goop_env.scenarios import CONTINGENCY, SCENARIOS, get_scenario, scenario_from_dict
 
 from agents.base import make_policies
 from agents.lexibr import LexIBR, LexIBRPlanner, PlannerConfig
@@ -94,13 +94,10 @@ def test_the_scenario_names_its_contingency_and_a_file_can_change_it():
 
 
 def test_the_scenario_names_the_hypotheses_of_the_others_and_a_file_can_change_them():
-    """The highway family but its dense level keeps clear of a vehicle that drives on straight as
-    well; the others of its observed action only (docs/planner-safety.md: measured per scenario). A
-    file's list is read back; a bad one names the field and the value."""
-    for name in ("highway", "highway-wide", "highway-traffic"):
-        assert get_scenario(name).planner.hypotheses == ("keep", "straight")
-    for name in ("highway-dense", "city", "overtake"):
-        assert get_scenario(name).planner.hypotheses == ("keep",)
+    """Every built-in keeps clear of what a vehicle not planned keeps doing (``keep``; ``straight``
+    is an option: docs/planner-safety.md has why it is not the default). A file's list is read
+    back; a bad one names the field and the value."""
+    assert all(s.planner.hypotheses == ("keep",) for s in SCENARIOS.values())
     data = get_scenario("city").to_dict()
     assert "hypotheses" not in data["planner"]
     data["planner"]["hypotheses"] = ["brake", "keep"]
@@ -109,9 +106,10 @@ def test_the_scenario_names_the_hypotheses_of_the_others_and_a_file_can_change_t
         data["planner"]["hypotheses"] = bad
         with pytest.raises(ValueError, match=r"planner.hypotheses.*" + re.escape(repr(bad))):
             scenario_from_dict(data)
-    planner = LexIBRPlanner("highway", ["car_0", "car_1"])
+    data["planner"]["hypotheses"] = ["keep", "straight"]
+    planner = LexIBRPlanner(scenario_from_dict(data), ["car_0", "car_1"])
     assert planner.ibr.tracks["car_0"] == [("ambulance", "keep"), ("ambulance", "straight"), ("car_1", None)]
-    assert LexIBRPlanner("highway", ["car_0"], PlannerConfig(hypotheses=("keep",))).ibr.hypotheses == ("keep",)
+    assert LexIBRPlanner("highway", ["car_0"], PlannerConfig(hypotheses=("straight",))).ibr.hypotheses == ("straight",)
 
 
 def test_straight_drives_on_along_the_road_where_keep_turns_on():

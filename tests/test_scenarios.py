@@ -144,15 +144,14 @@ def test_scenarios_are_frozen():
 
 # per built-in, in the order SCENARIOS lists them: the first 16 hex digits of the sha256 of its layout
 # (_layout), as the Python definitions built it before the built-ins became TOML files; a change to a
-# file that changes its scenario fails here (change the digest with the scenario, on purpose; the
-# highway family's but highway-dense's since their planner.hypotheses = ["keep", "straight"])
+# file that changes its scenario fails here (change the digest with the scenario, on purpose)
 BUILT_IN = {
-    "highway": "3bafcb28e18a4d87",
+    "highway": "e81960866eb9c94f",
     "city": "aac761f8c5ef3164",
     "overtake": "116409d85b1869b5",
     "overtake-k2": "ef86da8aabee146b",
-    "highway-traffic": "d4ad5bb948bcab79",
-    "highway-wide": "e1c40e8c54dbd6d5",
+    "highway-traffic": "51d448fe44466ba9",
+    "highway-wide": "706ec929b7d91c13",
     "highway-dense": "e5c01fbad0780efd",
 }
 
