@@ -129,14 +129,19 @@ class SB3Policy:
         self.decisions = 0  # deterministic actions: nothing to seed
         self._fresh = True  # (own meta-actions: targets from the episode's first state)
 
-    def act(self, observation: np.ndarray) -> Any:
-        """The model's deterministic action, as an action of the environment's action type."""
+    def model_input(self, observation: np.ndarray) -> np.ndarray:
+        """What the model sees of the environment's ``observation``: its own observation type's,
+        normalised with its statistics (``float32``, the model's observation shape)."""
         if self._observation is not None:
             observation = self._observation.observe(self.env, self.agent)
         obs = np.asarray(observation, dtype=float)
         if self._mean is not None:
             obs = np.clip((obs - self._mean) * self._scale, -self._clip, self._clip)
-        action, _ = self.model.predict(obs.astype(np.float32), deterministic=True)
+        return obs.astype(np.float32)
+
+    def act(self, observation: np.ndarray) -> Any:
+        """The model's deterministic action, as an action of the environment's action type."""
+        action, _ = self.model.predict(self.model_input(observation), deterministic=True)
         self.decisions += 1
         if self.actions == "discrete":
             return np.int64(np.asarray(action).reshape(-1)[0])

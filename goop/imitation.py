@@ -11,6 +11,14 @@ error, ``epochs`` passes; observations normalised by the ``VecNormalize`` statis
 collection warms up), and its value to the discounted (normalised) returns of the episodes that
 finished within a round. At the end the policy's standard deviation is set to ``std``: the
 exploration PPO starts with.
+
+Among partners (``goop train --bc-partners``, :func:`dagger_among`), after training: DAgger of the
+same driver in single games where the other vehicles are other policies than the batched
+drivers can be (planner cars, learned cars) and the training ones. Round 0: the driver drives;
+each later round the policy does; the driver labels every state; after every round the policy's
+mean is fitted to all the labels so far, on its own observation and normalisation
+(:meth:`agents.learned.SB3Policy.model_input`). It teaches a policy cloned against one kind of
+partner the states another kind leads it into (docs/learning.md).
 """
 
 from __future__ import annotations
@@ -22,7 +30,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CloneReport", "clone_expert", "expert_behaviour"]
+__all__ = ["CloneReport", "PartnerReport", "PARTNER_SEED", "clone_expert", "dagger_among", "expert_behaviour"]
+
+PARTNER_SEED = 5_000  # the first variation of the games among partners (--seed S: from PARTNER_SEED + S)
 
 
 @dataclass
@@ -39,6 +49,25 @@ class CloneReport:
     action_loss: float
     value_loss: float
     std: float
+    wall_time: float
+
+
+@dataclass
+class PartnerReport:
+    """What :func:`dagger_among` did: the teams of other vehicles (policy assignments), the rounds
+    and the episodes per team and round, the samples fitted, the last action loss, per team the
+    rates of success and crashes (any vehicle) of the episodes the policy drove in the last
+    round (the driver's own in round 0 when there was none after), the variations played
+    (``first_seed`` ..) and the wall time [s]."""
+
+    expert: str
+    teams: list[str]
+    rounds: int
+    episodes: int
+    samples: int
+    action_loss: float
+    last_round: dict[str, dict[str, float]]
+    first_seed: int
     wall_time: float
 
 
@@ -120,17 +149,21 @@ def _action_loss(model: Any, observations: np.ndarray, actions: np.ndarray) -> f
     return float(((mean - th.as_tensor(actions)) ** 2).mean())
 
 
-def _fit(model: Any, observations: np.ndarray, actions: np.ndarray, returns: np.ndarray, finished: np.ndarray,
-         epochs: int, batch_size: int, learning_rate: float) -> tuple[float, float]:
-    """Fit the policy's mean to ``actions`` and its value to ``returns`` (where ``finished``);
-    the last minibatch's losses."""
+def _fit(model: Any, observations: np.ndarray, actions: np.ndarray, returns: np.ndarray | None,
+         finished: np.ndarray | None, epochs: int, batch_size: int, learning_rate: float,
+         seed: int | None = None) -> tuple[float, float]:
+    """Fit the policy's mean to ``actions`` and its value to ``returns`` (where ``finished``; None:
+    the mean only); the last minibatch's losses. Minibatches drawn with ``seed`` (default: the
+    model's)."""
     import torch as th
 
     policy = model.policy
     obs_t, act_t = th.as_tensor(observations), th.as_tensor(actions)
-    ret_t, fin_t = th.as_tensor(returns, dtype=th.float32), th.as_tensor(finished)
+    values_too = returns is not None
+    if values_too:
+        ret_t, fin_t = th.as_tensor(returns, dtype=th.float32), th.as_tensor(finished)
     optimiser = th.optim.Adam(policy.parameters(), lr=learning_rate)
-    generator = np.random.default_rng(model.seed)
+    generator = np.random.default_rng(model.seed if seed is None else seed)
     action_loss = value_loss = math.nan
     for _ in range(epochs):
         order = generator.permutation(len(observations))
@@ -139,9 +172,12 @@ def _fit(model: Any, observations: np.ndarray, actions: np.ndarray, returns: np.
             features = policy.extract_features(obs_t[idx], policy.pi_features_extractor)
             latent_pi, latent_vf = policy.mlp_extractor(features)
             loss_pi = ((policy.action_net(latent_pi) - act_t[idx]) ** 2).mean()
-            keep = fin_t[idx]
-            values = policy.value_net(latent_vf).squeeze(-1)
-            loss_vf = ((values[keep] - ret_t[idx][keep]) ** 2).mean() if bool(keep.any()) else th.zeros(())
+            loss_vf = th.zeros(())
+            if values_too:
+                keep = fin_t[idx]
+                values = policy.value_net(latent_vf).squeeze(-1)
+                if bool(keep.any()):
+                    loss_vf = ((values[keep] - ret_t[idx][keep]) ** 2).mean()
             optimiser.zero_grad()
             (loss_pi + 0.5 * loss_vf).backward()
             optimiser.step()
@@ -159,3 +195,57 @@ def _returns(rewards: np.ndarray, dones: np.ndarray, gamma: float) -> tuple[np.n
         ended = ended | dones[t]
         returns[t], finished[t] = running, ended
     return returns, finished
+
+
+def dagger_among(model: Any, policy_config: dict[str, Any], scenario: Any, agent: str, expert: str,
+                 teams: list[str], rounds: int, episodes: int, first_seed: int, epochs: int = 10,
+                 batch_size: int = 512, learning_rate: float = 1e-4) -> PartnerReport:
+    """DAgger of the scripted ``expert`` driving ``agent`` into ``model`` (an SB3 model with unit
+    actions acting as ``policy_config`` says: its observation type and normalisation) in single
+    games of ``scenario`` among each of ``teams`` (the other vehicles' policies, as
+    ``goop train --others`` takes them): ``episodes`` per team and round, round 0 driven by the
+    expert, ``rounds`` more by the policy (module docstring); the variations ``first_seed``, ...
+    in turn. Only the policy's mean is fitted (``epochs`` passes of Adam at ``learning_rate``)."""
+    from agents.base import others_from
+    from agents.learned import SB3Policy
+    from agents.scripted import DriverConfig, ScriptedLaw
+    from goop_env.actions import control_as_action, to_unit_action
+    from goop_env.env import GoopEnv
+
+    start = time.perf_counter()
+    games = []
+    for team in teams:
+        env = GoopEnv(scenario, perturb=True)
+        learner = SB3Policy(env, agent, "(training)", model, policy_config)
+        if not learner.unit_actions:
+            raise ValueError(f"--bc-partners needs a policy with unit actions, got {learner.actions!r}")
+        games.append((team, env, learner, others_from(team, agent)(env),
+                      ScriptedLaw(env, agent, expert_behaviour(expert), DriverConfig())))
+    inputs, labels, seed, last, loss = [], [], first_seed, {}, math.nan
+    for round_ in range(rounds + 1):
+        for team, env, learner, others, law in games:
+            outcomes = []
+            for _ in range(episodes):
+                observations, _ = env.reset(seed=seed)
+                for policy in (learner, *others.values()):
+                    policy.reset(seed)
+                seed += 1
+                target, infos = math.nan, {}
+                while env.agents:
+                    u, _, target = law(np.asarray(env.joint_state(), float).tolist(), target)
+                    inputs.append(learner.model_input(observations[agent]))
+                    labels.append(np.clip(to_unit_action(np.asarray(u), learner.low, learner.high), -1.0, 1.0))
+                    actions = {a: others[a].act(observations[a]) for a in env.agents if a != agent}
+                    actions[agent] = control_as_action(env, agent, u) if round_ == 0 else learner.act(observations[agent])
+                    observations, _, _, _, infos = env.step(actions)
+                outcomes.append({a: info.get("outcome") for a, info in infos.items()})
+            last[team] = {"success_rate": float(np.mean([o[agent] == "success" for o in outcomes])),
+                          "crash_rate": float(np.mean([any(v in ("collision", "off_road") for v in o.values())
+                                                       for o in outcomes])),
+                          "episodes": len(outcomes), "driver": "expert" if round_ == 0 else "policy"}
+        loss, _ = _fit(model, np.asarray(inputs, np.float32), np.asarray(labels, np.float32), None, None, epochs,
+                       batch_size, learning_rate, seed=round_)
+    return PartnerReport(expert=expert, teams=list(teams), rounds=rounds, episodes=episodes, samples=len(inputs),
+                         action_loss=loss, last_round=last, first_seed=first_seed,
+                         wall_time=time.perf_counter() - start)
+

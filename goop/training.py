@@ -136,6 +136,11 @@ class TrainConfig:
                            "labels them", int)
     bc_epochs: int = flag(10, "passes of behaviour cloning over the states so far, after every round", int)
     bc_std: float = flag(0.2, "the policy's standard deviation after cloning (PPO's exploration)", float)
+    bc_partners: str | None = flag(None, "after training, DAgger of --bc-expert in single games among these other "
+                                    "vehicles and the --others ones: policy assignments (car_0=lexibr,car_1=lexibr), "
+                                    "teams separated by ';' (goop.imitation.dagger_among)")
+    bc_partner_rounds: int = flag(4, "DAgger rounds among --bc-partners after the expert's own", int)
+    bc_partner_episodes: int = flag(30, "episodes per team and round among --bc-partners", int)
     keep: str = flag("last", "which model to save: last (the end of training) or best (the periodic evaluation "
                       "with the highest goal rate minus collision rate, ties to the higher return; on the validation "
                       "seeds, never the held-out ones)")
@@ -295,6 +300,19 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
             selected = int(best["entry"]["timesteps"])
             model = cls.load(str(best["path"]), env=venv, device="cpu")
             venv.obs_rms = best["obs_rms"]  # the observation statistics it acted with
+    partners = None
+    if config.bc_partners is not None:
+        from goop.imitation import dagger_among
+
+        teams = [config.others, *_partner_teams(config.bc_partners)]
+        partners = dagger_among(model, _policy_config(), scenario, config.agent, config.bc_expert, teams,
+                                config.bc_partner_rounds, config.bc_partner_episodes, _partner_seed(config),
+                                config.bc_epochs)
+        if not config.quiet:
+            rates = "; ".join(f"{t}: success {r['success_rate']:.2f}, crash {r['crash_rate']:.2f}"
+                              for t, r in partners.last_round.items())
+            _write(f"DAgger among {len(teams)} teams ({partners.samples} samples, {partners.wall_time:.0f} s): "
+                   f"action loss {partners.action_loss:.4f}; last round {rates}")
     if config.overwrite:
         curve_png.unlink(missing_ok=True)
     with atomic_output(model_path) as tmp:
@@ -334,6 +352,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
         "init": config.init,
         "behaviour_cloning": None if cloned is None else {**asdict(cloned), "steps": config.bc_steps,
                                                           "epochs": config.bc_epochs},
+        "dagger_among_partners": None if partners is None else asdict(partners),
         "keep": config.keep,
         "selected_timesteps": selected,
         "evaluations": history,
@@ -433,11 +452,51 @@ def _validate(config: TrainConfig, algos: dict[str, str]) -> None:
         check_integers(config, ("bc_rounds",), minimum=0)
         if not (0.0 < config.bc_std < float("inf")):
             raise ValueError(f"--bc-std must be a finite number > 0, got {config.bc_std!r}")
+    if config.bc_partners is not None:
+        _check_partners(config)
     if config.algo == "sac" and action != "unit":
         raise ValueError(f"--algo sac needs --action unit (a Box), got --action {action!r}")
     if config.tensorboard is not None and importlib.util.find_spec("tensorboard") is None:
         raise ValueError(f"--tensorboard {config.tensorboard!r} needs the tensorboard package "
                          "(pip install tensorboard), which is not installed")
+
+
+def _check_partners(config: TrainConfig) -> None:
+    """``--bc-partners``: with ``--bc-expert`` (it labels), teams of known agents and policies, the
+    games' variations below the validation and held-out seeds."""
+    from agents.base import others_from
+    from goop_env.env import GoopEnv
+
+    if config.bc_expert is None:
+        raise ValueError(f"--bc-partners {config.bc_partners!r} needs --bc-expert (the driver that labels the states)")
+    check_integers(config, ("bc_partner_episodes",))
+    check_integers(config, ("bc_partner_rounds",), minimum=0)
+    teams = _partner_teams(config.bc_partners)
+    if not teams:
+        raise ValueError(f"--bc-partners must name at least one team (AGENT=POLICY,...), got {config.bc_partners!r}")
+    env = GoopEnv(resolve_scenario(config.scenario))
+    for team in teams:  # an unknown agent or policy fails here, before training
+        try:
+            others_from(team, config.agent)(env)
+        except ValueError as err:
+            raise ValueError(f"--bc-partners team {team!r}: {err}") from None
+    last = _partner_seed(config) + (config.bc_partner_rounds + 1) * (len(teams) + 1) * config.bc_partner_episodes
+    if last > min(HELD_OUT_SEED, VALIDATION_SEED):
+        raise ValueError(f"--bc-partners plays the variations {_partner_seed(config)}..{last - 1}, which reach the "
+                         f"held-out ({HELD_OUT_SEED}..) or validation ({VALIDATION_SEED}..) ones: fewer "
+                         f"--bc-partner-rounds or --bc-partner-episodes, or a smaller --seed")
+
+
+def _partner_teams(text: str) -> list[str]:
+    """The teams of ``--bc-partners``: policy assignments separated by ``;``."""
+    return [t.strip() for t in text.split(";") if t.strip()]
+
+
+def _partner_seed(config: TrainConfig) -> int:
+    """The first variation of the games among partners (:data:`goop.imitation.PARTNER_SEED` + seed)."""
+    from goop.imitation import PARTNER_SEED
+
+    return PARTNER_SEED + config.seed
 
 
 def _n_envs(config: TrainConfig) -> int:

@@ -160,6 +160,15 @@ def test_evaluate_bad_teams_exit_2(tmp_path, capsys):
         assert "goop: error:" in capsys.readouterr().err
 
 
+_TEAM = "car_0=lexibr,car_1=lexibr"
+_BAD_PARTNERS = ([["--bc-partners", _TEAM]]  # no --bc-expert to label
+                 + [["--bc-expert", "scripted:overtake", "--bc-partners", team] for team in (";", "car_9=lexibr", "car_0=fly",
+                                                                                           "car_0=lexibr")]
+                 + [["--bc-expert", "scripted:overtake", "--bc-partners", _TEAM, *extra] for extra in (
+                     ["--bc-partner-rounds", "-1"], ["--bc-partner-episodes", "0"],
+                     ["--bc-partner-episodes", "2000"])])  # the last reaches the held-out variations
+
+
 def test_train_bad_input_exit_2(tmp_path, capsys):
     for extra in (["--algo", "a2c"], ["--agent", "truck"], ["--timesteps", "0"], ["--others", "nope"],
                   ["--observation", "pixels"], ["--action", "keyboard"], ["--algo", "dqn", "--action", "unit"],
@@ -167,7 +176,8 @@ def test_train_bad_input_exit_2(tmp_path, capsys):
                   ["--final-episodes", "1001"], ["--keep", "first"], ["--bc-expert", "lexibr"],
                   ["--bc-expert", "scripted:fly"], ["--bc-expert", "scripted:overtake", "--algo", "dqn"],
                   ["--bc-expert", "scripted:overtake", "--vec", "dummy"], ["--bc-expert", "scripted", "--bc-std", "0"],
-                  ["--bc-expert", "scripted", "--bc-rounds", "-1"], ["--bc-expert", "scripted", "--bc-steps", "0"]):
+                  ["--bc-expert", "scripted", "--bc-rounds", "-1"], ["--bc-expert", "scripted", "--bc-steps", "0"],
+                  *_BAD_PARTNERS):
         assert main(["train", "--output-folder", str(tmp_path), "--quiet", *extra]) == 2
         assert "goop: error:" in capsys.readouterr().err
 
@@ -384,3 +394,30 @@ def test_behaviour_cloning_warm_starts_ppo_from_the_overtaking_driver(tmp_path):
     assert cloned["action_loss"] < 0.3 * cloned["initial_action_loss"]
     assert config["evaluations"][0]["timesteps"] == 0 and config["evaluations"][-1]["final"] is True
     assert "--bc-expert scripted:overtake" in config["command"]
+
+
+def test_dagger_among_partners_labels_the_games_among_planner_cars(tmp_path):
+    """goop train --bc-partners: after training, single games among the training cars and among
+    planner cars. With no round after the driver's own, the overtaking driver drives and passes
+    among the planner cars; with one more, the policy drives. The JSON says what was played and
+    fitted."""
+    from goop.imitation import PARTNER_SEED
+
+    base = ["train", "--scenario", "highway", "--others", "car_0=scripted:yield,car_1=scripted:lane",
+            "--timesteps", "256", "--n-envs", "8", "--eval-freq", "256", "--eval-episodes", "1", "--final-episodes", "1",
+            "--bc-expert", "scripted:overtake", "--bc-steps", "800", "--bc-rounds", "0", "--bc-epochs", "2",
+            "--bc-partners", _TEAM, "--bc-partner-episodes", "2", "--quiet"]
+    for rounds in (0, 1):
+        folder = tmp_path / str(rounds)
+        assert main([*base, "--bc-partner-rounds", str(rounds), "--output-folder", str(folder)]) == 0
+        config = json.loads((folder / "ambulance_ppo.json").read_text())
+        partners = config["dagger_among_partners"]
+        assert partners["teams"] == ["car_0=scripted:yield,car_1=scripted:lane", _TEAM]
+        assert (partners["rounds"], partners["episodes"], partners["first_seed"]) == (rounds, 2, PARTNER_SEED)
+        assert partners["samples"] >= 2 * (rounds + 1) * 2 * 10 and np.isfinite(partners["action_loss"])
+        driver = "expert" if rounds == 0 else "policy"
+        assert all(r["driver"] == driver and r["episodes"] == 2 for r in partners["last_round"].values())
+        if rounds == 0:  # the overtaking driver among planner cars: it passes, nobody crashes
+            assert partners["last_round"][_TEAM] == {"success_rate": 1.0, "crash_rate": 0.0, "episodes": 2,
+                                                     "driver": "expert"}
+        assert f"--bc-partners {_TEAM}" in config["command"]

@@ -22,8 +22,8 @@ iteration, computed only when asked (``extra_iteration``) and not returned.
 Players that are not planned (scripted or learned agents) are never best-responded for; a
 planned player keeps clear of each of their *hypotheses* (:data:`HYPOTHESES`), one track each:
 ``"keep"`` their prediction (the observed or null action; after the horizon its speed kept along
-the road, the lateral position held), ``"brake"`` braking at the
-model's limit with the lateral position held (``model.contingency_position`` from the measured
+the road, the lateral position held), ``"continue"`` its last observed action repeated over the horizon (then as
+``keep``), ``"brake"`` braking at the model's limit with the lateral position held (``model.contingency_position`` from the measured
 state), ``"straight"`` its measured speed kept along the road with the lateral position held
 (the same, ``brake=False``: a vehicle that stops turning, where ``keep`` continues its heading;
 a follower drifting away that steers back). A planned teammate is one track: its latest trajectory.
@@ -238,10 +238,12 @@ class LexIBR:
         over = np.flatnonzero(bad > 0.0)
         return (int(over[0]) if over.size else None), float(bad.max())
 
-    def _predict_hypotheses(self, x0: np.ndarray, predicted: Mapping[str, np.ndarray]) -> None:
+    def _predict_hypotheses(self, x0: np.ndarray, predicted: Mapping[str, np.ndarray],
+                            observed: Mapping[str, np.ndarray] | None = None) -> None:
         """Every hypothesis's positions ``(C, 2)`` of every player not planned, from the joint
-        state ``x0`` and every player's predicted states ``(T + 1, n)`` (``"keep"``: its speed
-        kept after them), and whose duty it is to avoid each planned player."""
+        state ``x0``, every player's predicted states ``(T + 1, n)`` (``"keep"``: its speed kept
+        after them) and the last observed controls ``(m,)`` of the players not planned
+        (``"continue"``), and whose duty it is to avoid each planned player."""
         T = self.T
         times = np.concatenate([np.arange(1, T + 1), T + self._tail_steps]) * self.model.dt
         index = {a: i for i, a in enumerate(self.agents)}
@@ -252,8 +254,13 @@ class LexIBR:
             if a in self.planned:
                 continue
             for h in self.hypotheses:
-                if h == "keep":
-                    Xa = predicted[a]
+                if h in ("keep", "continue"):
+                    if h == "keep":
+                        Xa = predicted[a]
+                    else:
+                        u = (observed or {}).get(a)
+                        u = self.model.clip_control(np.zeros(self.model.control_dim) if u is None else np.asarray(u, float))
+                        Xa = self.model.roll_out(x0[i], np.tile(u, (T, 1)), self._clip_bounds[a])[0]
                     px, py = self.model.contingency_position(Xa[T], self.tail_times, brake=False)
                     self._hypothesis[a, h] = np.vstack([Xa[1:, :2], np.stack([px, py], axis=1)])
                 else:  # "brake", "straight": from the measured state, the lateral position held
@@ -267,15 +274,18 @@ class LexIBR:
         L: int = 1,
         epsilon: float = 1e-3,
         extra_iteration: bool = False,
+        observed: Mapping[str, np.ndarray] | None = None,
     ) -> IBRResult:
         """One decision stage from the joint state ``x0`` ``(N, n)`` (scenario order) and every
-        player's predicted controls ``U_pred[agent]`` ``(T, m)`` (already shifted and padded)."""
+        player's predicted controls ``U_pred[agent]`` ``(T, m)`` (already shifted and padded);
+        ``observed[agent]`` ``(m,)``: the last observed control of a player not planned (the
+        ``continue`` hypothesis; the null control where it is missing)."""
         t0 = time.perf_counter()
         x0 = np.asarray(x0, float)
         X, U = {}, {}
         for i, a in enumerate(self.agents):
             X[a], U[a] = self.model.roll_out(x0[i], U_pred[a], self._clip_bounds[a])
-        self._predict_hypotheses(x0, X)
+        self._predict_hypotheses(x0, X, observed or {})
         predicted = dict(X)
         start = {a: (X[a], U[a]) for a in self.planned}  # each level's second start (see respond)
         index = {a: i for i, a in enumerate(self.agents)}

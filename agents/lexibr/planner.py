@@ -159,7 +159,8 @@ class LexIBRPlanner(RecedingHorizonPlanner):
     def _solve_stage(self, x0: np.ndarray, t: int, observed: np.ndarray) -> StagePlan:
         cfg = self.config
         U_pred = self._predictions(t, observed, x0)
-        result = self.ibr.solve(x0, U_pred, cfg.L, cfg.epsilon, cfg.extra_iteration)
+        others = {a: observed[i] for i, a in enumerate(self.agents) if a not in self.controlled}
+        result = self.ibr.solve(x0, U_pred, cfg.L, cfg.epsilon, cfg.extra_iteration, observed=others)
         X, U, notes = dict(result.X), dict(result.U), []
         for a in self.controlled:
             if not result.feasible.get(a, False):

@@ -91,8 +91,9 @@ FIRST_PREDICTIONS = ("null", "solo")
 
 
 # what a vehicle the planner does not control may do, each a track it keeps clear of
-# (agents.lexibr.ibr: "keep" its observed action, "brake" at its limit, "straight" its speed along the road)
-HYPOTHESES = ("keep", "brake", "straight")
+# (agents.lexibr.ibr: "keep" its predicted action, "continue" its last observed action repeated, "brake" at
+# its limit, "straight" its speed along the road)
+HYPOTHESES = ("keep", "continue", "brake", "straight")
 
 
 def hypothesis_names(what: str, names: Any) -> tuple[str, ...]:
