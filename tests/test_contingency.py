@@ -184,3 +184,21 @@ def test_a_fallback_that_verifies_is_executed_and_says_so():
     stage = planner.stats()["stages"][0]
     assert len(stage["fallbacks"]) == 1 and stage["fallbacks"][0].startswith("ambulance: ")
     assert "verified" in stage["fallbacks"][0]
+
+
+def test_continue_repeats_the_last_observed_action():
+    """``continue``: the vehicle's last observed control repeated over the horizon (then its speed
+    kept, the lateral position held); without an observed control, the null one, which is
+    ``keep``'s prediction with null padding."""
+    sc = get_scenario("highway")
+    ibr = LexIBR(sc, ["car_0"], 6, hypotheses=("keep", "continue"), tail_times=CONTINGENCY)
+    model = sc.make_model()
+    x0 = sc.initial_states()
+    X = {a: model.roll_out(x0[i], np.zeros((6, model.control_dim)))[0] for i, a in enumerate(sc.agents)}
+    ibr._predict_hypotheses(x0, X, {})
+    assert ibr._hypothesis["ambulance", "continue"] == pytest.approx(ibr._hypothesis["ambulance", "keep"])
+    accelerating = model.clip_control(np.array([2.0, 0.0]))
+    ibr._predict_hypotheses(x0, X, {"ambulance": accelerating})
+    gained = ibr._hypothesis["ambulance", "continue"][:, 0] - ibr._hypothesis["ambulance", "keep"][:, 0]
+    assert gained[5] == pytest.approx(2.0 * 0.1 ** 2 * 15)  # 6 steps at 2 m/s^2: a dt^2 (0 + 1 + ... + 5)
+    assert np.all(np.diff(gained[6:]) > 0)  # and 1.2 m/s faster after the horizon
