@@ -77,6 +77,8 @@ def test_the_planner_options_of_safety_are_checked():
         PlannerConfig(contingency=(-1.0,))
     with pytest.raises(ValueError, match="lateral_margin"):
         PlannerConfig(lateral_margin=-0.1)
+    with pytest.raises(ValueError, match="restore_solver.*'fly'"):
+        PlannerConfig(restore_solver="fly")
     with pytest.raises(ValueError, match="multiples of the step"):
         LexIBRPlanner("highway", ["ambulance"], PlannerConfig(T=6, T_l=3, contingency=(0.25,)))
 
@@ -202,3 +204,15 @@ def test_continue_repeats_the_last_observed_action():
     gained = ibr._hypothesis["ambulance", "continue"][:, 0] - ibr._hypothesis["ambulance", "keep"][:, 0]
     assert gained[5] == pytest.approx(2.0 * 0.1 ** 2 * 15)  # 6 steps at 2 m/s^2: a dt^2 (0 + 1 + ... + 5)
     assert np.all(np.diff(gained[6:]) > 0)  # and 1.2 m/s faster after the horizon
+
+
+def test_the_restoration_has_its_own_solver_option():
+    """``restore_solver`` solves the least-collision problem; by default the backup solver's, else the
+    levels' own."""
+    def safety_solvers(**options):
+        planner = LexIBRPlanner("highway", ["ambulance"], PlannerConfig(T=6, T_l=3, **options))
+        return planner.ibr.responders["ambulance"].safety.solver_name, planner.ibr.responders["ambulance"].levels[0].solver_name
+
+    assert safety_solvers() == ("fatrop", "fatrop")
+    assert safety_solvers(restore_solver="ipopt") == ("ipopt", "fatrop")
+    assert safety_solvers(backup_solver="ipopt")[0] == "ipopt"

@@ -182,6 +182,7 @@ class LexicographicBestResponse:
             (a level solved from an infeasible start mostly fails, fatrop having no restoration
             phase of its own).
         restore_iterations: the restoration's iteration cap (None: the solver's default, 200).
+        restore_solver: the restoration's solver (None: ``backup_solver``, else ``solver``).
         comfort_iterations: the iteration cap of a ``comfort`` level (the control effort, the cars'
             last level: a tie-break whose feasible iterate is accepted when it improves on its
             start; None: the solver's default).
@@ -222,6 +223,7 @@ class LexicographicBestResponse:
         restore_first: bool = False,
         restore_iterations: int | None = None,
         comfort_iterations: int | None = None,
+        restore_solver: str | None = None,
     ):
         t0 = time.perf_counter()
         self.model, self.preference, self.T, self.name = model, preference, T, name
@@ -241,7 +243,7 @@ class LexicographicBestResponse:
         self.backup = [LevelProblem(self.pieces, k, backup_solver) for k in range(preference.K)] \
             if backup_solver is not None and backup_solver != solver else []
         self.restore_first = restore_first
-        safety_solver = backup_solver or solver
+        safety_solver = restore_solver or backup_solver or solver
         self.safety = SafetyProblem(self.pieces, safety_solver, _iteration_cap(safety_solver, restore_iterations)) \
             if restore and n_others else None
         pieces = self.pieces
