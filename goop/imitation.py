@@ -14,9 +14,8 @@ exploration PPO starts with.
 
 Among partners (``goop train --bc-partners``, :func:`dagger_among`), after training: DAgger of the
 same driver in single games where the other vehicles are other policies than the batched
-drivers can be (planner cars, learned cars). Not among the training cars: there the driver's
-labels pull the trained policy back to the driver's own, slower driving (docs/learning.md).
-Round 0: the driver drives;
+drivers can be (planner cars, learned cars), and among the training cars, whose labels keep what
+the policy does there (without them it forgets it: docs/learning.md). Round 0: the driver drives;
 each later round the policy does; the driver labels every state; after every round the policy's
 mean is fitted to all the labels so far, on its own observation and normalisation
 (:meth:`agents.learned.SB3Policy.model_input`). It teaches a policy cloned against one kind of

@@ -137,8 +137,8 @@ class TrainConfig:
     bc_epochs: int = flag(10, "passes of behaviour cloning over the states so far, after every round", int)
     bc_std: float = flag(0.2, "the policy's standard deviation after cloning (PPO's exploration)", float)
     bc_partners: str | None = flag(None, "after training, DAgger of --bc-expert in single games among these other "
-                                    "vehicles: policy assignments (car_0=lexibr,car_1=lexibr), teams separated by ';' "
-                                    "(goop.imitation.dagger_among)")
+                                    "vehicles and the --others ones: policy assignments (car_0=lexibr,car_1=lexibr), "
+                                    "teams separated by ';' (goop.imitation.dagger_among)")
     bc_partner_rounds: int = flag(4, "DAgger rounds among --bc-partners after the expert's own", int)
     bc_partner_episodes: int = flag(30, "episodes per team and round among --bc-partners", int)
     keep: str = flag("last", "which model to save: last (the end of training) or best (the periodic evaluation "
@@ -304,7 +304,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     if config.bc_partners is not None:
         from goop.imitation import dagger_among
 
-        teams = _partner_teams(config.bc_partners)
+        teams = [config.others, *_partner_teams(config.bc_partners)]  # the training cars keep what it learned
         partners = dagger_among(model, _policy_config(), scenario, config.agent, config.bc_expert, teams,
                                 config.bc_partner_rounds, config.bc_partner_episodes, _partner_seed(config),
                                 config.bc_epochs)
@@ -480,7 +480,7 @@ def _check_partners(config: TrainConfig) -> None:
             others_from(team, config.agent)(env)
         except ValueError as err:
             raise ValueError(f"--bc-partners team {team!r}: {err}") from None
-    last = _partner_seed(config) + (config.bc_partner_rounds + 1) * len(teams) * config.bc_partner_episodes
+    last = _partner_seed(config) + (config.bc_partner_rounds + 1) * (len(teams) + 1) * config.bc_partner_episodes
     if last > min(HELD_OUT_SEED, VALIDATION_SEED):
         raise ValueError(f"--bc-partners plays the variations {_partner_seed(config)}..{last - 1}, which reach the "
                          f"held-out ({HELD_OUT_SEED}..) or validation ({VALIDATION_SEED}..) ones: fewer "

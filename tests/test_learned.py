@@ -166,7 +166,7 @@ _BAD_PARTNERS = ([["--bc-partners", _TEAM]]  # no --bc-expert to label
                                                                                            "car_0=lexibr")]
                  + [["--bc-expert", "scripted:overtake", "--bc-partners", _TEAM, *extra] for extra in (
                      ["--bc-partner-rounds", "-1"], ["--bc-partner-episodes", "0"],
-                     ["--bc-partner-episodes", "3000"])])  # the last reaches the held-out variations
+                     ["--bc-partner-episodes", "2000"])])  # the last reaches the held-out variations
 
 
 def test_train_bad_input_exit_2(tmp_path, capsys):
@@ -397,8 +397,8 @@ def test_behaviour_cloning_warm_starts_ppo_from_the_overtaking_driver(tmp_path):
 
 
 def test_dagger_among_partners_labels_the_games_among_planner_cars(tmp_path):
-    """goop train --bc-partners: after training, single games among planner cars. With no round
-    after the driver's own, the overtaking driver drives and passes
+    """goop train --bc-partners: after training, single games among the training cars and among
+    planner cars. With no round after the driver's own, the overtaking driver drives and passes
     among the planner cars; with one more, the policy drives. The JSON says what was played and
     fitted."""
     from goop.imitation import PARTNER_SEED
@@ -412,9 +412,9 @@ def test_dagger_among_partners_labels_the_games_among_planner_cars(tmp_path):
         assert main([*base, "--bc-partner-rounds", str(rounds), "--output-folder", str(folder)]) == 0
         config = json.loads((folder / "ambulance_ppo.json").read_text())
         partners = config["dagger_among_partners"]
-        assert partners["teams"] == [_TEAM]
+        assert partners["teams"] == ["car_0=scripted:yield,car_1=scripted:lane", _TEAM]
         assert (partners["rounds"], partners["episodes"], partners["first_seed"]) == (rounds, 2, PARTNER_SEED)
-        assert partners["samples"] >= (rounds + 1) * 2 * 10 and np.isfinite(partners["action_loss"])
+        assert partners["samples"] >= 2 * (rounds + 1) * 2 * 10 and np.isfinite(partners["action_loss"])
         driver = "expert" if rounds == 0 else "policy"
         assert all(r["driver"] == driver and r["episodes"] == 2 for r in partners["last_round"].values())
         if rounds == 0:  # the overtaking driver among planner cars: it passes, nobody crashes
