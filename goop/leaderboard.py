@@ -83,6 +83,9 @@ ENTRIES: tuple[Entry, ...] = (
     Entry("planner", "lexibr", note="lexicographic IBR over time, the scenario's planner settings"),
     Entry("ppo", "sb3:{model}", models=_five_seeds("models/ambulance_ppo.zip"),
           note="goop train --algo ppo --bc-expert scripted:overtake (training seeds 0 to 4)"),
+    Entry("ppo-partners", "sb3:{model}", models=_five_seeds("models/ambulance_ppo_partners.zip"),
+          note="the ppo recipe, then DAgger among planner cars as well (--bc-partners car_0=lexibr,car_1=lexibr; "
+               "training seeds 0 to 4)"),
     Entry("dqn", "sb3:{model}", models=_five_seeds("models/ambulance_dqn.zip"),
           note="goop train --algo dqn, meta-actions (training seeds 0 to 4)"),
     Entry("distilled", "distilled:{model}", models=_five_seeds("models/ambulance_distilled.pt"),

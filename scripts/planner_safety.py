@@ -41,6 +41,8 @@ TEAMS = {  # name: (assignments, tasks)
                                          ("highway",)),
     "learned ambulance (PPO) + planner cars": ("ambulance=sb3:models/ambulance_ppo.zip,car_0=lexibr,car_1=lexibr",
                                                ("highway",)),
+    "learned ambulance (PPO, DAgger among planner cars) + planner cars": (
+        "ambulance=sb3:models/ambulance_ppo_partners.zip,car_0=lexibr,car_1=lexibr", ("highway",)),
 }
 FIRST_SEED = 10_000  # goop.evaluation.HELD_OUT_SEED (not imported: older trees are measured too)
 
