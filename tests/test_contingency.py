@@ -208,7 +208,7 @@ def test_continue_repeats_the_last_observed_action():
 
 def test_the_restoration_has_its_own_solver_option():
     """``restore_solver`` solves the least-collision problem; by default the backup solver's, else the
-    levels' own."""
+    levels' own. ``restore_backup`` is a second one, built only when asked for."""
     def safety_solvers(**options):
         planner = LexIBRPlanner("highway", ["ambulance"], PlannerConfig(T=6, T_l=3, **options))
         return planner.ibr.responders["ambulance"].safety.solver_name, planner.ibr.responders["ambulance"].levels[0].solver_name
@@ -216,3 +216,9 @@ def test_the_restoration_has_its_own_solver_option():
     assert safety_solvers() == ("fatrop", "fatrop")
     assert safety_solvers(restore_solver="ipopt") == ("ipopt", "fatrop")
     assert safety_solvers(backup_solver="ipopt")[0] == "ipopt"
+    responder = LexIBRPlanner("highway", ["ambulance"], PlannerConfig(T=6, T_l=3, restore_backup="ipopt")
+                              ).ibr.responders["ambulance"]
+    assert (responder.safety.solver_name, responder.safety_backup.solver_name) == ("fatrop", "ipopt")
+    assert LexIBRPlanner("highway", ["ambulance"], PlannerConfig(T=6, T_l=3)).ibr.responders["ambulance"].safety_backup is None
+    with pytest.raises(ValueError, match="restore_backup.*'fly'"):
+        PlannerConfig(restore_backup="fly")

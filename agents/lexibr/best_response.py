@@ -183,6 +183,8 @@ class LexicographicBestResponse:
             phase of its own).
         restore_iterations: the restoration's iteration cap (None: the solver's default, 200).
         restore_solver: the restoration's solver (None: ``backup_solver``, else ``solver``).
+        restore_backup: a second solver for the restoration, tried only when the first one's
+            least-colliding trajectory still collides (None: none).
         comfort_iterations: the iteration cap of a ``comfort`` level (the control effort, the cars'
             last level: a tie-break whose feasible iterate is accepted when it improves on its
             start; None: the solver's default).
@@ -224,6 +226,7 @@ class LexicographicBestResponse:
         restore_iterations: int | None = None,
         comfort_iterations: int | None = None,
         restore_solver: str | None = None,
+        restore_backup: str | None = None,
     ):
         t0 = time.perf_counter()
         self.model, self.preference, self.T, self.name = model, preference, T, name
@@ -246,6 +249,8 @@ class LexicographicBestResponse:
         safety_solver = restore_solver or backup_solver or solver
         self.safety = SafetyProblem(self.pieces, safety_solver, _iteration_cap(safety_solver, restore_iterations)) \
             if restore and n_others else None
+        self.safety_backup = SafetyProblem(self.pieces, restore_backup, _iteration_cap(restore_backup, restore_iterations)) \
+            if self.safety is not None and restore_backup is not None and restore_backup != safety_solver else None
         pieces = self.pieces
         stages = [ca.vertcat(*[pieces.residuals[j][t] for j in range(preference.K)]) for t in range(T)]
         self._residual_fn = ca.Function("residuals", [ca.vertcat(*pieces.x[:T]), ca.vertcat(*pieces.u)],
@@ -431,9 +436,17 @@ class LexicographicBestResponse:
         safety problem's least-colliding trajectory and, if it is collision-free, level ``k``
         solved again from it (times and iterations of all three solves summed); otherwise the
         NOT_RESTORED outcome and the least-colliding trajectory."""
-        safety = self.safety.solve(x0, others, guess.X, guess.U, self._collision(guess.X, others).T)
+        start_collision = self._collision(guess.X, others).T
+        safety = self.safety.solve(x0, others, guess.X, guess.U, start_collision)
         restored = self._plan(x0, safety.U if np.all(np.isfinite(safety.U)) else guess.U, others)
         elapsed, iterations = failed.time + safety.time, failed.iterations + safety.iterations
+        if not restored.feasible and self.safety_backup is not None:  # the second solver, from the same start
+            second = self.safety_backup.solve(x0, others, guess.X, guess.U, start_collision)
+            elapsed, iterations = elapsed + second.time, iterations + second.iterations
+            if np.all(np.isfinite(second.U)):
+                again = self._plan(x0, second.U, others)
+                if again.feasible:
+                    safety, restored = second, again
         if not restored.feasible:
             return LevelOutcome(LevelStatus.NOT_RESTORED, failed.solver_status, False, elapsed, iterations,
                                 restored=safety.status), restored

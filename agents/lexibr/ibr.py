@@ -98,7 +98,7 @@ class LexIBR:
         hypotheses: the tracks of each player not planned (a subset of :data:`HYPOTHESES`).
         tail_times: [s] after the horizon at which every plan's contingency is checked (see the
             module docstring; empty: no contingency).
-        restore_first, restore_iterations, restore_solver, zero_tol, comfort_iterations: see
+        restore_first, restore_iterations, restore_solver, restore_backup, zero_tol, comfort_iterations: see
             :class:`~agents.lexibr.best_response.LexicographicBestResponse`.
         solver, options, rtol, atol, skip_satisfied, warm_duals, backup_solver, restore: see
             :class:`~agents.lexibr.best_response.LexicographicBestResponse`.
@@ -127,6 +127,7 @@ class LexIBR:
         restore_first: bool = False,
         restore_iterations: int | None = None,
         restore_solver: str | None = None,
+        restore_backup: str | None = None,
         zero_tol: float = 1e-10,
         comfort_iterations: int | None = None,
     ):
@@ -171,7 +172,7 @@ class LexIBR:
                 tail_times=self.tail_times,
                 tail_others=[j for j, (_, h) in enumerate(self.tracks[p.name]) if h is not None],
                 restore_first=restore_first, restore_iterations=restore_iterations, restore_solver=restore_solver,
-                zero_tol=zero_tol,
+                restore_backup=restore_backup, zero_tol=zero_tol,
                 comfort_iterations=comfort_iterations)
             for p in scenario.players if p.name in self.planned
         }

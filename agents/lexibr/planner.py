@@ -63,7 +63,8 @@ class PlannerConfig(RecedingConfig):
     none; None: the scenario's ``planner.contingency``; see :mod:`agents.lexibr.ibr`); for speed
     (see :class:`~agents.lexibr.best_response.LexicographicBestResponse`): ``restore_first`` a first
     level started infeasible goes straight to the restoration, ``restore_solver`` solves it (None:
-    ``backup_solver``, else ``solver``), ``restore_iterations`` caps the
+    ``backup_solver``, else ``solver``), ``restore_backup`` a second solver tried when that
+    restoration still collides, ``restore_iterations`` caps the
     restoration, ``skip_tol`` a level whose start is feasible and violates it by at most this much
     is not solved (its optimum is within the tolerance ``atol`` of it), ``comfort_iterations``
     caps a ``comfort`` level (the cars' last, a tie-break); all but ``skip_tol`` off by default,
@@ -88,6 +89,7 @@ class PlannerConfig(RecedingConfig):
     restore_first: bool = False
     restore_iterations: int | None = None
     restore_solver: str | None = None
+    restore_backup: str | None = None
     skip_tol: float = 1e-3
     comfort_iterations: int | None = None
 
@@ -102,6 +104,7 @@ class PlannerConfig(RecedingConfig):
         self._one_of("solver", SOLVERS)
         self._one_of("backup_solver", (*SOLVERS, None))
         self._one_of("restore_solver", (*SOLVERS, None))
+        self._one_of("restore_backup", (*SOLVERS, None))
         self._one_of("first_prediction", (*FIRST_PREDICTIONS, None))
         if self.order is not None:
             object.__setattr__(self, "order", tuple(self.order))
@@ -142,7 +145,7 @@ class LexIBRPlanner(RecedingHorizonPlanner):
             hypotheses=self.scenario.planner.hypotheses if config.hypotheses is None else config.hypotheses,
             tail_times=self.scenario.planner.contingency if config.contingency is None else config.contingency,
             restore_first=config.restore_first, restore_iterations=config.restore_iterations,
-            restore_solver=config.restore_solver, zero_tol=config.skip_tol,
+            restore_solver=config.restore_solver, restore_backup=config.restore_backup, zero_tol=config.skip_tol,
             comfort_iterations=config.comfort_iterations)
         self.build_time = self.ibr.build_time
         self.reset()
