@@ -22,11 +22,12 @@ iteration, computed only when asked (``extra_iteration``) and not returned.
 Players that are not planned (scripted or learned agents) are never best-responded for; a
 planned player keeps clear of each of their *hypotheses* (:data:`HYPOTHESES`), one track each:
 ``"keep"`` their prediction (the observed or null action; after the horizon its speed kept along
-the road, the lateral position held), ``"continue"`` its last observed action repeated over the horizon (then as
-``keep``), ``"brake"`` braking at the model's limit with the lateral position held (``model.contingency_position`` from the measured
-state), ``"straight"`` its measured speed kept along the road with the lateral position held
-(the same, ``brake=False``: a vehicle that stops turning, where ``keep`` continues its heading;
-a follower drifting away that steers back). A planned teammate is one track: its latest trajectory.
+the road, the lateral position held); ``"continue"`` its last observed action repeated over the
+horizon (then as ``keep``); ``"brake"`` braking at the model's limit with the lateral position
+held (``model.contingency_position`` from the measured state); ``"straight"`` its measured speed
+kept along the road with the lateral position held (the same, ``brake=False``: a vehicle that
+stops turning, where ``keep`` continues its heading). A planned teammate is one track: its
+latest trajectory.
 
 With ``tail_times`` every plan also ends in a *contingency*: from its last state ``x_T``, braking at
 the limit with the lateral position held, clear of every track at those times [s] after the
