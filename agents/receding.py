@@ -89,7 +89,8 @@ class PlannerPolicy:
 @dataclass(frozen=True)
 class RecedingConfig:
     """Settings every receding-horizon planner has: horizon ``T`` and turn length ``T_l``
-    [steps] (None: the scenario's defaults), ``collision_margin`` and ``lateral_margin`` [m] kept
+    [steps] (None: the scenario's defaults; ``planner.T_mixed``, if set, when it controls only
+    some of the players), ``collision_margin`` and ``lateral_margin`` [m] kept
     beyond the scenario's collision ellipse along and across the road (so a plan on the
     constraint's boundary is no collision for the environment; ``lateral_margin`` None: the same
     as along) and ``solver_options`` (extra CasADi options). Subclasses add their own fields
@@ -195,7 +196,8 @@ class RecedingHorizonPlanner:
             if a not in self.agents:
                 raise ValueError(f"unknown agent {a!r}; scenario {scenario.name!r} has {self.agents}")
         self.controlled = [a for a in self.agents if a in controlled]
-        self.T = config.T if config.T is not None else scenario.planner.T
+        mixed = scenario.planner.T_mixed is not None and len(self.controlled) < len(self.agents)
+        self.T = config.T if config.T is not None else scenario.planner.T_mixed if mixed else scenario.planner.T
         self.T_l = config.T_l if config.T_l is not None else min(scenario.planner.T_l, self.T)
         if self.T_l > self.T:
             raise ValueError(f"{self.label} T_l = {self.T_l} must be <= T = {self.T}")

@@ -96,10 +96,12 @@ def test_the_scenario_names_its_contingency_and_a_file_can_change_it():
 
 
 def test_the_scenario_names_the_hypotheses_of_the_others_and_a_file_can_change_them():
-    """Every built-in keeps clear of what a vehicle not planned keeps doing (``keep``; ``straight``
-    is an option: docs/planner-safety.md has why it is not the default). A file's list is read
-    back; a bad one names the field and the value."""
-    assert all(s.planner.hypotheses == ("keep",) for s in SCENARIOS.values())
+    """Every built-in but ``overtake`` keeps clear of what a vehicle not planned keeps doing
+    (``keep``; ``straight`` is an option: docs/planner-safety.md has why it is not the default);
+    ``overtake`` of its last observed action continued. A file's list is read back; a bad one
+    names the field and the value."""
+    assert get_scenario("overtake").planner.hypotheses == ("continue",)
+    assert all(s.planner.hypotheses == ("keep",) for n, s in SCENARIOS.items() if n != "overtake")
     data = get_scenario("city").to_dict()
     assert "hypotheses" not in data["planner"]
     data["planner"]["hypotheses"] = ["brake", "keep"]
@@ -222,3 +224,20 @@ def test_the_restoration_has_its_own_solver_option():
     assert LexIBRPlanner("highway", ["ambulance"], PlannerConfig(T=6, T_l=3)).ibr.responders["ambulance"].safety_backup is None
     with pytest.raises(ValueError, match="restore_backup.*'fly'"):
         PlannerConfig(restore_backup="fly")
+
+
+def test_a_mixed_team_plans_over_the_scenario_s_mixed_horizon():
+    """``planner.T_mixed``: the horizon when the planner controls only some of the players
+    (``overtake``: 20 steps among scripted cars, its own 10 when it plans every player); an
+    explicit ``T`` wins; a bad value in a file names the field."""
+    assert get_scenario("overtake").planner.T_mixed == 20 and get_scenario("highway").planner.T_mixed is None
+    assert LexIBRPlanner("overtake", ["ambulance"]).T == 20
+    assert LexIBRPlanner("overtake", ["ambulance", "car_0", "car_1"]).T == 10
+    assert LexIBRPlanner("overtake", ["ambulance"], PlannerConfig(T=12)).T == 12
+    assert LexIBRPlanner("highway", ["ambulance"]).T == get_scenario("highway").planner.T
+    data = get_scenario("overtake").to_dict()
+    assert scenario_from_dict(data).planner.T_mixed == 20
+    for bad in (0, 3, "long", 2.5):  # below T_l = 5, or not an integer
+        data["planner"]["T_mixed"] = bad
+        with pytest.raises(ValueError, match=r"planner.T_mixed.*" + re.escape(repr(bad))):
+            scenario_from_dict(data)

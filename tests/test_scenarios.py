@@ -144,11 +144,12 @@ def test_scenarios_are_frozen():
 
 # per built-in, in the order SCENARIOS lists them: the first 16 hex digits of the sha256 of its layout
 # (_layout), as the Python definitions built it before the built-ins became TOML files; a change to a
-# file that changes its scenario fails here (change the digest with the scenario, on purpose)
+# file that changes its scenario fails here (change the digest with the scenario, on purpose;
+# overtake's since its planner.T_mixed and planner.hypotheses)
 BUILT_IN = {
     "highway": "e81960866eb9c94f",
     "city": "aac761f8c5ef3164",
-    "overtake": "116409d85b1869b5",
+    "overtake": "2b790eb4f25530df",
     "overtake-k2": "ef86da8aabee146b",
     "highway-traffic": "51d448fe44466ba9",
     "highway-wide": "706ec929b7d91c13",

@@ -53,7 +53,8 @@ def scenario_table(scenarios: Any) -> str:
         road = f"{s.road.layout}\n{s.road.length:g} m x {s.road.n_lanes} lanes\nof {s.road.lane_width:g} m"
         players = "\n".join(f"{p.name} ({p.role})" for p in s.players)
         orders = "\n".join(" > ".join(p.preference.names) for p in s.players)
-        rows.append([s.name, road, players, orders, f"{s.dt:g}", f"{s.T_g}", f"{s.planner.T} / {s.planner.T_l}",
+        rows.append([s.name, road, players, orders, f"{s.dt:g}", f"{s.T_g}", f"{s.planner.T} / {s.planner.T_l}"
+                     + ("" if s.planner.T_mixed is None else f"\n(T {s.planner.T_mixed} mixed)"),
                      f"{s.collision_radius:g}"])
     table = format_table(
         ["scenario", "road", "players", "preference order (highest first)", "dt [s]", "T_g [steps]",

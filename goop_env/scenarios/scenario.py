@@ -253,7 +253,8 @@ class Scenario:
                         **({} if self.planner.contingency == CONTINGENCY
                            else {"contingency": list(self.planner.contingency)}),
                         **({} if self.planner.hypotheses == ("keep",)
-                           else {"hypotheses": list(self.planner.hypotheses)})},
+                           else {"hypotheses": list(self.planner.hypotheses)}),
+                        **({} if self.planner.T_mixed is None else {"T_mixed": self.planner.T_mixed})},
             "perturbation": {"position": list(self.perturbation.position), "speed": self.perturbation.speed},
             # the interface defaults, written only when not the environment's defaults
             **({} if self.observation == "full" else {"observation": self.observation}),

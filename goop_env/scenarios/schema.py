@@ -128,7 +128,8 @@ class PlannerDefaults:
     over time finds when several exist. ``contingency``: the times [s] after the horizon at which
     a plan's braking contingency is kept clear of the vehicles the planner does not control
     (empty: none; see ``agents.lexibr.ibr``); ``hypotheses``: what those vehicles may do, each kept
-    clear of (some of :data:`HYPOTHESES`)."""
+    clear of (some of :data:`HYPOTHESES`); ``T_mixed``: the horizon [steps] when some player is not
+    planned by the planner (a mixed team; None: ``T``)."""
 
     T: int = 15
     T_l: int = 5
@@ -136,12 +137,15 @@ class PlannerDefaults:
     first_prediction: str = "null"
     contingency: tuple[float, ...] = CONTINGENCY
     hypotheses: tuple[str, ...] = ("keep",)
+    T_mixed: int | None = None
 
     def __post_init__(self) -> None:
         _int("planner.T", self.T, 1)
         _int("planner.T_l", self.T_l, 1)
         if self.T_l > self.T:
             raise ValueError(f"scenario field 'planner.T_l' must be <= planner.T = {self.T}, got {self.T_l!r}")
+        if self.T_mixed is not None:
+            _int("planner.T_mixed", self.T_mixed, self.T_l)
         if self.order is not None:
             if isinstance(self.order, str) or not all(isinstance(a, str) for a in self.order):
                 raise ValueError(f"scenario field 'planner.order' must be a list of player names, got {self.order!r}")

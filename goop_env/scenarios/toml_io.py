@@ -57,7 +57,7 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         kwargs["dynamics_params"] = _table("dynamics_params", data["dynamics_params"], set(data["dynamics_params"]))
     if "planner" in data:
         kwargs["planner"] = PlannerDefaults(**_table("planner", data["planner"], {"T", "T_l", "order", "first_prediction",
-                                                                                  "contingency", "hypotheses"}))
+                                                                                  "contingency", "hypotheses", "T_mixed"}))
     if "perturbation" in data:
         pert = _table("perturbation", data["perturbation"], {"position", "speed"})
         if "position" in pert:
