@@ -209,44 +209,56 @@ def dagger_among(model: Any, policy_config: dict[str, Any], scenario: Any, agent
     in turn. Only the policy's mean is fitted (``epochs`` passes of Adam at ``learning_rate``)."""
     from agents.base import others_from
     from agents.learned import SB3Policy
-    from agents.scripted import DriverConfig, ScriptedLaw
-    from goop_env.actions import control_as_action, to_unit_action
+    from agents.scripted import ScriptedDriver
+    from goop.episodes import play
     from goop_env.env import GoopEnv
 
     start = time.perf_counter()
+    inputs: list[np.ndarray] = []
+    labels: list[np.ndarray] = []
     games = []
     for team in teams:
         env = GoopEnv(scenario, perturb=True)
         learner = SB3Policy(env, agent, "(training)", model, policy_config)
         if not learner.unit_actions:
             raise ValueError(f"--bc-partners needs a policy with unit actions, got {learner.actions!r}")
-        games.append((team, env, learner, others_from(team, agent)(env),
-                      ScriptedLaw(env, agent, expert_behaviour(expert), DriverConfig())))
-    inputs, labels, seed, last, loss = [], [], first_seed, {}, math.nan
+        driver = _Labelled(learner, ScriptedDriver(env, agent, expert_behaviour(expert)), inputs, labels)
+        games.append((team, env, {agent: driver, **others_from(team, agent)(env)}))
+    seed, last, loss = first_seed, {}, math.nan
     for round_ in range(rounds + 1):
-        for team, env, learner, others, law in games:
-            outcomes = []
-            for _ in range(episodes):
-                observations, _ = env.reset(seed=seed)
-                for policy in (learner, *others.values()):
-                    policy.reset(seed)
-                seed += 1
-                target, infos = math.nan, {}
-                while env.agents:
-                    u, _, target = law(np.asarray(env.joint_state(), float).tolist(), target)
-                    inputs.append(learner.model_input(observations[agent]))
-                    labels.append(np.clip(to_unit_action(np.asarray(u), learner.low, learner.high), -1.0, 1.0))
-                    actions = {a: others[a].act(observations[a]) for a in env.agents if a != agent}
-                    actions[agent] = control_as_action(env, agent, u) if round_ == 0 else learner.act(observations[agent])
-                    observations, _, _, _, infos = env.step(actions)
-                outcomes.append({a: info.get("outcome") for a, info in infos.items()})
-            last[team] = {"success_rate": float(np.mean([o[agent] == "success" for o in outcomes])),
-                          "crash_rate": float(np.mean([any(v in ("collision", "off_road") for v in o.values())
-                                                       for o in outcomes])),
-                          "episodes": len(outcomes), "driver": "expert" if round_ == 0 else "policy"}
+        for team, env, policies in games:
+            policies[agent].expert_drives = round_ == 0
+            played = list(play(env, policies, range(seed, seed + episodes), perturb=True))
+            seed += episodes
+            last[team] = {"success_rate": float(np.mean([e.outcome[agent] == "success" for e in played])),
+                          "crash_rate": float(np.mean([e.crashed for e in played])),
+                          "episodes": len(played), "driver": "expert" if round_ == 0 else "policy"}
         loss, _ = _fit(model, np.asarray(inputs, np.float32), np.asarray(labels, np.float32), None, None, epochs,
                        batch_size, learning_rate, seed=round_)
     return PartnerReport(expert=expert, teams=list(teams), rounds=rounds, episodes=episodes, samples=len(inputs),
                          action_loss=loss, last_round=last, first_seed=first_seed,
                          wall_time=time.perf_counter() - start)
 
+
+class _Labelled:
+    """The learner while collecting among partners: at every step what its model sees and the
+    expert's action (as a unit action) are recorded; the expert's action is executed
+    (``expert_drives``) or the model's. The expert is a single-game scripted driver, whose
+    actions are controls (the environment's continuous actions)."""
+
+    def __init__(self, learner: Any, expert: Any, inputs: list, labels: list):
+        self.learner, self.expert, self.inputs, self.labels = learner, expert, inputs, labels
+        self.expert_drives = True
+
+    def reset(self, seed: int | None = None) -> None:
+        self.learner.reset(seed)
+        self.expert.reset(seed)
+
+    def act(self, observation: Any) -> Any:
+        from goop_env.actions import to_unit_action
+
+        action = self.expert.act(observation)
+        self.inputs.append(self.learner.model_input(observation))
+        self.labels.append(np.clip(to_unit_action(np.asarray(action, float), self.learner.low, self.learner.high),
+                                   -1.0, 1.0))
+        return action if self.expert_drives else self.learner.act(observation)
