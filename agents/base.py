@@ -22,7 +22,7 @@ from typing import Any, Callable, Mapping
 from goop_env.policy import Policy
 
 __all__ = ["Policy", "PolicyKind", "POLICY_KINDS", "register_kind", "make_policies", "parse_assignments", "as_assignments",
-           "others_from", "batched_others_from", "kind_options"]
+           "split_teams", "others_from", "batched_others_from", "kind_options"]
 
 
 Factory = Callable[..., dict[str, Policy]]
@@ -60,6 +60,12 @@ def as_assignments(text: str) -> str:
     """``text`` as assignments for :func:`parse_assignments`: one policy name for every agent
     (``"scripted:yield"`` -> ``"all=scripted:yield"``) or assignments as given."""
     return text if "=" in text else f"all={text}"
+
+
+def split_teams(text: str) -> list[str]:
+    """Several teams of policy assignments separated by ``;`` (``"car_0=lexibr,car_1=lexibr;
+    scripted:yield"``) -> their texts, stripped, empty ones dropped."""
+    return [t.strip() for t in text.split(";") if t.strip()]
 
 
 def parse_assignments(text: str, agents: list[str]) -> dict[str, str]:

@@ -118,7 +118,7 @@ def parse_hidden(text: str) -> tuple[int, ...]:
 
 def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
     """Train as ``config`` says (module docstring); return the model's path and its config dict."""
-    from agents.base import as_assignments, make_policies, parse_assignments
+    from agents.base import as_assignments, make_policies, parse_assignments, split_teams
     from agents.distilled import DistilledPolicy, FEATURES, Features, build_network, layers_of, save_model
     from agents.learned import config_path
     from goop.commands.common import check_output_path
@@ -142,7 +142,7 @@ def distill(config: DistillConfig) -> tuple[Path, dict[str, Any]]:
     env = GoopEnv(scenario, perturb=config.perturb)
     teacher = make_policies(env, {a: config.teacher for a in learners}, T_l=config.teacher_turn_length)
     rest = [a for a in env.possible_agents if a not in learners]
-    alternatives = [part.strip() for part in config.others.split(";") if part.strip()] or [""]
+    alternatives = split_teams(config.others) or [""]
     others = [make_policies(env, parse_assignments(as_assignments(spec), rest)) if rest else {}
               for spec in alternatives]
     features = Features(env, config.n_slots)

@@ -304,7 +304,7 @@ def train(config: TrainConfig) -> tuple[Path, dict[str, Any]]:
     if config.bc_partners is not None:
         from goop.imitation import dagger_among
 
-        teams = [config.others, *_partner_teams(config.bc_partners)]  # the training cars keep what it learned
+        teams = _partner_teams(config)
         partners = dagger_among(model, _policy_config(), scenario, config.agent, config.bc_expert, teams,
                                 config.bc_partner_rounds, config.bc_partner_episodes, _partner_seed(config),
                                 config.bc_epochs)
@@ -471,25 +471,28 @@ def _check_partners(config: TrainConfig) -> None:
         raise ValueError(f"--bc-partners {config.bc_partners!r} needs --bc-expert (the driver that labels the states)")
     check_integers(config, ("bc_partner_episodes",))
     check_integers(config, ("bc_partner_rounds",), minimum=0)
-    teams = _partner_teams(config.bc_partners)
-    if not teams:
+    teams = _partner_teams(config)
+    if len(teams) == 1:
         raise ValueError(f"--bc-partners must name at least one team (AGENT=POLICY,...), got {config.bc_partners!r}")
     env = GoopEnv(resolve_scenario(config.scenario))
-    for team in teams:  # an unknown agent or policy fails here, before training
+    for team in teams[1:]:  # an unknown agent or policy fails here, before training (--others is checked apart)
         try:
             others_from(team, config.agent)(env)
         except ValueError as err:
             raise ValueError(f"--bc-partners team {team!r}: {err}") from None
-    last = _partner_seed(config) + (config.bc_partner_rounds + 1) * (len(teams) + 1) * config.bc_partner_episodes
+    last = _partner_seed(config) + (config.bc_partner_rounds + 1) * len(teams) * config.bc_partner_episodes
     if last > min(HELD_OUT_SEED, VALIDATION_SEED):
         raise ValueError(f"--bc-partners plays the variations {_partner_seed(config)}..{last - 1}, which reach the "
                          f"held-out ({HELD_OUT_SEED}..) or validation ({VALIDATION_SEED}..) ones: fewer "
                          f"--bc-partner-rounds or --bc-partner-episodes, or a smaller --seed")
 
 
-def _partner_teams(text: str) -> list[str]:
-    """The teams of ``--bc-partners``: policy assignments separated by ``;``."""
-    return [t.strip() for t in text.split(";") if t.strip()]
+def _partner_teams(config: TrainConfig) -> list[str]:
+    """The teams of the DAgger among partners: the training cars (``--others``: their games keep
+    what the policy learned there), then ``--bc-partners``' policy assignments, separated by ``;``."""
+    from agents.base import split_teams
+
+    return [config.others, *split_teams(config.bc_partners)]
 
 
 def _partner_seed(config: TrainConfig) -> int:
