@@ -248,7 +248,7 @@ class LexIBR:
         state ``x0``, every player's predicted states ``(T + 1, n)`` (``"keep"``: its speed kept
         after them) and the last observed controls ``(m,)`` of the players not planned
         (``"continue"``), and whose duty it is to avoid each planned player."""
-        T = self.T
+        T, observed = self.T, observed or {}
         times = np.concatenate([np.arange(1, T + 1), T + self._tail_steps]) * self.model.dt
         index = {a: i for i, a in enumerate(self.agents)}
         self._hypothesis = {}
@@ -262,7 +262,7 @@ class LexIBR:
                     if h == "keep":
                         Xa = predicted[a]
                     else:
-                        u = (observed or {}).get(a)
+                        u = observed.get(a)
                         u = self.model.clip_control(np.zeros(self.model.control_dim) if u is None else np.asarray(u, float))
                         Xa = self.model.roll_out(x0[i], np.tile(u, (T, 1)), self._clip_bounds[a])[0]
                     px, py = self.model.contingency_position(Xa[T], self.tail_times, brake=False)
@@ -289,7 +289,7 @@ class LexIBR:
         X, U = {}, {}
         for i, a in enumerate(self.agents):
             X[a], U[a] = self.model.roll_out(x0[i], U_pred[a], self._clip_bounds[a])
-        self._predict_hypotheses(x0, X, observed or {})
+        self._predict_hypotheses(x0, X, observed)
         predicted = dict(X)
         start = {a: (X[a], U[a]) for a in self.planned}  # each level's second start (see respond)
         index = {a: i for i, a in enumerate(self.agents)}

@@ -40,8 +40,9 @@ __all__ = ["PlannerConfig", "LexIBRPlanner", "make_lexibr", "FIRST_PREDICTIONS"]
 @dataclass(frozen=True)
 class PlannerConfig(RecedingConfig):
     """Planner settings. ``T`` horizon and ``T_l`` turn length [steps] (None: the scenario's
-    defaults: ``planner.T``, or ``planner.T_mixed`` when it controls only some of the players); ``L`` maximum IBR iterations; ``epsilon`` convergence threshold of the change
-    (see :mod:`agents.lexibr.ibr`); ``padding`` ``"null"`` or ``"repeat"``; ``order`` the
+    defaults: ``planner.T``, or ``planner.T_mixed`` when it controls only some of the players);
+    ``L`` maximum IBR iterations; ``epsilon`` convergence threshold of the change (see
+    :mod:`agents.lexibr.ibr`); ``padding`` ``"null"`` or ``"repeat"``; ``order`` the
     Gauss-Seidel update order (None: the scenario's ``planner.order`` restricted to the controlled
     agents, else the controlled agents in scenario order); ``solver``
     ``"fatrop"`` (default: it exploits the stage structure and is about 3x faster than IPOPT
